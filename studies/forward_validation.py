@@ -22,12 +22,9 @@ from vbi.profiles import Profile
 from vbi.scenario import Scenario
 from vbi.solvers import simulate
 
-#: Published vehicle frequencies [Hz]: Table 1 (half-car), §2.2 (lab vehicles).
-PUBLISHED = {
-    "halfcar": [1.00, 1.55, 8.83, 10.21],
-    "lab-v1": [2.93, 4.24],
-    "lab-v2": [3.62, 5.35],
-}
+#: Published vehicle frequencies [Hz] (Table 1, §2.2), from the models' [reference] tables.
+PUBLISHED = {name: reference_values(name, "vehicle")["natural_frequencies"]
+             for name in ("halfcar", "lab-v1", "lab-v2")}
 
 
 def vehicles() -> None:

@@ -24,7 +24,8 @@ only scale one profile and the rows would repeat each other.
 For every tyre force, sensor acceleration and the mid-span displacement (total, static
 included) it reports ``max|exudyn − wilson| / max|wilson|`` at both steps and the observed order
 ``log2(difference at Δt / difference at Δt/2)``; it writes ``model_to_model.csv`` and
-``model_to_model.md`` to ``--out`` (atomically: temporary file, then ``os.replace``).
+``model_to_model.md`` to ``--out`` (atomically, :mod:`vbi.io`). Each crossing is a
+:class:`vbi.Crossing` with the solver named; only its forward stage runs here.
 
 Usage::
 
@@ -34,11 +35,8 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import csv
 import dataclasses
-import io
 import math
-import os
 import sys
 import time
 from collections.abc import Sequence
@@ -46,9 +44,10 @@ from pathlib import Path
 
 import numpy as np
 
+from vbi import io
+from vbi.crossing import Crossing
 from vbi.response import Response
 from vbi.scenario import Scenario
-from vbi.solvers import simulate
 
 
 @dataclasses.dataclass(frozen=True)
@@ -102,9 +101,9 @@ def compare(scenario: Scenario) -> list[dict]:
     for substeps in (scenario.substeps, 2 * scenario.substeps):
         case = dataclasses.replace(scenario, substeps=substeps)
         started = time.perf_counter()
-        wilson = simulate(case, "wilson")
+        wilson = Crossing(case, solver="wilson").simulate()
         middle = time.perf_counter()
-        exudyn = simulate(case, "exudyn")
+        exudyn = Crossing(case, solver="exudyn").simulate()
         timing = (middle - started, time.perf_counter() - middle)
         reference, other = quantities(wilson), quantities(exudyn)
         for name, signal in reference.items():
@@ -124,10 +123,10 @@ def run(cases: Sequence[Case], *, seed: int = 2026, progress: bool = True) -> li
     rows = []
     for k, case in enumerate(cases):
         started = time.perf_counter()
-        scenario = Scenario.from_names(
+        scenario = Crossing.from_names(
             case.vehicle, case.bridge, road_class=case.road_class, seed=seed + k,
             speed=case.speed, approach_length=case.approach_length, fs=case.fs,
-            substeps=case.substeps, distance=case.distance)
+            substeps=case.substeps, distance=case.distance).scenario
         for row in compare(scenario):
             rows.append({"vehicle": case.vehicle, "bridge": case.bridge,
                          "road_class": case.road_class, "speed": case.speed, "seed": seed + k,
@@ -195,26 +194,12 @@ def markdown(rows: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _write_atomically(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file in the same folder."""
-    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        temporary.write_text(text, encoding="utf-8")
-        os.replace(temporary, path)
-    finally:
-        temporary.unlink(missing_ok=True)
-
-
 def write(rows: list[dict], out: Path) -> tuple[Path, Path]:
     """Write ``model_to_model.csv`` and ``model_to_model.md`` to ``out``; return their paths."""
     out.mkdir(parents=True, exist_ok=True)
-    table = io.StringIO()
-    writer = csv.DictWriter(table, fieldnames=FIELDS, lineterminator="\n")
-    writer.writeheader()
-    writer.writerows(rows)
     csv_path, md_path = out / "model_to_model.csv", out / "model_to_model.md"
-    _write_atomically(csv_path, table.getvalue())
-    _write_atomically(md_path, markdown(rows))
+    io.write_table_csv(csv_path, FIELDS, rows, force=True)
+    io.write_text(md_path, markdown(rows), force=True)
     return csv_path, md_path
 
 

@@ -11,14 +11,16 @@ from numpy.testing import assert_allclose
 
 from vbi.bridge import Bridge
 from vbi.errors import ParameterError
+from vbi.parameters import load_bridge, reference_values
 
 E_CONCRETE = 3.5e10  # [N/m²], paper §2.1.2, all three spans
 
-# Paper Table 2 (after González et al. 2011): span [m], J [m⁴], µ [kg/m], f1 [Hz]
+# Paper Table 2 (after González et al. 2011): span [m], J [m⁴], µ [kg/m], f1 [Hz], read from the
+# shipped models (values) and their [reference] tables (published f1): one place for each.
 TABLE_2 = [
-    (15.0, 0.5273, 28125.0, 5.66),
-    (25.0, 1.3901, 18358.0, 4.09),
-    (35.0, 3.4162, 21752.0, 3.01),
+    (bridge.span, bridge.second_moment, bridge.mass_per_length,
+     reference_values(name, "bridge")["first_frequency"])
+    for name, bridge in ((name, load_bridge(name)) for name in ("span15", "span25", "span35"))
 ]
 
 

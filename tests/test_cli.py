@@ -16,7 +16,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 import vbi
 from vbi import cli
 from vbi import io as vbi_io
-from vbi.progress import Stages
+from vbi.cli.progress import Stages
 
 #: A short crossing that runs in about a second: rigid road, 25 m, Wilson-θ.
 SHORT = ["--bridge", "none", "--approach", "25", "--solver", "wilson"]
@@ -82,8 +82,8 @@ def test_run_writes_every_output_and_a_table_that_matches_the_data(run_folder):
     # The RMSE of the table, recomputed independently from the CSV data it claims to describe.
     forces = read_columns(run_folder / "forces.csv")
     for axle in (1, 2):
-        rmse = vbi.force_rmse_percent(forces[f"force_identified_axle{axle}"],
-                                      forces[f"force_true_axle{axle}"])[0]
+        rmse = vbi.force_rmse_percent(forces[f"force_axle{axle}"],
+                                      forces[f"true_force_axle{axle}"])[0]
         reported = summary["axles"][axle - 1]["force_rmse_percent"]
         # The CSV keeps 12 significant digits: the RMSE agrees to ~1e-10 relative.
         assert_allclose(reported, rmse, rtol=1e-8)
@@ -93,7 +93,7 @@ def test_run_writes_every_output_and_a_table_that_matches_the_data(run_folder):
         assert reported < 20.0
     # IRI of the true road under the rear axle, from profiles.csv, equals the reported one.
     profiles = read_columns(run_folder / "profiles.csv")
-    road = vbi.Profile(profiles["x_axle2"], profiles["road_axle2"])
+    road = vbi.Profile(profiles["x_axle2"], profiles["road_height_axle2"])
     assert_allclose(summary["axles"][1]["iri_true"], vbi.iri(road), rtol=1e-8)
     # Identified IRI within 25 % of the true one (paper Table 5: 4.5-8 % errors).
     assert abs(summary["axles"][1]["iri_error_percent"]) < 25.0
@@ -105,10 +105,10 @@ def test_run_measurement_csv_is_the_noisy_record(run_folder):
         # 12 significant digits in the CSV.
         assert_allclose(record.signals, results["signals"], rtol=1e-10, atol=1e-12)
         assert record.sensors == tuple(results["sensors"])
-        noise = results["signals"] - results["clean_signals"]
+        noise = results["signals"] - results["true_signals"]
         # SNR 20 dB: the noise std is 10 % of the RMS of the clean signal (SPEC §7); with
         # ~1100 samples the sample std of the noise is within ~5 % of it (3σ of a chi estimate).
-        rms = np.sqrt(np.mean(results["clean_signals"] ** 2, axis=0))
+        rms = np.sqrt(np.mean(results["true_signals"] ** 2, axis=0))
         assert_allclose(noise.std(axis=0), 0.1 * rms, rtol=0.08)
     assert_allclose(record.fs, 1000.0, rtol=1e-9)
 
@@ -149,8 +149,9 @@ def test_run_scenario_file_is_overridden_by_options_and_quiet_is_silent(tmp_path
 
 
 @pytest.mark.exudyn
-def test_run_with_the_default_exudyn_solver_on_a_short_bridge(tmp_path):
-    result = vbi_command("run", "--bridge", "span15", "--approach", "15", cwd=tmp_path)
+def test_run_with_the_exudyn_solver_on_a_short_bridge(tmp_path):
+    result = vbi_command("run", "--bridge", "span15", "--approach", "15", "--solver", "exudyn",
+                         cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     summary = json.loads((tmp_path / "vbi-output" / "summary.json").read_text())
     assert summary["settings"]["solver"] == "exudyn"
@@ -187,7 +188,7 @@ def test_identify_the_run_measurement_reproduces_the_run(run_folder, tmp_path):
     forces = read_columns(out / "forces.csv")
     truth = read_columns(run_folder / "forces.csv")
     for axle in (1, 2):
-        identified = truth[f"force_identified_axle{axle}"]
+        identified = truth[f"force_axle{axle}"]
         # The estimate is linear in the data; 12-digit inputs change it by ~1e-10 of its peak.
         assert_allclose(forces[f"force_axle{axle}"], identified,
                         atol=1e-7 * np.abs(identified).max())
@@ -216,7 +217,7 @@ def test_identify_reads_mapped_columns_and_npz(run_folder, tmp_path):
     with np.load(tmp_path / "a" / "results.npz") as a, np.load(tmp_path / "b" / "results.npz") as b:
         assert_array_equal(a["sensors"], b["sensors"])
         # CSV (12 digits) against NPZ (exact) input.
-        assert_allclose(a["forces"], b["forces"], atol=1e-7 * np.abs(b["forces"]).max())
+        assert_allclose(a["force"], b["force"], atol=1e-7 * np.abs(b["force"]).max())
 
 
 MALFORMED = [
@@ -313,10 +314,12 @@ def test_entry_point_is_installed(tmp_path):
 
 
 def test_internal_failure_exits_1_with_a_hint(monkeypatch, tmp_path, capsys):
+    import vbi.crossing
+
     def broken(*args, **kwargs):
         raise RuntimeError("boom")
 
-    monkeypatch.setattr(vbi, "simulate", broken)
+    monkeypatch.setattr(vbi.crossing, "simulate", broken)
     out = tmp_path / "out"
     assert cli.main(["run", *SHORT, "--out", str(out)]) == 1
     error = capsys.readouterr().err
@@ -329,12 +332,13 @@ def test_internal_failure_exits_1_with_a_hint(monkeypatch, tmp_path, capsys):
 
 def test_type_errors_exit_2_only_when_vbi_raised_them_on_purpose(monkeypatch, tmp_path,
                                                                  capsys):
+    import vbi.crossing
     from vbi import _checks
 
-    monkeypatch.setattr(vbi, "simulate", lambda *a, **k: _checks.real("speed", "fast"))
+    monkeypatch.setattr(vbi.crossing, "simulate", lambda *a, **k: _checks.real("speed", "fast"))
     assert cli.main(["run", *SHORT, "--out", str(tmp_path)]) == 2
     assert "speed must be a real number" in capsys.readouterr().err
-    monkeypatch.setattr(vbi, "simulate", lambda *a, **k: None + 1)  # a bug, not bad input
+    monkeypatch.setattr(vbi.crossing, "simulate", lambda *a, **k: None + 1)  # a bug
     assert cli.main(["run", *SHORT, "--out", str(tmp_path)]) == 1
 
 
@@ -351,7 +355,7 @@ def test_study_calls_run_study_with_the_contract_arguments(monkeypatch, tmp_path
     assert cli.main(["study", "demo", "--quick", "--workers", "2", "--out", str(tmp_path),
                      "--force"]) == 0
     assert calls == [("demo", tmp_path, {"quick": True, "workers": 2, "scheduler": None,
-                                         "force": True, "progress": False})]
+                                         "force": True, "progress": None})]
     assert "report.md" in capsys.readouterr().out
 
 

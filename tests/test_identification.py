@@ -18,13 +18,6 @@ from vbi.identification import contact
 from vbi.identification.orchestrator import default_lam_grid
 
 
-@pytest.fixture(scope="module")
-def default_crossing():
-    """Default scenario (half-car, span25, class A, 22 m/s, 1000 Hz), Wilson-θ."""
-    scenario = vbi.Scenario.from_names()
-    return scenario, vbi.simulate(scenario, solver="wilson")
-
-
 def _lam_ref(vehicle) -> float:
     return 1.0 / vehicle.total_mass**2
 

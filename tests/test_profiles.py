@@ -10,6 +10,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
+import vbi
 from vbi.errors import ParameterError
 from vbi.profiles import ISO8608_CLASSES, Profile, iso8608_profile, moving_average
 
@@ -255,3 +256,26 @@ def test_plot_profiles_draws_heights_in_mm():
     with pytest.raises(ParameterError, match="labels must hold one label per profile"):
         plot_profiles([profile], ["a", "b"], ax=ax)
     plt.close("all")
+
+
+def test_remove_chord_takes_out_exactly_a_line():
+    from vbi.profiles import remove_chord
+
+    rng = np.random.default_rng(11)
+    x = np.linspace(2.0, 9.0, 71)
+    rough = rng.standard_normal(x.size)
+    tilted = rough + 0.3 - 0.05 * x
+    # Removing the chord is linear, so a line added to the signal disappears to rounding
+    # (values are O(1), 1e-12 is 1e4 ulp); the result is zero at the chord's ends.
+    assert_allclose(remove_chord(x, tilted, x[0], x[-1]), remove_chord(x, rough, x[0], x[-1]),
+                    atol=1e-12)
+    assert_allclose(remove_chord(x, tilted, x[0], x[-1])[[0, -1]], 0.0, atol=1e-12)
+    # Between interior positions (interpolated): zero there; columns are corrected alike.
+    both = np.column_stack([tilted, 2.0 * tilted])
+    corrected = remove_chord(x, both, 3.05, 8.5)
+    assert_allclose(corrected[:, 1], 2.0 * corrected[:, 0], atol=1e-12)
+    assert_allclose(np.interp([3.05, 8.5], x, corrected[:, 0]), 0.0, atol=1e-12)
+    profile = vbi.Profile(x, tilted).drift_corrected()
+    assert_allclose(profile.z, remove_chord(x, tilted, x[0], x[-1]))
+    with pytest.raises(ParameterError, match="x_a < x_b"):
+        remove_chord(x, tilted, 5.0, 5.0)

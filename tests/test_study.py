@@ -14,15 +14,15 @@ import pytest
 from numpy.testing import assert_allclose
 
 from vbi.errors import ParameterError
+from vbi.seeds import derived_seed
 from vbi.study import STUDIES, Study, run_study
 from vbi.study import runner as study_runner
 from vbi.study.cache import CaseResult, ResultCache, case_key, source_fingerprint
-from vbi.study.cases import CrossingCase, LabCase, _chord_removed, compute
+from vbi.study.cases import CrossingCase, LabCase, compute
 from vbi.study.executor import SerialExecutor, open_executor, run_cases
 from vbi.study.lab import _better, _verdict
 from vbi.study.paper import PAPER_TABLE4, PAPER_TABLE4_SUMMARY, PAPER_TABLE5
 from vbi.study.report import Table, mean_std, pm, runs_csv, write_text
-from vbi.study.seeds import derived_seed
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -68,20 +68,33 @@ def test_derived_seed_is_stable_and_distinct():
 def test_case_key_depends_on_every_parameter_and_version():
     base = CrossingCase()
     keys = {
-        case_key(base, version="0.1.0", code_version=1),
-        case_key(CrossingCase(road_class="B"), version="0.1.0", code_version=1),
-        case_key(CrossingCase(noise_seed=1), version="0.1.0", code_version=1),
-        case_key(CrossingCase(tyre_factor=1.1), version="0.1.0", code_version=1),
-        case_key(base, version="0.2.0", code_version=1),
-        case_key(base, version="0.1.0", code_version=2),
-        case_key(LabCase(), version="0.1.0", code_version=1),
+        case_key(base, version="0.1.0"),
+        case_key(CrossingCase(road_class="B"), version="0.1.0"),
+        case_key(CrossingCase(noise_seed=1), version="0.1.0"),
+        case_key(CrossingCase(tyre_factor=1.1), version="0.1.0"),
+        case_key(base, version="0.2.0"),
+        case_key(base, version="0.1.0+fingerprint"),
+        case_key(LabCase(), version="0.1.0"),
     }
     assert len(keys) == 7
-    assert case_key(CrossingCase(), version="0.1.0", code_version=1) in keys
+    assert case_key(CrossingCase(), version="0.1.0") in keys
+    # keep_arrays is an output flag, not a parameter: the figures share Table 4's entries.
+    assert case_key(CrossingCase(keep_arrays=True), version="0.1.0") == case_key(
+        base, version="0.1.0")
+
+
+def test_an_entry_without_arrays_does_not_serve_a_case_that_asks_for_them(tmp_path):
+    cache = ResultCache(tmp_path, version="test")
+    cache.put(CrossingCase(), CaseResult(metrics={"a": 1.0}))
+    assert cache.get(CrossingCase()) is not None
+    assert cache.get(CrossingCase(keep_arrays=True)) is None  # recomputed with the arrays
+    cache.put(CrossingCase(keep_arrays=True),
+              CaseResult(metrics={"a": 1.0}, arrays={"x": np.arange(3.0)}))
+    assert cache.get(CrossingCase()).arrays["x"].tolist() == [0.0, 1.0, 2.0]
 
 
 def test_cache_round_trip_without_temporary_files(tmp_path):
-    cache = ResultCache(tmp_path, version="test", code_version=1)
+    cache = ResultCache(tmp_path, version="test")
     case = CrossingCase(profile_seed=7)
     assert cache.get(case) is None and case not in cache
     arrays = {"x": np.linspace(0.0, 1.0, 5), "f": np.arange(6.0).reshape(3, 2)}
@@ -95,7 +108,7 @@ def test_cache_round_trip_without_temporary_files(tmp_path):
 
 
 def test_cache_unreadable_entry_is_recomputed(tmp_path, caplog):
-    cache = ResultCache(tmp_path, version="test", code_version=1)
+    cache = ResultCache(tmp_path, version="test")
     case = CrossingCase()
     cache.put(case, CaseResult(metrics={"a": 1.0}))
     json_file = next(tmp_path.rglob("*.json"))
@@ -130,9 +143,9 @@ def test_cache_rejects_parameters_without_a_stable_key():
         values: list
 
     with pytest.raises(TypeError, match="values"):
-        case_key(Odd([1, 2]), version="x", code_version=1)
+        case_key(Odd([1, 2]), version="x")
     with pytest.raises(TypeError, match="dataclass"):
-        case_key({"a": 1}, version="x", code_version=1)
+        case_key({"a": 1}, version="x")
 
 
 # --------------------------------------------------------------------------------- executors
@@ -151,7 +164,7 @@ def _failing_on_three(case):
 
 
 def test_interrupted_run_resumes_and_repeat_costs_nothing(tmp_path):
-    cache = ResultCache(tmp_path, version="test", code_version=1)
+    cache = ResultCache(tmp_path, version="test")
     cases = [CrossingCase(profile_seed=k) for k in range(6)]
     CALLS.clear()
     with pytest.raises(RuntimeError, match="interrupted"):
@@ -209,18 +222,6 @@ def test_compute_rejects_other_objects():
 
 
 # ------------------------------------------------------------------------------ case scoring
-def test_chord_removed_takes_out_exactly_a_line():
-    rng = np.random.default_rng(11)
-    x = np.linspace(2.0, 9.0, 71)
-    rough = rng.standard_normal(x.size)
-    tilted = rough + 0.3 - 0.05 * x
-    # The chord of a sampled signal through its end samples: removing it is linear, so a line
-    # added to the signal disappears to rounding (values are O(1), 1e-12 is 1e4 ulp).
-    assert_allclose(_chord_removed(x, tilted, x[0], x[-1]),
-                    _chord_removed(x, rough, x[0], x[-1]), atol=1e-12)
-    assert_allclose(_chord_removed(x, tilted, x[0], x[-1])[[0, -1]], 0.0, atol=1e-12)
-
-
 def test_trend_verdict_is_computed_from_the_numbers():
     rng = np.random.default_rng(2)
     small, large = 1.0 + 0.01 * rng.standard_normal(8), 2.0 + 0.01 * rng.standard_normal(8)
@@ -289,18 +290,18 @@ def _tiny_cases(quick):
 
 def _tiny_report(results, folder, quick):
     (case,) = results
-    return f"profile RMSE {results[case].metrics['profile_rmse']:.6e} m\n"
+    return f"profile RMSE {results[case].metrics['profile_rmse_axle2']:.6e} m\n"
 
 
 def test_run_study_caches_between_runs(tmp_path, monkeypatch):
     tiny = Study("tiny", "Tiny", _tiny_cases, _tiny_report)
     monkeypatch.setattr(study_runner, "STUDIES", {"tiny": tiny})
-    first = run_study("tiny", tmp_path, workers=1, progress=False).read_text()
-    second = run_study("tiny", tmp_path, workers=1, progress=False).read_text()
+    first = run_study("tiny", tmp_path, workers=1, progress=None).read_text()
+    second = run_study("tiny", tmp_path, workers=1, progress=None).read_text()
     assert "0 from the cache, 1 computed" in first
     assert "1 from the cache, 0 computed" in second
     assert first.splitlines()[-1] == second.splitlines()[-1]  # same numbers from the cache
-    forced = run_study("tiny", tmp_path, workers=1, progress=False, force=True).read_text()
+    forced = run_study("tiny", tmp_path, workers=1, progress=None, force=True).read_text()
     assert "0 from the cache, 1 computed" in forced
 
 
@@ -315,8 +316,9 @@ def _script(name):
 def test_all_studies_quick(tmp_path, capsys):
     # `vbi study all --quick` through its script, on the local process pool: every study's
     # report, tables and figures (about 90 s on 2 cores; issue 6 asks for it in CI).
+    # The scripts are `vbi study NAME` (one parser): --quiet prints nothing, exit status 0.
     assert _script("run_all").main(["--quick", "--out", str(tmp_path), "--quiet"]) == 0
-    assert Path(capsys.readouterr().out.strip()) == tmp_path / "report.md"
+    assert capsys.readouterr().out == ""
     index = (tmp_path / "report.md").read_text()
     for name in STUDIES:
         assert f"({name}/report.md)" in index

@@ -8,28 +8,35 @@ from numpy.testing import assert_allclose
 
 from vbi import load_vehicle
 from vbi.errors import ParameterError
+from vbi.parameters import reference_values
 from vbi.vehicle import GRAVITY, Axle, Vehicle
+
+
+def _published(name: str) -> list[float]:
+    """Published frequencies [Hz] from the model file's [reference] table (one place)."""
+    return reference_values(name, "vehicle")["natural_frequencies"]
 
 
 def test_halfcar_frequencies_match_table1():
     # Reference: paper Table 1 (1.00, 1.55, 8.83, 10.21 Hz), printed to 3 significant digits;
     # the issue asks for 0.5 %, and SPEC §2 reports the 4-DOF model reproducing them to 0.1 %.
     frequencies = load_vehicle("halfcar").natural_frequencies()
-    assert_allclose(frequencies, [1.00, 1.55, 8.83, 10.21], rtol=5e-3)
+    assert_allclose(frequencies, _published("halfcar"), rtol=5e-3)
 
 
 @pytest.mark.parametrize(
-    ("name", "bounce", "pitch", "bounce_rtol"),
+    ("name", "bounce_rtol"),
     [
         # V1: published bounce 2.93 Hz and pitch 4.24 Hz (paper §2.2) within 0.5 %.
-        ("lab-v1", 2.93, 4.24, 5e-3),
+        ("lab-v1", 5e-3),
         # V2: published 3.62 / 5.35 Hz. The Table 3 parameters give 3.71 Hz in bounce (SPEC §2:
         # the published value is probably measured); we keep the published parameters and
         # assert the 2.5 % difference SPEC documents, so a change of model shows up here.
-        ("lab-v2", 3.62, 5.35, 2.6e-2),
+        ("lab-v2", 2.6e-2),
     ],
 )
-def test_lab_vehicle_frequencies(name, bounce, pitch, bounce_rtol):
+def test_lab_vehicle_frequencies(name, bounce_rtol):
+    bounce, pitch = _published(name)
     frequencies = load_vehicle(name).natural_frequencies()
     assert_allclose(frequencies[0], bounce, rtol=bounce_rtol)
     assert_allclose(frequencies[1], pitch, rtol=5e-3)

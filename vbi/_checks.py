@@ -13,13 +13,15 @@ from typing import Any
 
 import numpy as np
 
-from vbi.errors import ParameterError
+from vbi.errors import ParameterError, ParameterTypeError
 
 
 def real(name: str, value: Any) -> float:
     """Return ``value`` as a finite float, or raise naming ``name``."""
     if isinstance(value, bool) or not isinstance(value, (Real, np.floating, np.integer)):
-        raise TypeError(f"{name} must be a real number, got {value!r} ({type(value).__name__})")
+        raise ParameterTypeError(
+            f"{name} must be a real number, got {value!r} ({type(value).__name__})"
+        )
     value = float(value)
     if not math.isfinite(value):
         raise ParameterError(f"{name} must be finite, got {value!r}")
@@ -55,7 +57,9 @@ def in_range(name: str, value: Any, low: float, high: float, *, high_open: bool 
 def positive_int(name: str, value: Any) -> int:
     """Return ``value`` as an int >= 1, or raise naming ``name``."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise TypeError(f"{name} must be an integer, got {value!r} ({type(value).__name__})")
+        raise ParameterTypeError(
+            f"{name} must be an integer, got {value!r} ({type(value).__name__})"
+        )
     if value < 1:
         raise ParameterError(f"{name} must be >= 1, got {value!r}")
     return int(value)
@@ -66,7 +70,9 @@ def finite_array(name: str, value: Any, *, ndim: int | None = None) -> np.ndarra
     try:
         array = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise TypeError(f"{name} must be an array of numbers, got {type(value).__name__}") from exc
+        raise ParameterTypeError(
+            f"{name} must be an array of numbers, got {type(value).__name__}"
+        ) from exc
     if ndim is not None and array.ndim != ndim:
         raise ParameterError(f"{name} must be {ndim}-dimensional, got shape {array.shape}")
     bad = ~np.isfinite(array)
@@ -92,6 +98,6 @@ def choice(name: str, value: Any, accepted: Iterable[str]) -> str:
 def reject_unknown_kwargs(function: str, kwargs: dict[str, Any]) -> None:
     """Raise ``TypeError`` if ``kwargs`` is not empty."""
     if kwargs:
-        raise TypeError(
+        raise ParameterTypeError(
             f"{function}() got unexpected keyword argument(s): {', '.join(sorted(kwargs))}"
         )

@@ -15,6 +15,14 @@ class ParameterError(VbiError, ValueError):
     """An argument or a parameter-file value is missing, malformed or non-physical."""
 
 
+class ParameterTypeError(VbiError, TypeError):
+    """An argument has the wrong type (a string where a number is expected, ...).
+
+    A ``TypeError`` for callers, and a :class:`VbiError` so that the command line can tell a
+    deliberate refusal of bad input from a bug (a ``TypeError`` raised inside a library).
+    """
+
+
 class ModelNotFoundError(VbiError, ValueError):
     """A parameter set was asked for by a name that vbi does not ship."""
 

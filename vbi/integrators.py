@@ -33,7 +33,7 @@ from typing import NamedTuple
 import numpy as np
 
 from vbi import _checks
-from vbi.errors import ParameterError, SolverError
+from vbi.errors import ParameterError, ParameterTypeError, SolverError
 
 __all__ = ["LowRankCoupling", "MIN_THETA", "wilson_theta", "wilson_theta_dense"]
 
@@ -194,7 +194,7 @@ def _check_problem(
         ) from exc
     if coupling is not None:
         if not isinstance(coupling, LowRankCoupling):
-            raise TypeError(
+            raise ParameterTypeError(
                 f"coupling must be a LowRankCoupling or None, got {type(coupling).__name__}"
             )
         n_steps = load.shape[0] - 1

@@ -30,7 +30,6 @@ import json
 import logging
 import math
 import os
-import re
 import tempfile
 import zipfile
 from collections.abc import Iterator, Mapping, Sequence
@@ -41,8 +40,9 @@ from typing import IO, Any
 
 import numpy as np
 
-from vbi.errors import ParameterError
+from vbi.errors import ParameterError, ParameterTypeError
 from vbi.profiles import Profile
+from vbi.vehicle import SENSOR_PATTERN
 
 __all__ = [
     "AccelerationRecord",
@@ -60,7 +60,6 @@ __all__ = [
 logger = logging.getLogger(__name__)
 
 #: Sensor names accepted as column headers: a body or an axle accelerometer, axles from 1.
-_SENSOR_NAME = re.compile(r"^(body|axle)([1-9][0-9]*)$")
 #: A time column is uniform when every interval is within this fraction of the mean interval
 #: (CSV writers round times to a few digits, e.g. 0.001 s written as "0.001").
 _TIME_RTOL = 1e-3
@@ -257,7 +256,7 @@ def _sensor_columns(header: Sequence[str], columns: Mapping[str, str] | None,
     chosen: list[tuple[str, int]] = []
     if columns:
         for sensor, column in columns.items():
-            if not isinstance(sensor, str) or not _SENSOR_NAME.match(sensor.lower()):
+            if not isinstance(sensor, str) or not SENSOR_PATTERN.match(sensor.lower()):
                 raise ParameterError(
                     f"column mapping {sensor!r}={column!r}: {sensor!r} is not a sensor name "
                     "(body<i> or axle<i>, axles counted from 1 at the front)"
@@ -270,7 +269,7 @@ def _sensor_columns(header: Sequence[str], columns: Mapping[str, str] | None,
             chosen.append((sensor.lower(), header.index(column)))
     else:
         for i, name in enumerate(lowered):
-            if _SENSOR_NAME.match(name):
+            if SENSOR_PATTERN.match(name):
                 chosen.append((name, i))
     names = [name for name, _ in chosen]
     repeated = sorted({name for name in names if names.count(name) > 1})
@@ -290,7 +289,7 @@ def _sensor_columns(header: Sequence[str], columns: Mapping[str, str] | None,
         logger.info("%s: ignored column(s) %s", source, ", ".join(ignored))
 
     def order(item: tuple[str, int]) -> tuple[int, int]:
-        kind, axle = _SENSOR_NAME.match(item[0]).groups()
+        kind, axle = SENSOR_PATTERN.match(item[0]).groups()
         return (0 if kind == "body" else 1, int(axle))
 
     return sorted(chosen, key=order)
@@ -391,7 +390,7 @@ def read_accelerations(
                 f"{signals.shape[1]} column(s)"
             )
         for name in sensors:
-            if not _SENSOR_NAME.match(name):
+            if not SENSOR_PATTERN.match(name):
                 raise ParameterError(
                     f"{source}: sensor name {name!r} is not body<i> or axle<i>"
                 )
@@ -592,6 +591,49 @@ def write_csv(
     write_text(path, buffer.getvalue(), force=force)
 
 
+def write_table_csv(path: str | os.PathLike, fields: Sequence[str],
+                    rows: Sequence[Mapping[str, Any]], *, force: bool = False) -> None:
+    """Write rows of mixed values (one mapping per row) as CSV with the header ``fields``,
+    atomically; values are written as ``str`` gives them, missing ones empty."""
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=list(fields), lineterminator="\n", restval="")
+    writer.writeheader()
+    writer.writerows(rows)
+    write_text(path, buffer.getvalue(), force=force)
+
+
+def axle_columns(arrays: Mapping[str, Any], names: Sequence[str]) -> dict[str, np.ndarray]:
+    """CSV columns of per-axle arrays: ``NAME_axle<a>`` (``axle_positions``: ``x_axle<a>``).
+
+    Parameters
+    ----------
+    arrays : mapping of str to ndarray, each shape (n_samples, n_axles)
+        Arrays by their names in :data:`vbi.crossing.ARRAY_NAMES`.
+    names : sequence of str
+        Which to write, in order; names missing from ``arrays`` are skipped.
+
+    Returns
+    -------
+    dict of str to ndarray, shape (n_samples,)
+        Axle by axle, the named arrays in order.
+    """
+    present = [name for name in names if name in arrays]
+    if not present:
+        return {}
+    n_axles = np.asarray(arrays[present[0]]).shape[1]
+    columns = {}
+    for axle in range(n_axles):
+        for name in present:
+            label = "x" if name == "axle_positions" else name
+            columns[f"{label}_axle{axle + 1}"] = np.asarray(arrays[name])[:, axle]
+    return columns
+
+
+def sensor_columns(signals: np.ndarray, sensors: Sequence[str]) -> dict[str, np.ndarray]:
+    """CSV columns of a per-sensor array, one per sensor name."""
+    return {name: np.asarray(signals)[:, k] for k, name in enumerate(sensors)}
+
+
 def write_npz(path: str | os.PathLike, arrays: Mapping[str, Any], *, force: bool = False) -> None:
     """Write arrays to an uncompressed ``.npz`` archive, atomically."""
     with atomic_output(path, force=force) as stream:
@@ -616,7 +658,7 @@ def _jsonable(value: Any) -> Any:
         return value
     if isinstance(value, os.PathLike):
         return os.fspath(value)
-    raise TypeError(f"cannot write a {type(value).__name__} to JSON: {value!r}")
+    raise ParameterTypeError(f"cannot write a {type(value).__name__} to JSON: {value!r}")
 
 
 def write_json(path: str | os.PathLike, data: Mapping[str, Any], *, force: bool = False) -> None:

@@ -11,7 +11,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from vbi._checks import finite_array
-from vbi.errors import ParameterError
+from vbi.errors import ParameterError, ParameterTypeError
 from vbi.profiles import ISO8608_CLASSES, ISO8608_REFERENCE_FREQUENCY, Profile
 
 #: Decades of PSD shown below the highest value of a PSD plot.
@@ -44,7 +44,9 @@ def _labelled(profiles: Sequence[Profile], labels: Sequence[str] | None):
         raise ParameterError("profiles must hold at least one Profile, got none")
     for i, profile in enumerate(profiles):
         if not isinstance(profile, Profile):
-            raise TypeError(f"profiles[{i}] must be a Profile, got {type(profile).__name__}")
+            raise ParameterTypeError(
+                f"profiles[{i}] must be a Profile, got {type(profile).__name__}"
+            )
     if labels is None:
         labels = [
             p.name if p.name is not None else f"profile {i + 1}" for i, p in enumerate(profiles)
@@ -276,7 +278,7 @@ def plot_iri_segments(segments, *, label: str | None = None, ax=None):
     from vbi.metrics.iri import IRISegments
 
     if not isinstance(segments, IRISegments):
-        raise TypeError(
+        raise ParameterTypeError(
             f"segments must be vbi.metrics.IRISegments, got {type(segments).__name__}"
         )
     ax = _axes(ax)

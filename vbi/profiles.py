@@ -28,6 +28,7 @@ __all__ = [
     "Profile",
     "iso8608_profile",
     "moving_average",
+    "remove_chord",
     "uniform_profile",
 ]
 
@@ -228,6 +229,16 @@ class Profile:
             )
         return Profile(self._x[inside], self._z[inside], name=self.name)
 
+    def drift_corrected(self, x_a: float | None = None, x_b: float | None = None) -> Profile:
+        """The profile minus its chord between ``x_a`` and ``x_b`` (:func:`remove_chord`).
+
+        ``x_a``, ``x_b`` [m] default to the profile's ends. This is vbi's one drift reference,
+        used by scoring, plots and the command line.
+        """
+        x_a = self.start if x_a is None else x_a
+        x_b = self.end if x_b is None else x_b
+        return Profile(self._x, remove_chord(self._x, self._z, x_a, x_b), name=self.name)
+
     def resampled(self, spacing: float) -> Profile:
         """The profile on the uniform grid ``start + k·spacing`` [m] up to ``end``.
 
@@ -242,6 +253,41 @@ class Profile:
             )
         x = self.start + spacing * np.arange(count)
         return Profile(x, np.interp(x, self._x, self._z), name=self.name)
+
+
+def remove_chord(x: np.ndarray, z: np.ndarray, x_a: float, x_b: float) -> np.ndarray:
+    """``z`` minus the straight line through its values at ``x_a`` and ``x_b`` (the chord).
+
+    The drift correction of vbi (paper §3.2.1: the identified elevations at the start and end
+    of the bridge are made equal; here between any two positions). Accelerations cannot observe
+    a vehicle's rigid-body position and velocity, so a profile identified from them carries an
+    offset and a linear drift; after this correction the profile is zero at ``x_a`` and ``x_b``
+    and a true and an identified profile corrected alike compare on the same reference. IRI is
+    unchanged by it (a constant grade gives IRI 0); a PSD changes only at the longest
+    wavelengths.
+
+    Parameters
+    ----------
+    x : ndarray, shape (n,) [m]
+        Increasing positions.
+    z : ndarray, shape (n,) or (n, k) [m]
+        Heights (several columns share ``x``).
+    x_a, x_b : float [m]
+        ``x_a < x_b``; values at them come from linear interpolation (clamped to the ends).
+
+    Returns
+    -------
+    ndarray, same shape as ``z`` [m]
+    """
+    x = np.asarray(x, dtype=float)
+    z = np.asarray(z, dtype=float)
+    if not x_a < x_b:
+        raise ParameterError(f"the chord needs x_a < x_b, got x_a={x_a!r}, x_b={x_b!r}")
+    columns = z.reshape(z.shape[0], -1)
+    ends = np.array([np.interp([x_a, x_b], x, column) for column in columns.T]).T  # (2, k)
+    fraction = ((x - x_a) / (x_b - x_a))[:, None]
+    chord = ends[0] + (ends[1] - ends[0]) * fraction
+    return (columns - chord).reshape(z.shape)
 
 
 def uniform_profile(profile: Profile) -> Profile:

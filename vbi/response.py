@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from vbi import _checks
-from vbi.errors import ParameterError
+from vbi.errors import ParameterError, ParameterTypeError
 
 if TYPE_CHECKING:
     from vbi.scenario import Scenario
@@ -56,7 +56,9 @@ class Measurement:
         object.__setattr__(self, "fs", _checks.positive("fs", self.fs))
         object.__setattr__(self, "speed", _checks.positive("speed", self.speed))
         if isinstance(self.sensors, str):
-            raise TypeError(f"sensors must be a sequence of names, got the string {self.sensors!r}")
+            raise ParameterTypeError(
+                f"sensors must be a sequence of names, got the string {self.sensors!r}"
+            )
         sensors = tuple(self.sensors)
         object.__setattr__(self, "sensors", sensors)
         if len(sensors) != signals.shape[1]:

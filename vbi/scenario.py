@@ -4,12 +4,14 @@ Timing (docs/architecture.md): at t = 0 the rear axle is at road coordinate x = 
 axle is on the road; the vehicle moves at constant ``speed`` in +x; the record ends when the
 rear axle has travelled ``distance`` (by default to the end of the bridge,
 ``approach_length + span``, or to ``approach_length`` without a bridge). Samples are at
-``t_k = k / fs``, ``k = 0 … n_samples − 1``; the integration step is ``1 / (fs · substeps)``.
+``t_k = k / fs``, ``k = 0 … n_samples − 1``; the integration step is ``1 / (fs · substeps)``,
+at most 1 ms by default.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +24,15 @@ from vbi.vehicle import Vehicle
 
 #: Margin [m] of generated profiles beyond the front axle's last position.
 _PROFILE_MARGIN = 1.0
+#: Largest integration step of the default ``substeps`` [s].
+MAX_STEP = 1e-3
+
+
+def default_substeps(fs: float) -> int:
+    """Fewest integration steps per sample that keep the step ``1 / (fs · n)`` <= 1 ms."""
+    fs = _checks.positive("fs", fs)
+    return max(1, math.ceil(1.0 / (fs * MAX_STEP) * (1.0 - 1e-12)))
+
 
 
 @dataclass(frozen=True)
@@ -43,8 +54,11 @@ class Scenario:
         Road before the bridge, >= 0 (paper: 100 m).
     fs : float [Hz]
         Sampling frequency of the outputs (paper: 1000 Hz).
-    substeps : int
-        Integration steps per sample (>= 1).
+    substeps : int, optional
+        Integration steps per sample (>= 1). Default: the smallest number that keeps the
+        integration step at or below :data:`MAX_STEP` (1 ms): 1 at the paper's 1000 Hz, 10 at
+        the laboratory's 100 Hz (a 10 ms step made Exudyn and Wilson-θ differ by 15 % of the
+        peak on a lab crossing; 0.14 % at 1 ms).
     distance : float [m], optional
         Travel of the rear axle; default ``approach_length + span`` (or ``approach_length``
         without a bridge, which must then be > 0).
@@ -59,10 +73,9 @@ class Scenario:
     speed: float = 22.0
     approach_length: float = 100.0
     fs: float = 1000.0
-    substeps: int = 1
+    substeps: int | None = None
     distance: float | None = None
     sensors: tuple[str, ...] | None = None
-    _cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not isinstance(self.vehicle, Vehicle):
@@ -81,7 +94,8 @@ class Scenario:
             self, "approach_length", _checks.non_negative("approach_length", self.approach_length)
         )
         object.__setattr__(self, "fs", _checks.positive("fs", self.fs))
-        object.__setattr__(self, "substeps", _checks.positive_int("substeps", self.substeps))
+        substeps = default_substeps(self.fs) if self.substeps is None else self.substeps
+        object.__setattr__(self, "substeps", _checks.positive_int("substeps", substeps))
         if self.distance is None:
             default = self.approach_length + (self.bridge.span if self.bridge else 0.0)
             if default <= 0.0:
@@ -120,7 +134,7 @@ class Scenario:
         speed: float = 22.0,
         approach_length: float = 100.0,
         fs: float = 1000.0,
-        substeps: int = 1,
+        substeps: int | None = None,
         distance: float | None = None,
         sensors: tuple[str, ...] | None = None,
         tyre_patch: float | None = 0.24,

@@ -34,7 +34,8 @@ from vbi.errors import ParameterError
 #: Standard gravity [m/s²], used for the static axle loads.
 GRAVITY = 9.81
 
-_SENSOR_PATTERN = re.compile(r"^(body|axle)([1-9][0-9]*)$")
+#: Sensor names: "body<i>" (body point above axle i) or "axle<i>" (unsprung mass of axle i).
+SENSOR_PATTERN = re.compile(r"^(body|axle)([1-9][0-9]*)$")
 
 
 @dataclass(frozen=True)
@@ -306,7 +307,7 @@ class Vehicle:
         if len(set(sensors)) != len(sensors):
             raise ParameterError(f"sensors must not repeat a name, got {sensors}")
         for name in sensors:
-            match = _SENSOR_PATTERN.match(name) if isinstance(name, str) else None
+            match = SENSOR_PATTERN.match(name) if isinstance(name, str) else None
             if match is None:
                 raise ParameterError(
                     f"sensor {name!r} is not 'body<i>' or 'axle<i>' (i = 1..{self.n_axles})"
@@ -334,7 +335,7 @@ class Vehicle:
         sensors = self.default_sensors if sensors is None else self.check_sensors(sensors)
         rows = []
         for name in sensors:
-            match = _SENSOR_PATTERN.match(name)
+            match = SENSOR_PATTERN.match(name)
             kind, axle = match.group(1), int(match.group(2)) - 1
             if kind == "body":
                 rows.append(self._body_point(self.axles[axle].offset))  # Eq. (5)

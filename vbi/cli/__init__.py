@@ -12,9 +12,7 @@ each file is written atomically (:mod:`vbi.io`). Options are documented in ``doc
 from __future__ import annotations
 
 import argparse
-import linecache
 import logging
-import os
 import sys
 import time
 import traceback
@@ -26,8 +24,13 @@ from vbi import io
 from vbi.cli import identify, profile, run, study
 from vbi.cli.common import EXIT_INPUT, EXIT_INTERNAL, InputError
 from vbi.cli.options import Parser
-from vbi.errors import MissingDependencyError, ModelNotFoundError, ParameterError
-from vbi.progress import Stages
+from vbi.cli.progress import Stages
+from vbi.errors import (
+    MissingDependencyError,
+    ModelNotFoundError,
+    ParameterError,
+    ParameterTypeError,
+)
 
 __all__ = ["EXIT_INPUT", "EXIT_INTERNAL", "build_parser", "main"]
 
@@ -58,19 +61,6 @@ def build_parser() -> argparse.ArgumentParser:
     for command in (run, identify, profile, study):
         command.add_parser(commands)
     return parser
-
-
-def _deliberate_type_error(exc: TypeError) -> bool:
-    """True if vbi raised ``exc`` on purpose (a ``raise TypeError`` line in vbi's code)."""
-    tb = exc.__traceback__
-    if tb is None:
-        return False
-    while tb.tb_next is not None:
-        tb = tb.tb_next
-    filename = tb.tb_frame.f_code.co_filename
-    package = os.path.dirname(os.path.abspath(vbi.__file__))
-    line = linecache.getline(filename, tb.tb_lineno).strip()
-    return os.path.abspath(filename).startswith(package + os.sep) and line.startswith("raise")
 
 
 @contextmanager
@@ -122,11 +112,10 @@ def _dispatch(args: argparse.Namespace) -> int:
             if not args.quiet:
                 _PRINTERS[args.command](summary, total, args.out)
         return 0
-    except (InputError, ParameterError, ModelNotFoundError, MissingDependencyError) as exc:
-        return _input_error(prog, str(exc))
-    except TypeError as exc:
-        if not _deliberate_type_error(exc):
-            return _internal(prog, exc, args.verbose)
+    # The exception type alone decides: vbi's deliberate refusals of bad input (errors.py)
+    # exit 2; anything else, a TypeError from inside a library included, is internal (1).
+    except (InputError, ParameterError, ParameterTypeError, ModelNotFoundError,
+            MissingDependencyError) as exc:
         return _input_error(prog, str(exc))
     except OSError as exc:  # a file or folder that cannot be read or written
         where = f"{str(exc.filename)!r}: " if exc.filename else ""

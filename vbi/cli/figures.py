@@ -66,28 +66,21 @@ def force_figure(plt, identification, path: Path, force: bool, true=None) -> Non
     save(plt, figure, path, force)
 
 
-def _detrended(profile):
-    """The profile minus its least-squares line (what IRI and the PSD do not see)."""
-    from vbi.profiles import Profile
-
-    line = np.polynomial.polynomial.Polynomial.fit(profile.x, profile.z, 1)
-    return Profile(profile.x, profile.z - line(profile.x), name=profile.name)
-
-
 def profile_psd_figure(plt, pairs: Sequence[tuple[Any, str]], path: Path, force: bool) -> None:
-    """Profiles against distance (top, linear trend removed) and their PSD with the ISO class
+    """Profiles against distance (top, drift corrected) and their PSD with the ISO class
     limits (bottom).
 
     Accelerations do not determine the vehicle's rigid-body motion, so an identified profile
-    carries a drift (paper §3.2); a line is removed from each profile for the plot. The PSD
-    detrends linearly anyway and the IRI does not respond to a constant grade.
+    carries a drift (paper §3.2); each profile is drawn relative to its chord between its ends
+    (:meth:`vbi.Profile.drift_corrected`, vbi's one drift reference). The PSD detrends
+    linearly anyway and the IRI does not respond to a constant grade.
     """
     from vbi.plotting import plot_profiles, plot_psd
 
     profiles = [profile for profile, _ in pairs]
     labels = [label for _, label in pairs]
     figure, (top, bottom) = plt.subplots(2, 1, figsize=(8, 8))
-    plot_profiles([_detrended(profile) for profile in profiles], labels, ax=top)
-    top.set_title("linear trend removed from each profile", fontsize=9)
+    plot_profiles([profile.drift_corrected() for profile in profiles], labels, ax=top)
+    top.set_title("each profile relative to its chord between its ends", fontsize=9)
     plot_psd(profiles, labels, ax=bottom)
     save(plt, figure, path, force)

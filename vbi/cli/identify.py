@@ -7,8 +7,6 @@ import os
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 import vbi
 from vbi import io
 from vbi.cli.common import (
@@ -30,8 +28,8 @@ from vbi.cli.options import (
     real,
     text_option,
 )
+from vbi.cli.progress import Stages
 from vbi.cli.report import lam_text, print_profiles
-from vbi.progress import Stages
 
 
 def add_parser(commands: argparse._SubParsersAction) -> None:
@@ -98,13 +96,11 @@ def command_identify(args: argparse.Namespace, stages: Stages) -> dict[str, Any]
             axles.append({"axle": i + 1, **profile_summary(profile, args.segment_length)})
     with stages.stage("write", str(args.out)):
         plt = pyplot()
-        forces = {"time": identification.time}
-        for i in range(vehicle.n_axles):
-            forces[f"x_axle{i + 1}"] = identification.axle_positions[:, i]
-            forces[f"force_axle{i + 1}"] = identification.forces[:, i]
-            if identification.force_std is not None:
-                forces[f"force_std_axle{i + 1}"] = identification.force_std[:, i]
-        io.write_csv(paths["forces.csv"], forces, force=args.force,
+        arrays = identification.to_arrays()
+        io.write_csv(paths["forces.csv"],
+                     {"time": arrays["time"],
+                      **io.axle_columns(arrays, ("axle_positions", "force", "force_std"))},
+                     force=args.force,
                      comments=[f"identified dynamic tyre forces [N] from {args.file}, time [s], "
                                "axle positions x [m]"])
         for i, profile in enumerate(profiles):
@@ -127,14 +123,7 @@ def command_identify(args: argparse.Namespace, stages: Stages) -> dict[str, Any]
         io.write_csv(paths["iri_segments.csv"], rows, force=args.force,
                      comments=[f"IRI [m/km] per {args.segment_length:g} m segment "
                                "[start, end) [m] of each axle's identified profile"])
-        arrays = {"time": identification.time, "axle_positions": identification.axle_positions,
-                  "forces": identification.forces, "states": identification.states,
-                  "contact_displacement": identification.contact_displacement,
-                  "sensors": np.array(sensors), "signals": record.signals, "fs": record.fs,
-                  "speed": args.speed, "lam": identification.lam}
-        if identification.force_std is not None:
-            arrays["force_std"] = identification.force_std
-            arrays["contact_displacement_std"] = identification.contact_displacement_std
+        arrays["signals"] = record.signals
         io.write_npz(paths["results.npz"], arrays, force=args.force)
         force_figure(plt, identification, paths["forces.png"], args.force)
         profile_psd_figure(plt, [(p, f"identified, axle {i + 1}")

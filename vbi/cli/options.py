@@ -54,6 +54,14 @@ def integer(text: Any) -> int:
     return value
 
 
+def non_negative_integer(text: Any) -> int:
+    """An integer >= 0 (a seed)."""
+    value = integer(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {text!r}")
+    return value
+
+
 def positive_integer(text: Any) -> int:
     """An integer >= 1."""
     value = integer(text)

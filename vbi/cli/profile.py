@@ -12,8 +12,8 @@ from vbi import io
 from vbi.cli.common import metric, planned, profile_summary, segments_json
 from vbi.cli.figures import pyplot, save
 from vbi.cli.options import SEGMENT_LENGTH, add_outputs, add_verbosity, positive, text_option
+from vbi.cli.progress import Stages
 from vbi.cli.report import print_profiles
-from vbi.progress import Stages
 
 
 def add_parser(commands: argparse._SubParsersAction) -> None:

@@ -13,8 +13,7 @@ from typing import Any
 import numpy as np
 
 import vbi
-from vbi import io
-from vbi.cli.common import InputError, identify, lcurve_fallback, metric, planned
+from vbi.cli.common import InputError, lcurve_fallback, planned
 from vbi.cli.figures import force_figure, lcurve_figure, profile_psd_figure, pyplot, save
 from vbi.cli.options import (
     DEFAULT_LAM,
@@ -22,16 +21,18 @@ from vbi.cli.options import (
     add_identification_options,
     add_outputs,
     add_verbosity,
-    integer,
     lam_option,
     non_negative,
+    non_negative_integer,
     positive,
     positive_integer,
     real,
     text_option,
 )
+from vbi.cli.progress import Stages
 from vbi.cli.report import fmt, lam_text, table
-from vbi.progress import Stages
+from vbi.crossing import CrossingResult
+from vbi.solvers import DEFAULT_SOLVER
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -45,11 +46,12 @@ RUN_DEFAULTS: dict[str, Any] = {
     "road_class": "A",
     "speed": 22.0,
     "seed": 0,
+    "noise_seed": None,
     "snr_db": 20.0,
-    "solver": "exudyn",
+    "solver": DEFAULT_SOLVER,
     "fs": 1000.0,
     "approach": 100.0,
-    "substeps": 1,
+    "substeps": None,
     "lam": DEFAULT_LAM,
     "method": DEFAULT_METHOD,
 }
@@ -73,8 +75,11 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
                           "(default: span25)")
     run.add_argument("--road-class", type=text_option, metavar="A-H",
                      help="ISO 8608 road class (default: A)")
-    run.add_argument("--seed", type=integer, help="seed of the road profile; the noise uses an "
-                     "independent stream of the same seed (default: 0)")
+    run.add_argument("--seed", type=non_negative_integer,
+                     help="seed of the road profile (default: 0)")
+    run.add_argument("--noise-seed", type=non_negative_integer, metavar="N",
+                     help="seed of the accelerometer noise (default: an independent stream "
+                          "derived from --seed, vbi.crossing.noise_seed)")
     run.add_argument("--speed", type=positive, metavar="V",
                      help="vehicle speed [m/s] (default: 22)")
     run.add_argument("--fs", type=positive, metavar="F",
@@ -83,12 +88,13 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
                      help="road length before the bridge [m] (default: 100); without a bridge, "
                           "the distance travelled")
     run.add_argument("--substeps", type=positive_integer, metavar="N",
-                     help="integration steps per sample (default: 1)")
+                     help="integration steps per sample (default: the fewest that keep the "
+                          "step <= 1 ms: 1 at 1000 Hz, 10 at 100 Hz)")
     run.add_argument("--snr-db", type=real, metavar="DB",
                      help="signal-to-noise ratio of the accelerometer noise [dB] (default: 20)")
     run.add_argument("--solver", choices=tuple(vbi.SOLVERS),
-                     help="forward solver: exudyn (multibody engine) or wilson (Wilson-θ "
-                          "reference) (default: exudyn)")
+                     help="forward solver: wilson (Wilson-θ reference) or exudyn (multibody "
+                          f"engine) (default: {DEFAULT_SOLVER})")
     add_identification_options(run, defaults=False)
     add_outputs(run, "vbi-output")
     run.set_defaults(handler=command_run)
@@ -103,18 +109,22 @@ class RunSettings:
     road_class: str
     speed: float
     seed: int
+    noise_seed: int | None
     snr_db: float
     solver: str
     fs: float
     approach: float
-    substeps: int
+    substeps: int | None
     lam: str | float
     method: str
+    initial_state: str = "rest"
+    drift_correction: tuple[float, float] | None = None
 
 
 _FILE_CONVERTERS: dict[str, Callable[[Any], Any]] = {
     "vehicle": text_option, "bridge": text_option, "road_class": text_option,
-    "speed": positive, "seed": integer, "snr_db": real, "solver": text_option, "fs": positive,
+    "speed": positive, "seed": non_negative_integer, "noise_seed": non_negative_integer,
+    "snr_db": real, "solver": text_option, "fs": positive,
     "approach": non_negative, "substeps": positive_integer, "lam": lam_option,
     "method": text_option,
 }
@@ -160,68 +170,59 @@ def run_settings(args: argparse.Namespace) -> RunSettings:
         raise InputError(f"method must be dp or smoother, got {values['method']!r}")
     if values["bridge"].lower() == "none":
         values["bridge"] = None
-    return RunSettings(**values)
+    drift = None if args.drift_correction is None else tuple(args.drift_correction)
+    return RunSettings(**values, initial_state=args.initial_state, drift_correction=drift)
 
 
-_RUN_OUTPUTS = ("summary.json", "measurement.csv", "forces.csv", "profiles.csv", "results.npz",
-                "accelerations.png", "forces.png", "profiles.png", "lcurve.png")
+_RUN_FIGURES = ("accelerations.png", "forces.png", "profiles.png", "lcurve.png")
 
 
-def _approach_profiles(response, identification, axle: int):
-    """True and identified profile under ``axle`` on the approach (road only, no bridge)."""
-    from vbi.profiles import Profile
-
-    scenario = response.scenario
-    x = response.axle_positions[:, axle]
-    end = scenario.approach_length if scenario.bridge is not None else x[-1]
-    inside = x <= end * (1.0 + 1e-12)
-    if inside.sum() < 2:
-        return None, None
-    true = Profile(x[inside], response.road_height[inside, axle], name=f"true, axle {axle + 1}")
-    found = Profile(x[inside], identification.contact_displacement[inside, axle],
-                    name=f"identified, axle {axle + 1}")
-    return true, found
+def crossing(settings: RunSettings):
+    """The :class:`vbi.Crossing` of the merged settings."""
+    options = {"lam": settings.lam, "method": settings.method,
+               "initial_state": settings.initial_state}
+    if settings.drift_correction is not None:
+        options["drift_correction"] = settings.drift_correction
+    return vbi.Crossing.from_names(
+        settings.vehicle, settings.bridge, road_class=settings.road_class, seed=settings.seed,
+        speed=settings.speed, approach_length=settings.approach, fs=settings.fs,
+        substeps=settings.substeps, noise_seed=settings.noise_seed, solver=settings.solver,
+        snr_db=settings.snr_db, identification=options)
 
 
 def command_run(args: argparse.Namespace, stages: Stages) -> dict[str, Any]:
     """``vbi run``: simulate, measure, identify and score one crossing."""
-    settings = run_settings(args)
-    paths = planned(args.out, _RUN_OUTPUTS, args.force)
-    with stages.stage("scenario"):
-        scenario = vbi.Scenario.from_names(
-            settings.vehicle, settings.bridge, road_class=settings.road_class,
-            seed=settings.seed, speed=settings.speed, approach_length=settings.approach,
-            fs=settings.fs, substeps=settings.substeps)
-    with stages.stage("simulate", settings.solver):
-        response = vbi.simulate(scenario, solver=settings.solver)
-    # Noise from an independent stream of the same seed as the profile.
-    noise = np.random.default_rng((settings.seed, 1))
-    measurement = response.measure(settings.snr_db, seed=noise)
-    with stages.stage("identify", f"{measurement.n_samples} samples"):
-        identification = identify(measurement, scenario.vehicle, args, settings.lam,
-                                  settings.method)
-    n_axles = scenario.vehicle.n_axles
-    rmse = vbi.force_rmse_percent(identification.forces, response.tyre_force)
-    axles = []
-    for i in range(n_axles):
-        true, found = _approach_profiles(response, identification, i)
-        none = (None, "the wheel is never on the approach (approach length 0)")
-        iri_true, why = metric(vbi.iri, true) if true is not None else none
-        iri_found, _ = metric(vbi.iri, found) if found is not None else none
-        error = (None if iri_true in (None, 0.0) or iri_found is None
-                 else 100.0 * (iri_found - iri_true) / iri_true)
-        axles.append({"axle": i + 1, "force_rmse_percent": float(rmse[i]),
-                      "iri_true": iri_true, "iri_identified": iri_found,
-                      "iri_error_percent": error, "iri_note": why,
-                      "iri_range": None if true is None else [true.start, true.end]})
+    from vbi.crossing import WRITTEN_FILES
 
+    settings = run_settings(args)
+    paths = planned(args.out, ("summary.json", *WRITTEN_FILES, *_RUN_FIGURES), args.force)
+    with stages.stage("scenario"):
+        chain = crossing(settings)
+    scenario = chain.scenario
+    with stages.stage("simulate", chain.solver_label):
+        response = chain.simulate()
+    measurement = chain.measure(response)
+    with stages.stage("identify", f"{measurement.n_samples} samples"):
+        identification = chain.identify(measurement)
+    result = CrossingResult(chain, response, measurement, identification, {})
+    scores = result.scores()
+    axles = []
+    for i in range(scenario.vehicle.n_axles):
+        iri_true, iri_found = _number(scores.iri_true[i]), _number(scores.iri_identified[i])
+        span = scores.scored_range[i]
+        axles.append({"axle": i + 1, "force_rmse_percent": float(scores.force_rmse_percent[i]),
+                      "profile_rmse": _number(scores.profile_rmse[i]),
+                      "iri_true": iri_true, "iri_identified": iri_found,
+                      "iri_error_percent": _number(scores.iri_error_percent[i]),
+                      "iri_note": scores.notes[i] or None,
+                      "iri_range": None if np.isnan(span).any() else [float(v) for v in span]})
     with stages.stage("write", str(args.out)):
-        plt = pyplot()
-        _write_run_data(paths, response, measurement, identification, args.force)
-        _write_run_figures(plt, paths, response, measurement, identification, args.force)
+        result.write(args.out, force=args.force)
+        _write_run_figures(paths, result, args.force)
     summary = {
         "command": "run",
-        "settings": vars(settings),
+        "settings": {**vars(settings), "substeps": scenario.substeps,
+                     "noise_seed": chain.noise_seed},
         "scenario": {"n_samples": scenario.n_samples,
                      "duration": scenario.duration, "distance": scenario.distance},
         "noise_std": measurement.noise_std,
@@ -234,76 +235,34 @@ def command_run(args: argparse.Namespace, stages: Stages) -> dict[str, Any]:
     return summary
 
 
-def _write_run_data(paths, response, measurement, identification, force: bool) -> None:
-    """Write measurement.csv, forces.csv, profiles.csv and results.npz."""
-    scenario = response.scenario
-    time = response.time
-    io.write_csv(paths["measurement.csv"],
-                 {"time": time, **{name: measurement.signals[:, k]
-                                   for k, name in enumerate(measurement.sensors)}},
-                 comments=[f"vbi {vbi.__version__}: simulated accelerometers [m/s²] with noise "
-                           f"at SNR {measurement.snr_db} dB, time [s]",
-                           f"speed {scenario.speed:g} m/s; rear axle at x = 0 m at t = 0"],
-                 force=force)
-    forces, profiles = {"time": time}, {"time": time}
-    for i in range(scenario.vehicle.n_axles):
-        a = i + 1
-        forces[f"x_axle{a}"] = response.axle_positions[:, i]
-        forces[f"force_true_axle{a}"] = response.tyre_force[:, i]
-        forces[f"force_identified_axle{a}"] = identification.forces[:, i]
-        if identification.force_std is not None:
-            forces[f"force_std_axle{a}"] = identification.force_std[:, i]
-        profiles[f"x_axle{a}"] = response.axle_positions[:, i]
-        profiles[f"road_axle{a}"] = response.road_height[:, i]
-        profiles[f"contact_true_axle{a}"] = response.contact_displacement[:, i]
-        profiles[f"contact_identified_axle{a}"] = identification.contact_displacement[:, i]
-        if identification.contact_displacement_std is not None:
-            profiles[f"contact_std_axle{a}"] = identification.contact_displacement_std[:, i]
-    io.write_csv(paths["forces.csv"], forces,
-                 comments=["dynamic tyre forces [N] (Eq. 3, positive in extension), time [s], "
-                           "axle positions x [m]"], force=force)
-    io.write_csv(paths["profiles.csv"], profiles,
-                 comments=["road height and contact displacement w_v = w_b + r (Eq. 4) under "
-                           "each wheel [m], time [s], axle positions x [m]"], force=force)
-    arrays = {
-        "time": time, "axle_positions": response.axle_positions,
-        "sensors": np.array(measurement.sensors), "fs": scenario.fs, "speed": scenario.speed,
-        "signals": measurement.signals, "clean_signals": response.sensor_acceleration,
-        "noise_std": measurement.noise_std, "tyre_force": response.tyre_force,
-        "identified_force": identification.forces, "road_height": response.road_height,
-        "contact_displacement": response.contact_displacement,
-        "identified_contact_displacement": identification.contact_displacement,
-        "identified_states": identification.states, "lam": identification.lam,
-    }
-    if identification.force_std is not None:
-        arrays["identified_force_std"] = identification.force_std
-    if identification.lcurve is not None:
-        arrays["lcurve_lam"] = identification.lcurve.lam
-        arrays["lcurve_residual_norm"] = identification.lcurve.residual_norm
-        arrays["lcurve_solution_norm"] = identification.lcurve.solution_norm
-    io.write_npz(paths["results.npz"], arrays, force=force)
+def _number(value: float) -> float | None:
+    """``value``, or None for NaN (a score that could not be computed)."""
+    return None if np.isnan(value) else float(value)
 
 
-def _write_run_figures(plt, paths, response, measurement, identification, force: bool) -> None:
-    """Write accelerations.png, forces.png, profiles.png (if a wheel is on the approach) and
-    lcurve.png (if there is an L-curve)."""
+def _write_run_figures(paths, result: CrossingResult, force: bool) -> None:
+    """Write accelerations.png, forces.png, profiles.png (if a wheel is on the scored
+    stretch) and lcurve.png (if there is an L-curve)."""
     from vbi.plotting import plot_acceleration
 
-    scenario = response.scenario
+    plt = pyplot()
+    measurement, identification = result.measurement, result.identification
+    clean = result.truth_arrays()["true_signals"]
     n = len(measurement.sensors)
     figure, axes = plt.subplots(n, 1, sharex=True, figsize=(8, 2.6 * n), squeeze=False)
     for k, ax in enumerate(axes[:, 0]):
-        plot_acceleration(response.time, measurement.signals[:, k],
-                          response.sensor_acceleration[:, k], sensor=measurement.sensors[k],
-                          ax=ax)
-    axes[0, 0].set_title(f"SNR {measurement.snr_db:g} dB", fontsize=9)
+        plot_acceleration(measurement.time, measurement.signals[:, k], clean[:, k],
+                          sensor=measurement.sensors[k], ax=ax)
+    snr = "no noise" if measurement.snr_db is None else f"SNR {measurement.snr_db:g} dB"
+    axes[0, 0].set_title(snr, fontsize=9)
     save(plt, figure, paths["accelerations.png"], force)
-    force_figure(plt, identification, paths["forces.png"], force, true=response.tyre_force)
+    force_figure(plt, identification, paths["forces.png"], force,
+                 true=result.truth("tyre_force"))
     pairs = []
-    for i in range(scenario.vehicle.n_axles):
-        true, found = _approach_profiles(response, identification, i)
-        if true is not None:
-            pairs += [(true, true.name), (found, found.name)]
+    for i in range(measurement.axle_positions.shape[1]):
+        scored = result.scored_profiles(i)
+        if scored is not None:
+            pairs += [(profile, profile.name) for profile in scored]
     if pairs:
         profile_psd_figure(plt, pairs, paths["profiles.png"], force)
     lcurve_figure(plt, identification, paths["lcurve.png"], force)

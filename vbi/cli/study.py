@@ -3,9 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import functools
+import time
 
 from vbi.cli.options import add_outputs, add_verbosity, positive_integer, text_option
-from vbi.progress import Stages
+from vbi.cli.progress import ProgressBar, Stages
+
+#: Default output folder of ``vbi study`` and of the scripts in ``studies/``.
+STUDY_OUTPUT = "study-output"
 
 
 def add_parser(commands: argparse._SubParsersAction) -> None:
@@ -22,7 +27,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
                        help="parallel worker processes (default: the study's choice)")
     study.add_argument("--scheduler", type=text_option, metavar="ADDRESS",
                        help="address of a dask.distributed scheduler to run on")
-    add_outputs(study, "vbi-study")
+    add_outputs(study, STUDY_OUTPUT)
     study.set_defaults(handler=command_study)
 
 
@@ -30,10 +35,17 @@ def command_study(args: argparse.Namespace, stages: Stages) -> None:
     """``vbi study NAME``: run ``vbi.study.run_study``."""
     from vbi.study import run_study  # imported here: the other commands do not need it
 
-    with stages.stage("study", args.name):
-        report = run_study(args.name, args.out, quick=args.quick, workers=args.workers,
-                           scheduler=args.scheduler, force=args.force,
-                           progress=stages.enabled and stages.live)
+    # The study draws its own progress bar; a live stage line would overwrite it.
+    progress = functools.partial(_bar, stream=stages.stream) if stages.live else None
+    started = time.perf_counter()
+    report = run_study(args.name, args.out, quick=args.quick, workers=args.workers,
+                       scheduler=args.scheduler, force=args.force, progress=progress)
+    stages.times["study"] = time.perf_counter() - started
     if not args.quiet:
         print(f"study {args.name}: report {report}")
     return None
+
+
+def _bar(total: int, label: str, *, stream) -> ProgressBar:
+    """The progress bar of one study, drawn on the terminal ``stream``."""
+    return ProgressBar(total, label, stream=stream)

@@ -20,7 +20,8 @@ the record starts at rest on level ground ``w_v`` carries an error that is linea
 in road coordinate at constant speed). :func:`linear_drift_correction` removes it as the paper
 does for the laboratory runs: it subtracts, for each wheel, the straight line through its
 displacements at two road coordinates ``x_a < x_b`` (for the laboratory, bridge entry and exit),
-so the corrected ``w_v`` is zero at both.
+so the corrected ``w_v`` is zero at both (:func:`vbi.profiles.remove_chord`, the one drift
+reference of vbi).
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ import numpy as np
 import scipy.signal
 
 from vbi.errors import ParameterError
+from vbi.profiles import remove_chord
 from vbi.vehicle import Vehicle
 
 
@@ -117,7 +119,5 @@ def linear_drift_correction(
                 f"drift_correction ({x_a}, {x_b}) m must lie within the path of every wheel; "
                 f"axle {axle + 1} covers [{x[0]:.6g}, {x[-1]:.6g}] m"
             )
-        w = displacement[:, axle]
-        w_a, w_b = np.interp([x_a, x_b], x, w)
-        corrected[:, axle] = w - (w_a + (w_b - w_a) * (x - x_a) / (x_b - x_a))
+        corrected[:, axle] = remove_chord(x, displacement[:, axle], x_a, x_b)
     return corrected

@@ -71,6 +71,31 @@ class Identification:
     contact_displacement_std: np.ndarray | None = None
     info: dict = field(default_factory=dict)
 
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """The identification's arrays under the names of :data:`vbi.crossing.ARRAY_NAMES`.
+
+        ``time``, ``fs``, ``speed``, ``axle_positions``, ``sensors``, ``force``, ``states``,
+        ``contact_displacement``, ``lam``; ``force_std`` and ``contact_displacement_std`` when
+        the smoother gave them; ``lcurve_lam``, ``lcurve_residual_norm``,
+        ``lcurve_solution_norm`` and ``lcurve_corner`` when λ came from the L-curve.
+        """
+        arrays = {
+            "time": self.time, "fs": np.asarray(self.fs), "speed": np.asarray(self.speed),
+            "axle_positions": self.axle_positions, "sensors": np.array(self.sensors),
+            "force": self.forces, "states": self.states,
+            "contact_displacement": self.contact_displacement, "lam": np.asarray(self.lam),
+        }
+        if self.force_std is not None:
+            arrays["force_std"] = self.force_std
+        if self.contact_displacement_std is not None:
+            arrays["contact_displacement_std"] = self.contact_displacement_std
+        if self.lcurve is not None:
+            arrays["lcurve_lam"] = np.asarray(self.lcurve.lam)
+            arrays["lcurve_residual_norm"] = np.asarray(self.lcurve.residual_norm)
+            arrays["lcurve_solution_norm"] = np.asarray(self.lcurve.solution_norm)
+            arrays["lcurve_corner"] = np.asarray(self.lcurve.corner)
+        return arrays
+
     @property
     def n_axles(self) -> int:
         """Number of axles."""

@@ -14,7 +14,7 @@ import numpy as np
 import scipy.signal
 
 from vbi._checks import choice, positive, positive_int, reject_unknown_kwargs
-from vbi.errors import ParameterError
+from vbi.errors import ParameterError, ParameterTypeError
 from vbi.profiles import (
     ISO8608_CLASSES,
     ISO8608_REFERENCE_FREQUENCY,
@@ -183,7 +183,9 @@ def iso_class(profile: Profile, *, band: tuple[float, float] = ISO_CLASS_BAND) -
     try:
         low, high = band
     except (TypeError, ValueError) as exc:
-        raise TypeError(f"band must be a pair (low, high) in cycle/m, got {band!r}") from exc
+        raise ParameterTypeError(
+            f"band must be a pair (low, high) in cycle/m, got {band!r}"
+        ) from exc
     low, high = positive("band[0]", low), positive("band[1]", high)
     if not low < high:
         raise ParameterError(f"band must be increasing (band[0] < band[1]), got {band!r}")

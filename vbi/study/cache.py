@@ -1,11 +1,17 @@
 """On-disk cache of per-case study results.
 
 A case is a frozen dataclass of plain parameters (str, int, float, bool, None, tuples of these);
-its *key* is the SHA-256 of a canonical JSON text of its class name, its fields, a *version*
-text and :data:`vbi.study.cases.CASE_CODE_VERSION`. The study runner's version text is the vbi
-version plus :func:`source_fingerprint` of the code and model files the cases run, so any
-parameter change gives a new key, and so does any change of the code that computes the
-numbers: a cached result is never stale.
+its *key* is the SHA-256 of a canonical JSON text of its class name, its fields and a *version*
+text. The study runner's version text is the vbi version plus :func:`source_fingerprint` of the
+code and model files the cases run (the one way the cache is versioned), so any parameter
+change gives a new key, and so does any change of the code that computes the numbers: a cached
+result is never stale.
+
+Output flags are not parameters: a field declared with ``metadata={"key": False}`` (e.g.
+``keep_arrays``, which asks for the time series as well) stays out of the key. A case that asks
+for arrays is served from an entry that has them; an entry without them is recomputed with the
+arrays and replaces the one stored (so a study that needs the series, like the figures, and one
+that needs only the numbers, like Table 4, share their crossings).
 
 Layout under the cache folder: ``<key[:2]>/<key>.json`` holds the case, its numbers and the
 names of its arrays; ``<key[:2]>/<key>.npz`` holds the arrays, if any. Both are written
@@ -29,15 +35,16 @@ from typing import Any
 
 import numpy as np
 
-from vbi.errors import ParameterError
+from vbi.errors import ParameterError, ParameterTypeError
 from vbi.io import atomic_output
 
-__all__ = ["CaseResult", "ResultCache", "case_key", "case_parameters", "source_fingerprint"]
+__all__ = ["CaseResult", "ResultCache", "case_key", "case_parameters", "source_fingerprint",
+           "wants_arrays"]
 
 logger = logging.getLogger(__name__)
 
 #: Version of the on-disk entry format.
-_FORMAT = 1
+_FORMAT = 2
 
 
 @dataclass(frozen=True)
@@ -66,27 +73,35 @@ def _plain(name: str, value: Any) -> Any:
         return value
     if isinstance(value, tuple):
         return [_plain(name, item) for item in value]
-    raise TypeError(
+    raise ParameterTypeError(
         f"case parameter {name} must be None, bool, str, int, float or a tuple of these "
         f"(a stable cache key needs plain values), got {type(value).__name__}"
     )
 
 
-def case_parameters(case: Any) -> dict[str, Any]:
-    """The fields of a case dataclass as plain JSON values, by name."""
+def case_parameters(case: Any, *, keys_only: bool = False) -> dict[str, Any]:
+    """The fields of a case dataclass as plain JSON values, by name.
+
+    ``keys_only`` leaves out the output flags (fields with ``metadata={"key": False}``).
+    """
     if not dataclasses.is_dataclass(case) or isinstance(case, type):
-        raise TypeError(f"case must be a dataclass instance, got {type(case).__name__}")
-    return {f.name: _plain(f.name, getattr(case, f.name)) for f in dataclasses.fields(case)}
+        raise ParameterTypeError(f"case must be a dataclass instance, got {type(case).__name__}")
+    return {f.name: _plain(f.name, getattr(case, f.name)) for f in dataclasses.fields(case)
+            if not (keys_only and f.metadata.get("key", True) is False)}
 
 
-def case_key(case: Any, *, version: str, code_version: int) -> str:
-    """SHA-256 hex key of a case, its class, the vbi ``version`` and the ``code_version``."""
+def wants_arrays(case: Any) -> bool:
+    """True if ``case`` asks for its time series (a true ``keep_arrays`` field)."""
+    return bool(getattr(case, "keep_arrays", False))
+
+
+def case_key(case: Any, *, version: str) -> str:
+    """SHA-256 hex key of a case's class, its key parameters and the ``version`` text."""
     text = json.dumps(
         {
             "case": type(case).__name__,
-            "parameters": case_parameters(case),
+            "parameters": case_parameters(case, keys_only=True),
             "vbi": version,
-            "code": code_version,
             "format": _FORMAT,
         },
         sort_keys=True,
@@ -121,32 +136,32 @@ class ResultCache:
     folder : path
         Cache folder (created on the first write).
     version : str
-        vbi version that enters every key.
-    code_version : int
-        Version of the case functions that enters every key.
+        Version text that enters every key (vbi's version and the source fingerprint).
     """
 
-    def __init__(self, folder: str | os.PathLike, *, version: str, code_version: int) -> None:
+    def __init__(self, folder: str | os.PathLike, *, version: str) -> None:
         self.folder = Path(folder)
         self.version = str(version)
-        self.code_version = int(code_version)
 
     def key(self, case: Any) -> str:
         """Key of ``case`` in this cache."""
-        return case_key(case, version=self.version, code_version=self.code_version)
+        return case_key(case, version=self.version)
 
     def _paths(self, key: str) -> tuple[Path, Path]:
         sub = self.folder / key[:2]
         return sub / f"{key}.json", sub / f"{key}.npz"
 
     def __contains__(self, case: Any) -> bool:
-        return self._paths(self.key(case))[0].is_file()
+        return self.get(case) is not None
 
     def get(self, case: Any) -> CaseResult | None:
-        """The stored result of ``case``, or None if there is none (or it is unreadable)."""
+        """The stored result of ``case``, or None if there is none, it is unreadable, or the
+        case asks for arrays that the entry does not have."""
         meta_path, array_path = self._paths(self.key(case))
         try:
             meta = json.loads(meta_path.read_text(encoding="utf-8"))
+            if wants_arrays(case) and not meta["arrays"]:
+                return None
             arrays: dict[str, np.ndarray] = {}
             if meta["arrays"]:
                 with np.load(array_path, allow_pickle=False) as stored:
@@ -161,7 +176,7 @@ class ResultCache:
     def put(self, case: Any, result: CaseResult) -> None:
         """Store ``result`` for ``case`` (arrays first, then the JSON entry, each atomically)."""
         if not isinstance(result, CaseResult):
-            raise TypeError(f"result must be a CaseResult, got {type(result).__name__}")
+            raise ParameterTypeError(f"result must be a CaseResult, got {type(result).__name__}")
         key = self.key(case)
         meta_path, array_path = self._paths(key)
         metrics = {name: _metric(name, value) for name, value in result.metrics.items()}
@@ -173,7 +188,6 @@ class ResultCache:
             "case": type(case).__name__,
             "parameters": case_parameters(case),
             "vbi": self.version,
-            "code": self.code_version,
             "metrics": metrics,
             "arrays": sorted(result.arrays),
         }
@@ -190,5 +204,5 @@ def _metric(name: str, value: Any) -> float | str | None:
     if value is None or isinstance(value, str):
         return value
     if isinstance(value, Mapping):
-        raise TypeError(f"metric {name} must be a scalar, got a mapping")
+        raise ParameterTypeError(f"metric {name} must be a scalar, got a mapping")
     return float(value)

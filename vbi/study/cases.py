@@ -1,13 +1,15 @@
-"""The cases of the studies: one crossing simulated, measured and identified, and its scores.
+"""The cases of the studies: one :class:`vbi.Crossing` each, and what is kept of its result.
 
 A case is a frozen dataclass of plain parameters (the cache key, :mod:`vbi.study.cache`);
-:func:`compute` turns it into a :class:`~vbi.study.cache.CaseResult`. Two kinds:
+:func:`compute` builds its :class:`~vbi.crossing.Crossing`, runs it and keeps its scores
+(:meth:`vbi.crossing.CrossingResult.scores`) as a :class:`~vbi.study.cache.CaseResult`. The
+chain itself lives only in :mod:`vbi.crossing`. Three kinds:
 
 * :class:`CrossingCase`: the half-car (or any vehicle with tyres) over a 100 m approach and a
-  bridge (paper §3.1). Scores: force RMSE per axle (SPEC §9, Table 4), the RMSE of the
-  identified profile under each wheel on the approach (true and identified each referenced to
-  their chord over that stretch: the paper's linear drift correction), and the IRI of the true
-  and identified profile under wheel 2 on the approach (Table 5).
+  bridge (paper §3.1). Scores (:class:`vbi.crossing.Scores`): force RMSE per axle (Table 4),
+  the RMSE of the identified profile under each wheel on the approach (true and identified each
+  referenced to their chord over that stretch: the paper's linear drift correction), and the
+  IRI of the true and identified profile under each wheel on the approach (Table 5: wheel 2).
 * :class:`LabCase`: a laboratory vehicle over the lab beam (paper §3.2), the record starting
   when the front axle enters the beam, identified with an unknown initial state and the
   paper's linear drift correction between bridge entry and exit. Scores: the error of the
@@ -16,7 +18,7 @@ A case is a frozen dataclass of plain parameters (the cache key, :mod:`vbi.study
   smoother with the λ of each rule (L-curve, GCV, maximum marginal likelihood). Scores per rule:
   force RMSE, IRI error and the coverage of the ±2σ bands.
 
-Every random number comes from the case's own seeds (:func:`vbi.study.seeds.derived_seed`
+Every random number comes from the case's own seeds (:func:`vbi.seeds.derived_seed`
 chooses them when the cases are built), so a case gives the same numbers on any executor.
 """
 
@@ -28,14 +30,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from vbi.errors import ParameterTypeError
 from vbi.study.cache import CaseResult
 
-__all__ = ["CASE_CODE_VERSION", "LAMBDA_RULES", "CrossingCase", "LabCase", "LambdaRulesCase",
-           "compute", "lab_profile"]
+__all__ = ["LAMBDA_RULES", "CrossingCase", "LabCase", "LambdaRulesCase", "compute",
+           "crossing_of", "lab_profile"]
 
-#: Version of what the case functions compute; enters every cache key. Bump it whenever a
-#: change here (or in what they call) changes their numbers.
-CASE_CODE_VERSION = 1
+#: An output flag, not a parameter: it stays out of the cache key (:mod:`vbi.study.cache`).
+_OUTPUT_FLAG = {"key": False}
 
 #: Geometric scale of the laboratory model: the lab axle spacing over the half-car's
 #: (0.4 m / 4.75 m, paper §2.2 and Table 1). Used only for the stand-in lab profile.
@@ -66,7 +68,7 @@ class CrossingCase:
         Factor on every tyre stiffness of the vehicle *given to the identification* (1: the
         true vehicle; 0.9 / 1.1: a ±10 % model error). The simulation always uses the true one.
     keep_arrays : bool
-        Also return the time series for figures.
+        Also return the time series for figures (not part of the cache key).
     """
 
     vehicle: str = "halfcar"
@@ -81,7 +83,7 @@ class CrossingCase:
     approach_length: float = 100.0
     lam: str = "lcurve"
     tyre_factor: float = 1.0
-    keep_arrays: bool = False
+    keep_arrays: bool = dataclasses.field(default=False, metadata=_OUTPUT_FLAG)
 
 
 @dataclass(frozen=True)
@@ -116,7 +118,7 @@ class LabCase:
     substeps: int = 10
     snr_db: float = 20.0
     approach_length: float = 1.0
-    keep_arrays: bool = False
+    keep_arrays: bool = dataclasses.field(default=False, metadata=_OUTPUT_FLAG)
 
 
 #: The λ rules compared by :class:`LambdaRulesCase`, in report order (L-curve first: the
@@ -162,7 +164,7 @@ def compute(case: CrossingCase | LabCase | LambdaRulesCase) -> CaseResult:
         return _lab(case)
     if isinstance(case, LambdaRulesCase):
         return _lambda_rules(case)
-    raise TypeError(
+    raise ParameterTypeError(
         f"case must be a CrossingCase, LabCase or LambdaRulesCase, got {type(case).__name__}"
     )
 
@@ -183,71 +185,46 @@ def _scaled_tyres(vehicle, factor: float):
     return dataclasses.replace(vehicle, axles=axles, name=name)
 
 
-def _crossing(case: CrossingCase) -> CaseResult:
-    import vbi
+def crossing_of(case: CrossingCase | LabCase | LambdaRulesCase):
+    """The :class:`vbi.Crossing` of a case."""
+    from vbi.crossing import Crossing
 
-    scenario = vbi.Scenario.from_names(
-        vehicle=case.vehicle, bridge=case.bridge, road_class=case.road_class,
-        seed=case.profile_seed, speed=case.speed, fs=case.fs,
-        approach_length=case.approach_length,
+    if isinstance(case, CrossingCase):
+        crossing = Crossing.from_names(
+            case.vehicle, case.bridge, road_class=case.road_class, seed=case.profile_seed,
+            speed=case.speed, fs=case.fs, approach_length=case.approach_length,
+            noise_seed=case.noise_seed, solver=case.solver, snr_db=case.snr_db,
+            identification={"lam": case.lam})
+        if case.tyre_factor != 1.0:
+            crossing = dataclasses.replace(
+                crossing, model=_scaled_tyres(crossing.scenario.vehicle, case.tyre_factor))
+        return crossing
+    if isinstance(case, LambdaRulesCase):
+        return Crossing.from_names(
+            "halfcar", case.bridge, road_class=case.road_class, seed=case.profile_seed,
+            speed=case.speed, approach_length=case.approach_length,
+            noise_seed=case.noise_seed, solver="wilson", snr_db=case.snr_db,
+            identification={"lam": "lcurve", "method": "smoother"})
+    if isinstance(case, LabCase):
+        return _lab_crossing(case)
+    raise ParameterTypeError(
+        f"case must be a CrossingCase, LabCase or LambdaRulesCase, got {type(case).__name__}"
     )
-    start = time.perf_counter()
-    response = vbi.simulate(scenario, solver=case.solver)
-    simulated = time.perf_counter()
-    measurement = response.measure(snr_db=case.snr_db, seed=case.noise_seed)
-    model = _scaled_tyres(scenario.vehicle, case.tyre_factor)
-    identification = vbi.identify(measurement, model, lam=case.lam)
-    identified = time.perf_counter()
 
-    # SPEC §9: RMSE of the dynamic tyre force over the whole record, % of its peak (Table 4).
-    rmse = vbi.force_rmse_percent(identification.forces, response.tyre_force)
-    metrics: dict[str, float] = {
-        f"force_rmse_axle{i + 1}": float(value) for i, value in enumerate(rmse)
-    }
-    # Profile under each wheel on the approach (road coordinate 0 .. approach_length), both
-    # true and identified referenced to their chord between the ends of that stretch (the
-    # paper's linear drift correction, §3.2.1): accelerations cannot observe the vehicle's
-    # rigid-body drift, so raw heights wander by centimetres over 100 m.
-    positions = response.axle_positions
-    approach_profiles = []
-    for axle in range(scenario.vehicle.n_axles):
-        on_road = (positions[:, axle] >= 0.0) & (positions[:, axle] <= case.approach_length)
-        x = positions[on_road, axle]
-        true_z = _chord_removed(x, response.road_height[on_road, axle], x[0], x[-1])
-        found_z = _chord_removed(
-            x, identification.contact_displacement[on_road, axle], x[0], x[-1])
-        metrics[f"profile_rmse_axle{axle + 1}"] = _rmse(found_z - true_z)
-        metrics[f"profile_rmse_percent_axle{axle + 1}"] = (
-            100.0 * _rmse(found_z - true_z) / _rmse(true_z))
-        approach_profiles.append((vbi.Profile(x, true_z), vbi.Profile(x, found_z)))
-    # Table 5: IRI under the rear wheel on the approach (a linear trend does not change it).
-    true_profile, identified_profile = approach_profiles[-1]
-    metrics["iri_true"] = vbi.iri(true_profile)
-    metrics["iri_identified"] = vbi.iri(identified_profile)
+
+def _crossing(case: CrossingCase) -> CaseResult:
+    result = crossing_of(case).run()
+    identification = result.identification
+    # Force RMSE over the whole record (Table 4); profile RMSE and IRI on the approach, chord
+    # referenced (vbi.crossing: accelerations cannot observe the vehicle's rigid-body drift).
+    metrics: dict[str, float] = result.scores().as_dict()
     metrics["lam"] = float(identification.lam)
     lcurve = identification.lcurve
     metrics["lcurve_fallback"] = float(lcurve is not None and lcurve.fallback is not None)
-    metrics["time_simulate"] = simulated - start
-    metrics["time_identify"] = identified - simulated
-    metrics["n_samples"] = float(scenario.n_samples)
-
-    arrays: dict[str, np.ndarray] = {}
-    if case.keep_arrays:
-        arrays = {
-            "time": response.time,
-            "clean_acceleration": response.sensor_acceleration,
-            "measured_acceleration": measurement.signals,
-            "true_force": response.tyre_force,
-            "identified_force": identification.forces,
-            "rear_x": true_profile.x,
-            "rear_true_profile": true_profile.z,
-            "rear_identified_profile": identified_profile.z,
-        }
-        if lcurve is not None:
-            arrays["lcurve_lam"] = np.asarray(lcurve.lam)
-            arrays["lcurve_residual_norm"] = np.asarray(lcurve.residual_norm)
-            arrays["lcurve_solution_norm"] = np.asarray(lcurve.solution_norm)
-            arrays["lcurve_corner"] = np.asarray([lcurve.corner])
+    metrics["time_simulate"] = result.times["simulate"]
+    metrics["time_identify"] = result.times["identify"]
+    metrics["n_samples"] = float(result.measurement.n_samples)
+    arrays = result.to_arrays() if case.keep_arrays else {}
     return CaseResult(metrics=metrics, arrays=arrays)
 
 
@@ -275,18 +252,6 @@ def lab_profile(length: float, seed: int):
                    name=f"ISO 8608 class A scaled by {LAB_SCALE:.4f}")
 
 
-def _chord_removed(x: np.ndarray, z: np.ndarray, x_a: float, x_b: float) -> np.ndarray:
-    """``z`` minus the straight line through its values at ``x_a`` and ``x_b``.
-
-    This is the paper's linear drift correction (§3.2.1: the elevations at the start and end
-    of the bridge are made equal; here between any two positions), applied to the true and
-    identified profile alike so that both are compared on the same reference whatever offset
-    and slope the identification keeps.
-    """
-    z_a, z_b = np.interp([x_a, x_b], x, z)
-    return z - (z_a + (z_b - z_a) * (x - x_a) / (x_b - x_a))
-
-
 #: Factor by which λ is divided and multiplied to measure its effect on a lab run's profile.
 LAB_LAM_FACTOR = 100.0
 
@@ -296,8 +261,11 @@ LAB_LAM_FACTOR = 100.0
 LAB_PSD_BAND = (0.7, 10.0)
 
 
-def _lab(case: LabCase) -> CaseResult:
+def _lab_crossing(case: LabCase):
+    """The lab run as a crossing: the record starts at the beam entry, the identification
+    starts from an unknown state and corrects the drift between beam entry and exit."""
     import vbi
+    from vbi.crossing import Crossing
 
     vehicle = vbi.load_vehicle(case.vehicle)
     bridge = vbi.load_bridge("lab-beam")
@@ -307,65 +275,52 @@ def _lab(case: LabCase) -> CaseResult:
     scenario = vbi.Scenario(vehicle, bridge, profile, speed=case.speed,
                             approach_length=case.approach_length, fs=case.fs,
                             substeps=case.substeps, distance=distance)
-    response = vbi.simulate(scenario, solver="wilson")
-    full = response.measure(snr_db=case.snr_db, seed=case.noise_seed)
-    # The record starts when the front axle reaches the beam (the paper's strain sensors)
-    # (the last sample before entry, so that the drift correction's entry point is inside
-    # every wheel's recorded path).
-    first = max(int(np.argmax(full.axle_positions[:, 0] >= scenario.bridge_start)) - 1, 0)
-    measurement = vbi.Measurement(
-        full.signals[first:], full.fs, full.speed, full.sensors, full.axle_positions[first:],
-        snr_db=full.snr_db, noise_std=full.noise_std,
-    )
     entry, exit_ = scenario.bridge_start, scenario.bridge_start + bridge.span
-    def identified(lam):
-        return vbi.identify(measurement, vehicle, lam=lam, initial_state="unknown",
-                            drift_correction=(entry, exit_))
+    return Crossing(
+        scenario, solver="wilson", snr_db=case.snr_db, noise_seed=case.noise_seed,
+        # the record starts when the front axle reaches the beam (the paper's strain sensors)
+        record_start=entry, scored_range=(entry, exit_),
+        identification={"lam": "lcurve", "initial_state": "unknown",
+                        "drift_correction": (entry, exit_)})
 
-    identification = identified("lcurve")
-    rear = vehicle.n_axles - 1
-    x_all = measurement.axle_positions[:, rear]
-    on_beam = (x_all >= entry) & (x_all <= exit_)
-    x = x_all[on_beam]
-    truth = _chord_removed(
-        x_all, response.contact_displacement[first:, rear], entry, exit_)[on_beam]
 
-    def profile_on_beam(result) -> np.ndarray:
-        return _chord_removed(x_all, result.contact_displacement[:, rear], entry, exit_)[on_beam]
+def _lab(case: LabCase) -> CaseResult:
+    import vbi
 
-    estimate = profile_on_beam(identification)
-    error = estimate - truth
+    result = crossing_of(case).run()
+    rear = result.measurement.axle_positions.shape[1] - 1
+    scores = result.scores()
+    truth, found = result.scored_profiles(rear)
     metrics: dict[str, float] = {
-        "profile_rmse": _rmse(error),
-        "profile_rmse_percent": 100.0 * _rmse(error) / _rmse(truth),
-        "profile_correlation": float(np.corrcoef(estimate, truth)[0, 1]),
-        "spatial_step": case.speed / case.fs,
-    }
+        name: value for name, value in scores.as_dict().items()
+        if name.startswith(("force_rmse", "profile_rmse"))}  # the beam is too short for IRI
+    metrics["profile_correlation"] = float(np.corrcoef(found.z, truth.z)[0, 1])
+    metrics["spatial_step"] = case.speed / case.fs
     # How much λ matters: the largest change of the profile RMSE [% of itself] when λ is
     # divided or multiplied by LAB_LAM_FACTOR.
+    error = scores.profile_rmse[rear]
+    lam = result.identification.lam
     metrics["lam_sensitivity_percent"] = max(
-        100.0 * abs(_rmse(profile_on_beam(identified(identification.lam * f)) - truth)
-                    - _rmse(error)) / _rmse(error)
+        100.0 * abs(result.with_identification(lam=lam * f).scores().profile_rmse[rear] - error)
+        / error
         for f in (1.0 / LAB_LAM_FACTOR, LAB_LAM_FACTOR)
     )
-    true_psd = vbi.psd(vbi.Profile(x, truth))
-    identified_psd = vbi.psd(vbi.Profile(x, estimate))
+    true_psd, identified_psd = vbi.psd(truth), vbi.psd(found)
     band = (true_psd.n >= LAB_PSD_BAND[0]) & (true_psd.n <= LAB_PSD_BAND[1])
     # Mean absolute log10 ratio of the PSDs over the band (0: identical spectra).
     metrics["psd_log_error"] = float(
         np.mean(np.abs(np.log10(identified_psd.G_d[band] / true_psd.G_d[band])))
     )
     metrics["psd_resolution"] = float(true_psd.n[0])
-    metrics["lam"] = float(identification.lam)
-    lcurve = identification.lcurve
+    metrics["lam"] = float(lam)
+    lcurve = result.identification.lcurve
     metrics["lcurve_fallback"] = float(lcurve is not None and lcurve.fallback is not None)
 
     arrays: dict[str, np.ndarray] = {}
     if case.keep_arrays:
-        arrays = {
-            "x": x, "true_profile": truth, "identified_profile": estimate,
-            "psd_n": true_psd.n, "psd_true": true_psd.G_d, "psd_identified": identified_psd.G_d,
-        }
+        arrays = result.to_arrays()
+        arrays |= {"psd_n": true_psd.n, "psd_true": true_psd.G_d,
+                   "psd_identified": identified_psd.G_d}
     return CaseResult(metrics=metrics, arrays=arrays)
 
 
@@ -373,11 +328,13 @@ def _lambda_rules(case: LambdaRulesCase) -> CaseResult:
     """Metrics of every λ rule for one crossing.
 
     Metrics (``<rule>`` one of :data:`LAMBDA_RULES`): ``iri_true`` [m/km] of the approach
-    profile under wheel 2 (``x <= approach_length``); ``noise_variance_true`` [(m/s²)²], the
-    mean over channels of the noise variance added; per rule ``<rule>_lam``
-    [(m/s²)² / N²], ``<rule>_lam_index`` (nearest value of the default grid),
+    profile under wheel 2 (:meth:`vbi.crossing.CrossingResult.scores`);
+    ``noise_variance_true`` [(m/s²)²], the mean over channels of the noise variance added;
+    per rule ``<rule>_lam`` [(m/s²)² / N²], ``<rule>_lam_index`` (nearest value of the default
+    grid),
     ``<rule>_at_grid_edge`` (1: the first or last grid value), ``<rule>_force_rmse_1``,
-    ``_2`` and their mean ``<rule>_force_rmse`` [%] (SPEC §9), ``<rule>_iri`` [m/km],
+    ``_2`` and their mean ``<rule>_force_rmse`` [%] (the paper's Table 4 measure),
+    ``<rule>_iri`` [m/km],
     ``<rule>_iri_error`` [%] ``= 100 |IRI(identified) − IRI(true)| / IRI(true)``, the fraction
     of samples inside ±2σ ``<rule>_coverage_force``, ``<rule>_coverage_contact`` (as
     :func:`vbi.identify` returns them, start ``"rest"``) and ``<rule>_coverage_contact_true_start``
@@ -386,17 +343,14 @@ def _lambda_rules(case: LambdaRulesCase) -> CaseResult:
     sample times), ``<rule>_noise_variance`` [(m/s²)²] estimated by the smoother,
     ``<rule>_time`` [s] of the identification.
     """
-    import vbi
+    from vbi.crossing import CrossingResult
     from vbi.identification import default_lam_grid, smoother
     from vbi.identification.statespace import vehicle_state_space
 
-    scenario = vbi.Scenario.from_names(
-        "halfcar", case.bridge, road_class=case.road_class, seed=case.profile_seed,
-        speed=case.speed, approach_length=case.approach_length,
-    )
-    response = vbi.simulate(scenario, solver="wilson")
-    measurement = response.measure(case.snr_db, seed=case.noise_seed)
-    vehicle = scenario.vehicle
+    crossing = crossing_of(case)
+    response = crossing.simulate()
+    measurement = crossing.measure(response)
+    vehicle = crossing.scenario.vehicle
     grid = default_lam_grid(vehicle)
     system = vehicle_state_space(vehicle, measurement.sensors, measurement.fs)
     rows, _ = smoother.output_rows(system, vehicle)  # F then w_v (undamped tyres)
@@ -405,21 +359,18 @@ def _lambda_rules(case: LambdaRulesCase) -> CaseResult:
     true_force = response.tyre_force
     true_contact = response.contact_displacement
     rear = vehicle.n_axles - 1
-    approach = response.axle_positions[:, rear] <= case.approach_length
-    x_rear = response.axle_positions[approach, rear]
-    iri_true = vbi.iri(vbi.Profile(x_rear, true_contact[approach, rear]))
     metrics: dict[str, float] = {
-        "iri_true": iri_true,
         "noise_variance_true": float(np.mean(measurement.noise_std**2)),
     }
     for rule in LAMBDA_RULES:
         started = time.perf_counter()
-        identified = vbi.identify(measurement, vehicle, lam=rule, method="smoother")
+        identified = crossing.identify(measurement, lam=rule)
         elapsed = time.perf_counter() - started
-        rmse = vbi.force_rmse_percent(identified.forces, true_force)
-        iri_identified = vbi.iri(
-            vbi.Profile(x_rear, identified.contact_displacement[approach, rear])
-        )
+        scores = CrossingResult(crossing, response, measurement, identified,
+                                {"identify": elapsed}).scores()
+        rmse = scores.force_rmse_percent
+        iri_true, iri_identified = scores.iri_true[rear], scores.iri_identified[rear]
+        metrics["iri_true"] = float(iri_true)
         force_inside = np.abs(identified.forces - true_force) <= 2.0 * identified.force_std
         contact_inside = (np.abs(identified.contact_displacement - true_contact)
                           <= 2.0 * identified.contact_displacement_std)
@@ -439,8 +390,8 @@ def _lambda_rules(case: LambdaRulesCase) -> CaseResult:
             f"{rule}_force_rmse_1": float(rmse[0]),
             f"{rule}_force_rmse_2": float(rmse[1]),
             f"{rule}_force_rmse": float(np.mean(rmse)),
-            f"{rule}_iri": iri_identified,
-            f"{rule}_iri_error": 100.0 * abs(iri_identified - iri_true) / iri_true,
+            f"{rule}_iri": float(iri_identified),
+            f"{rule}_iri_error": float(abs(scores.iri_error_percent[rear])),
             f"{rule}_coverage_force": float(force_inside.mean()),
             f"{rule}_coverage_contact": float(contact_inside.mean()),
             f"{rule}_coverage_contact_true_start": float(

@@ -23,12 +23,11 @@ import multiprocessing
 import os
 import threading
 from collections.abc import Callable, Iterator, Sequence
-from typing import Any
+from typing import Any, Protocol
 
 from vbi._checks import positive_int
-from vbi.errors import MissingDependencyError
+from vbi.errors import MissingDependencyError, ParameterTypeError
 from vbi.study.cache import CaseResult, ResultCache
-from vbi.study.progress import ProgressBar
 
 __all__ = ["SerialExecutor", "open_executor", "run_cases"]
 
@@ -73,7 +72,7 @@ def open_executor(workers: int | None = None, scheduler: str | None = None
     """
     if scheduler is not None:
         if workers is not None:
-            raise TypeError(
+            raise ParameterTypeError(
                 f"give workers or scheduler, not both (got workers={workers!r}, "
                 f"scheduler={scheduler!r}): the cluster decides how many workers run"
             )
@@ -142,6 +141,22 @@ def _one_blas_thread_per_process() -> Iterator[None]:
                 os.environ.pop(name, None)
 
 
+class Progress(Protocol):
+    """What :func:`run_cases` reports to: one ``update`` per finished case, then ``close``."""
+
+    cached: int
+
+    def update(self, *, cached: bool = False) -> None:
+        """Count one finished case (``cached``: it came from the cache)."""
+
+    def close(self) -> None:
+        """The last case is done."""
+
+
+#: Makes the progress display of a study: ``factory(total_cases, label)``.
+ProgressFactory = Callable[[int, str], Progress]
+
+
 def run_case(case: Any) -> CaseResult:
     """Compute one case (the registry of case functions lives in :mod:`vbi.study.cases`)."""
     from vbi.study.cases import compute
@@ -154,7 +169,7 @@ def run_cases(
     executor: cf.Executor,
     cache: ResultCache | None = None,
     *,
-    progress: ProgressBar | None = None,
+    progress: Progress | None = None,
     function: Callable[[Any], CaseResult] = run_case,
     force: bool = False,
 ) -> dict[Any, CaseResult]:

@@ -27,8 +27,8 @@ def _acceleration_figure(arrays, path: Path) -> None:
     fig, axes = figure(1, 1, size=(8.0, 3.5))
     ax = axes[0, 0]
     time = arrays["time"]
-    ax.plot(time, arrays["measured_acceleration"][:, 0], linewidth=0.5, label="noisy (SNR 20 dB)")
-    ax.plot(time, arrays["clean_acceleration"][:, 0], linewidth=0.8, label="clean")
+    ax.plot(time, arrays["signals"][:, 0], linewidth=0.5, label="noisy (SNR 20 dB)")
+    ax.plot(time, arrays["true_signals"][:, 0], linewidth=0.8, label="clean")
     ax.set_xlabel("time [s]")
     ax.set_ylabel("body acceleration above axle 1 [m/s²]")
     ax.set_title("Figure 5: measured acceleration, 25 m bridge, class A")
@@ -42,7 +42,7 @@ def _force_figure(arrays, path: Path) -> None:
     for axle in (0, 1):
         ax = axes[axle, 0]
         ax.plot(time, 1e-3 * arrays["true_force"][:, axle], linewidth=0.8, label="true")
-        ax.plot(time, 1e-3 * arrays["identified_force"][:, axle], linewidth=0.8,
+        ax.plot(time, 1e-3 * arrays["force"][:, axle], linewidth=0.8,
                 label="identified")
         ax.set_ylabel(f"axle {axle + 1} dynamic force [kN]")
         ax.legend()
@@ -55,9 +55,9 @@ def _profile_figure(arrays, road_class: str, path: Path) -> None:
     from vbi.plotting import plot_profiles, plot_psd
     from vbi.profiles import Profile
 
-    x = arrays["rear_x"]
-    profiles = [Profile(x, arrays["rear_true_profile"]),
-                Profile(x, arrays["rear_identified_profile"])]
+    x = arrays["scored_x_axle2"]
+    profiles = [Profile(x, arrays["scored_true_axle2"]),
+                Profile(x, arrays["scored_identified_axle2"])]
     fig, axes = figure(1, 2, size=(6.0, 4.0))
     plot_profiles(profiles, ["true", "identified"], ax=axes[0, 0])
     plot_psd(profiles, ["true", "identified"], ax=axes[0, 1])
@@ -69,7 +69,7 @@ def _profile_figure(arrays, road_class: str, path: Path) -> None:
 def _lcurve_figure(arrays, path: Path) -> None:
     fig, axes = figure(1, 1, size=(5.0, 4.0))
     ax = axes[0, 0]
-    corner = int(arrays["lcurve_corner"][0])
+    corner = int(arrays["lcurve_corner"])
     ax.loglog(arrays["lcurve_residual_norm"], arrays["lcurve_solution_norm"], ".-")
     ax.loglog(arrays["lcurve_residual_norm"][corner], arrays["lcurve_solution_norm"][corner],
               "o", markersize=10, fillstyle="none",
@@ -103,7 +103,7 @@ def figures_report(results, folder: Path, quick: bool) -> str:
         lines += [f"![class {case.road_class}]({name})", ""]
         m = result.metrics
         table.add(case.road_class, _PROFILE_FIGURE[case.road_class], m["force_rmse_axle1"],
-                  m["force_rmse_axle2"], 1e3 * m["profile_rmse_axle2"], m["iri_true"],
-                  m["iri_identified"])
+                  m["force_rmse_axle2"], 1e3 * m["profile_rmse_axle2"], m["iri_true_axle2"],
+                  m["iri_identified_axle2"])
     lines[2:2] = [table.write(folder, "figures_runs"), ""]
     return "\n".join(lines)

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from vbi.profiles import ISO8608_CLASSES
+from vbi.seeds import derived_seed
 from vbi.study.cache import CaseResult
 from vbi.study.cases import CrossingCase
 from vbi.study.paper import (
@@ -26,7 +27,6 @@ from vbi.study.paper import (
     PAPER_TABLE5,
 )
 from vbi.study.report import Table, figure, mean_std, pm, save_figure
-from vbi.study.seeds import derived_seed
 
 __all__ = ["CLASSES", "SOLVERS", "SPANS", "grid_cases", "seed_count"]
 
@@ -35,7 +35,8 @@ CLASSES = ("A", "B", "C", "D", "E")
 SOLVERS = ("wilson", "exudyn")
 #: Seeds per cell: quick (CI) and full size.
 SEEDS = {True: 2, False: 10}
-#: IRI [m/km] per sqrt(G_d(n0) [m³]) of a Gaussian ISO 8608 profile (SPEC §4, derived).
+#: IRI [m/km] per sqrt(G_d(n0) [m³]) of a Gaussian ISO 8608 profile (derived;
+#: docs/architecture.md, "Derived reference values").
 _GAUSSIAN_IRI = 543.0
 #: The span of Table 5 (the paper's profile figures use the 25 m bridge, §3.1).
 TABLE5_SPAN = 25
@@ -113,7 +114,8 @@ def table4_report(results, folder: Path, quick: bool) -> str:
     seeds = seed_count(quick)
     paper = np.array([[PAPER_TABLE4[(c, s)] for s in SPANS] for c in CLASSES])
     lines = [
-        f"Force RMSE [%] of the identified dynamic axle forces (SPEC §9): half-car, 100 m "
+        f"Force RMSE [%] of the identified dynamic axle forces (% of the peak true dynamic "
+        f"force, the paper's measure): half-car, 100 m "
         f"approach, 22 m/s, 1000 Hz, SNR 20 dB, L-curve λ; mean ± std over {seeds} "
         f"profile/noise seeds per cell; in brackets the paper's value from a single profile "
         f"(source: {PAPER_SOURCE}).", "",
@@ -222,8 +224,8 @@ def table5_report(results, folder: Path, quick: bool) -> str:
                    "paper error [%]", "class-mean IRI ≈ 543 √G_d(n0)"])
     errors_all = []
     for c in CLASSES:
-        true = _values(results, quick, "wilson", c, TABLE5_SPAN, "iri_true")
-        found = _values(results, quick, "wilson", c, TABLE5_SPAN, "iri_identified")
+        true = _values(results, quick, "wilson", c, TABLE5_SPAN, "iri_true_axle2")
+        found = _values(results, quick, "wilson", c, TABLE5_SPAN, "iri_identified_axle2")
         error = 100.0 * (found - true) / true
         errors_all.append(error)
         paper = PAPER_TABLE5[c]
@@ -235,7 +237,7 @@ def table5_report(results, folder: Path, quick: bool) -> str:
     ratios = []
     for c in CLASSES:
         expected = _GAUSSIAN_IRI * np.sqrt(ISO8608_CLASSES[c][1])
-        ours = _values(results, quick, "wilson", c, TABLE5_SPAN, "iri_true").mean()
+        ours = _values(results, quick, "wilson", c, TABLE5_SPAN, "iri_true_axle2").mean()
         ratios.append(f"{c} {ours / expected:.2f} / {PAPER_TABLE5[c][0] / expected:.2f}")
     mean_abs, std_abs = mean_std(np.abs(errors_all))
     paper_mean = np.mean([v[2] for v in PAPER_TABLE5.values()])
@@ -250,7 +252,8 @@ def table5_report(results, folder: Path, quick: bool) -> str:
         f"{int((errors_all < 0).sum())} of {errors_all.size} runs.", "",
         "Our true IRIs differ from the paper's because the profiles are other realisations of "
         "the classes. The last column is the IRI expected for a Gaussian profile at the "
-        "class's geometric mean G_d(n0) (SPEC §4, derived); the true IRI over that value is, "
+        "class's geometric mean G_d(n0) (derived: docs/architecture.md, 'Derived reference "
+        "values'); the true IRI over that value is, "
         f"ours (mean over seeds) / the paper's: {'; '.join(ratios)}. The relative error of "
         "the identified IRI is the comparable figure.",
         "",

@@ -22,9 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
+from vbi.seeds import derived_seed
 from vbi.study.cases import LAB_LAM_FACTOR, LAB_PSD_BAND, LAB_SCALE, LabCase
 from vbi.study.report import Table, figure, mean_std, pm, save_figure
-from vbi.study.seeds import derived_seed
 
 __all__ = ["LAB_SPEEDS", "LAB_VEHICLES", "lab_case", "lab_cases", "lab_report"]
 
@@ -106,13 +106,14 @@ def _figures(results, folder: Path) -> list[str]:
         for i, speed in enumerate(LAB_SPEEDS):
             arrays = results[lab_case(vehicle, speed, 0)].arrays
             ax = axes_p[i, 0]
-            ax.plot(arrays["x"], 1e3 * arrays["true_profile"], label="true")
-            ax.plot(arrays["x"], 1e3 * arrays["identified_profile"], label="identified")
+            x = arrays["scored_x_axle2"]
+            ax.plot(x, 1e3 * arrays["scored_true_axle2"], label="true")
+            ax.plot(x, 1e3 * arrays["scored_identified_axle2"], label="identified")
             ax.set_ylabel("height [mm]")
             ax.set_title(f"{_TITLE[vehicle]}, {speed} m/s")
             ax.legend()
-            profiles = [Profile(arrays["x"], arrays["true_profile"]),
-                        Profile(arrays["x"], arrays["identified_profile"])]
+            profiles = [Profile(arrays["scored_x_axle2"], arrays["scored_true_axle2"]),
+                        Profile(arrays["scored_x_axle2"], arrays["scored_identified_axle2"])]
             plot_psd(profiles, ["true", "identified"], ax=axes_s[0, i], iso_limits=False)
             axes_s[0, i].set_title(f"{_TITLE[vehicle]}, {speed} m/s")
         axes_p[-1, 0].set_xlabel("road coordinate [m] (beam from 1.0 to 6.4 m)")
@@ -136,11 +137,12 @@ def lab_report(results, folder: Path, quick: bool) -> str:
             def get(name, v=vehicle, s=speed):
                 return _metric(results, quick, v, s, name)
             table.add(_TITLE[vehicle], speed, f"{1e3 * get('spatial_step')[0]:.1f}",
-                      pm(1e3 * get("profile_rmse"), 3), pm(get("profile_rmse_percent"), 1),
+                      pm(1e3 * get("profile_rmse_axle2"), 3),
+                      pm(get("profile_rmse_percent_axle2"), 1),
                       pm(get("profile_correlation"), 3), pm(get("psd_log_error"), 3),
                       f"{get('psd_resolution')[0]:.3f}", f"{np.median(get('lam')):.3g}",
                       f"{int(get('lcurve_fallback').sum())} / {seeds}")
-    rms = [_metric(results, quick, v, s, "profile_rmse_percent") for v in LAB_VEHICLES
+    rms = [_metric(results, quick, v, s, "profile_rmse_percent_axle2") for v in LAB_VEHICLES
            for s in LAB_SPEEDS]
     mean_all, std_all = mean_std(np.concatenate(rms))
     cases = lab_cases(quick)
@@ -175,7 +177,7 @@ def lab_report(results, folder: Path, quick: bool) -> str:
         "(lower speed: longer record).", "",
         "## The paper's trends, checked on these numbers", "",
         "Profile RMSE [% of rms]:", "",
-        *_trends(results, quick, "profile_rmse_percent"), "",
+        *_trends(results, quick, "profile_rmse_percent_axle2"), "",
         "PSD log10 error:", "",
         *_trends(results, quick, "psd_log_error"), "",
         "## Figures", "",

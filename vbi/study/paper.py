@@ -1,6 +1,6 @@
 """The paper's published numbers: the comparison column of the study reports, and nothing else.
 
-Source: the reproduced paper (``/work/shared/paper``; SPEC §10), Table 4 ("Percentage RMSE of
+Source: the reproduced paper (described in the README), Table 4 ("Percentage RMSE of
 identified dynamic axle forces", SNR 20, one profile per cell) and Table 5 ("IRI of true and
 identified road profile heights under wheel 2 on 100m profile"), §3.1. These values are only
 *shown beside* ours; no part of vbi is fitted or tuned to them.
@@ -12,7 +12,7 @@ from types import MappingProxyType
 
 __all__ = ["PAPER_TABLE4", "PAPER_TABLE4_SUMMARY", "PAPER_TABLE5", "PAPER_SOURCE"]
 
-PAPER_SOURCE = "paper Tables 4 and 5 (§3.1), transcribed in SPEC §10"
+PAPER_SOURCE = "the paper's Tables 4 and 5, §3.1 (the paper is named in the README)"
 
 #: Table 4: (road class, span [m]) -> (RMSE axle 1, RMSE axle 2) [%].
 PAPER_TABLE4 = MappingProxyType(

@@ -23,11 +23,10 @@ from types import MappingProxyType
 from typing import Any
 
 from vbi import _checks
+from vbi.errors import ParameterTypeError
 from vbi.study import figures, grid, lab, lambda_rules, sweeps
 from vbi.study.cache import CaseResult, ResultCache, source_fingerprint
-from vbi.study.cases import CASE_CODE_VERSION
-from vbi.study.executor import open_executor, run_cases
-from vbi.study.progress import ProgressBar
+from vbi.study.executor import ProgressFactory, open_executor, run_cases
 from vbi.study.report import runs_csv, write_text
 
 __all__ = ["STUDIES", "Study", "run_study"]
@@ -85,14 +84,27 @@ def _machine() -> str:
             f"{platform.release()}, Python {platform.python_version()}")
 
 
+class _Count:
+    """Counts cached cases when no progress display is asked for."""
+
+    def __init__(self) -> None:
+        self.cached = 0
+
+    def update(self, *, cached: bool = False) -> None:
+        self.cached += int(cached)
+
+    def close(self) -> None:
+        pass
+
+
 def _run_one(study: Study, out: Path, quick: bool, executor, cache: ResultCache,
-             force: bool, progress: bool) -> Path:
+             force: bool, progress: ProgressFactory | None) -> Path:
     import vbi
 
     start = time.perf_counter()
     cases = study.cases(quick)
     unique = list(dict.fromkeys(cases))
-    bar = ProgressBar(len(unique), study.name, enabled=progress)
+    bar = _Count() if progress is None else progress(len(unique), study.name)
     results = run_cases(unique, executor, cache, progress=bar, force=force)
     bar.close()
     computed = time.perf_counter() - start
@@ -116,7 +128,7 @@ def _run_one(study: Study, out: Path, quick: bool, executor, cache: ResultCache,
 
 def run_study(name: str, out: str | os.PathLike, *, quick: bool = False,
               workers: int | None = None, scheduler: str | None = None, force: bool = False,
-              progress: bool = True) -> Path:
+              progress: ProgressFactory | None = None) -> Path:
     """Run a study (or ``"all"``) and write its tables, figures and report.
 
     Parameters
@@ -133,8 +145,10 @@ def run_study(name: str, out: str | os.PathLike, *, quick: bool = False,
         Address of a Dask distributed scheduler instead of local processes (``vbi[dask]``).
     force : bool
         Recompute every case, ignoring (and overwriting) cached results.
-    progress : bool
-        Draw a progress bar on stderr.
+    progress : callable, optional
+        ``progress(n_cases, study_name)`` makes the object that each finished case is
+        reported to (``update(cached=...)``, ``close()``), e.g.
+        :class:`vbi.cli.progress.ProgressBar`; default none.
 
     Returns
     -------
@@ -143,9 +157,9 @@ def run_study(name: str, out: str | os.PathLike, *, quick: bool = False,
     """
     _checks.choice("name", name, (*STUDIES, "all"))
     if not isinstance(quick, bool):
-        raise TypeError(f"quick must be a bool, got {quick!r}")
+        raise ParameterTypeError(f"quick must be a bool, got {quick!r}")
     out = Path(out)
-    cache = ResultCache(out / ".cache", version=_version(), code_version=CASE_CODE_VERSION)
+    cache = ResultCache(out / ".cache", version=_version())
     names = list(STUDIES) if name == "all" else [name]
     with open_executor(workers, scheduler) as executor:
         start = time.perf_counter()
@@ -163,8 +177,8 @@ def run_study(name: str, out: str | os.PathLike, *, quick: bool = False,
 #: Modules that only report or serve the command line (they do not change a case's numbers):
 #: left out of the source fingerprint, so that editing them does not recompute the cases.
 _REPORT_ONLY = tuple(f"study/{name}.py" for name in (
-    "__init__", "executor", "figures", "grid", "lab", "lambda_rules", "paper", "progress",
-    "report", "runner", "script", "sweeps")) + ("cli/", "io.py", "plotting.py", "progress.py")
+    "__init__", "executor", "figures", "grid", "lab", "lambda_rules", "paper", "report",
+    "runner", "script", "sweeps")) + ("cli/", "io.py", "plotting.py")
 
 
 def _version() -> str:

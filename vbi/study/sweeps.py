@@ -16,11 +16,11 @@ from pathlib import Path
 
 import numpy as np
 
+from vbi.seeds import derived_seed
 from vbi.study.cases import CrossingCase, LabCase
 from vbi.study.grid import TABLE5_SPAN, grid_case
 from vbi.study.lab import lab_case
 from vbi.study.report import Table, figure, pm, save_figure
-from vbi.study.seeds import derived_seed
 
 __all__ = ["speed_cases", "speed_report", "vehicles_cases", "vehicles_report"]
 
@@ -49,7 +49,7 @@ def _crossing_scores(results, cases) -> list[str]:
     def values(name):
         return np.array([results[c].metrics[name] for c in cases])
 
-    iri_error = 100.0 * (values("iri_identified") - values("iri_true")) / values("iri_true")
+    iri_error = values("iri_error_axle2")
     return [pm(values("force_rmse_axle1")), pm(values("force_rmse_axle2")),
             pm(1e3 * values("profile_rmse_axle2")), pm(iri_error, 1)]
 
@@ -136,8 +136,8 @@ def vehicles_report(results, folder: Path, quick: bool) -> str:
             def get(name, v=v, fs=fs):
                 return np.array([results[_rate_case(v, fs, k)].metrics[name]
                                  for k in range(seeds)])
-            rates.add(v, f"{fs:g}", pm(1e3 * get("profile_rmse"), 3),
-                      pm(get("profile_rmse_percent"), 1), pm(get("psd_log_error"), 3))
+            rates.add(v, f"{fs:g}", pm(1e3 * get("profile_rmse_axle2"), 3),
+                      pm(get("profile_rmse_percent_axle2"), 1), pm(get("psd_log_error"), 3))
     return "\n".join([
         f"Mean ± std over {seeds} seeds.", "",
         "## Tyre stiffness of the identification model off by ±10 %", "",

@@ -1,4 +1,7 @@
-"""A stage timer with a progress indication on stderr, for the command line.
+"""Progress on the terminal for the command line: a stage timer and a progress bar.
+
+:class:`Stages` times the stages of a command; :class:`ProgressBar` counts the cases of a
+study (the study runner takes it as its progress callback; library code itself never draws).
 
 Library code never writes to the terminal; the ``vbi`` command wraps each stage of its work
 (simulate, identify, ...) in :meth:`Stages.stage`, which records the wall time of the stage
@@ -18,7 +21,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import TextIO
 
-__all__ = ["Stages"]
+__all__ = ["ProgressBar", "Stages"]
 
 logger = logging.getLogger(__name__)
 
@@ -88,3 +91,60 @@ class Stages:
                 # \033[K clears what is left of the longer running line.
                 self.stream.write(f"\r  {label} ... {outcome}, {elapsed:.2f} s\033[K\n")
                 self.stream.flush()
+
+
+class ProgressBar:
+    """``label [#####.....] done/total (cached) elapsed`` redrawn in place.
+
+    Parameters
+    ----------
+    total : int
+        Number of cases.
+    label : str
+        Text in front of the bar.
+    stream : text stream, optional
+        Where to draw; default ``sys.stderr``.
+    enabled : bool
+        False draws nothing (``--quiet``).
+    width : int
+        Characters of the bar.
+    """
+
+    def __init__(self, total: int, label: str = "cases", *, stream: TextIO | None = None,
+                 enabled: bool = True, width: int = 30) -> None:
+        self.total = int(total)
+        self.label = label
+        self.stream = sys.stderr if stream is None else stream
+        self.enabled = enabled
+        self.width = width
+        self.done = 0
+        self.cached = 0
+        self._start = time.perf_counter()
+        self._last_draw = -1.0
+
+    def update(self, *, cached: bool = False) -> None:
+        """Count one finished case (``cached``: it came from the cache)."""
+        self.done += 1
+        self.cached += int(cached)
+        now = time.perf_counter()
+        if self.done == self.total or now - self._last_draw >= 0.2:
+            self._draw(now)
+
+    def _draw(self, now: float) -> None:
+        if not self.enabled or self.total == 0:
+            return
+        self._last_draw = now
+        filled = round(self.width * self.done / self.total)
+        bar = "#" * filled + "." * (self.width - filled)
+        self.stream.write(
+            f"\r{self.label} [{bar}] {self.done}/{self.total} ({self.cached} cached) "
+            f"{now - self._start:6.1f} s"
+        )
+        self.stream.flush()
+
+    def close(self) -> None:
+        """End the line of the bar."""
+        if self.enabled and self.total:
+            self._draw(time.perf_counter())
+            self.stream.write("\n")
+            self.stream.flush()
