@@ -16,6 +16,7 @@ interpolation, logged). Arrays are not accepted: wrap them as ``Profile(x, z)``.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -140,14 +141,17 @@ def _rectified_slopes(profile: Profile) -> tuple[np.ndarray, np.ndarray]:
     return rectified, where
 
 
-def iri(profile: Profile, *, segment_length: float | None = None) -> float:
-    """Overall International Roughness Index [m/km] of a profile.
+def iri(
+    profile: Profile | Sequence[Profile], *, segment_length: float | None = None
+) -> float | np.ndarray:
+    """Overall International Roughness Index [m/km] of a profile, or of each of several tracks.
 
     Parameters
     ----------
-    profile : Profile
+    profile : Profile, or sequence of Profile
         At least 11.25 m long (11 m initialisation plus the smoothing base). Non-uniform
-        profiles are resampled at their median spacing.
+        profiles are resampled at their median spacing. A list or tuple of wheel tracks gives
+        one IRI per track (for their HRI and MRI see :mod:`vbi.metrics.ride`).
     segment_length : float, optional [m]
         If given, the IRI over the whole segments of :func:`iri_segments` only (the mean of
         their values; a trailing remainder shorter than one segment is left out). By default
@@ -155,8 +159,10 @@ def iri(profile: Profile, *, segment_length: float | None = None) -> float:
 
     Returns
     -------
-    float [m/km]
+    float [m/km], or ndarray, shape (n_tracks,) [m/km] for a sequence of tracks
     """
+    if isinstance(profile, (list, tuple)):
+        return np.array([iri(track, segment_length=segment_length) for track in profile])
     if segment_length is not None:
         return float(np.mean(iri_segments(profile, segment_length).values))
     rectified, _ = _rectified_slopes(profile)
