@@ -99,21 +99,22 @@ def _fields(value: str) -> list[str]:
     return [item for item in fields if item]
 
 
-def _unit(declared: str | None, given: str | None, what: str, keyword: str, source: str) -> float:
+def _unit(declared: str | None, given: str | None, what: str, keyword: str, option: str,
+          source: str) -> float:
     if declared is None and given is None:
         raise ParameterError(
             f"{source}: the ERD header has no {keyword} keyword: give the {what} unit "
             "(units / --units for heights, x_units / --x-units for distances)"
         )
     if declared is not None and given is not None and (
-        length_factor(declared, name=f"{source} {keyword}") != length_factor(given)
+        length_factor(declared, name=f"{source} {keyword}") != length_factor(given, name=option)
     ):
         raise ParameterError(
             f"{source}: the header declares {what} in {declared!r} ({keyword}) but "
             f"{given!r} was given; remove the option or correct the file"
         )
     unit = declared if declared is not None else given
-    return length_factor(unit, name=f"{source} {keyword}" if declared is not None else what)
+    return length_factor(unit, name=f"{source} {keyword}" if declared is not None else option)
 
 
 def read_erd(
@@ -200,11 +201,12 @@ def read_erd(
     declared_units = per_channel("UNITSNAM")
     names = per_channel("SHORTNAM")
     declared_x = keywords["XUNITS"].strip() if "XUNITS" in keywords else None
-    x_factor = _unit(declared_x, x_units, "distance", "XUNITS", source)
+    x_factor = _unit(declared_x, x_units, "distance", "XUNITS", "x_units", source)
     if declared_units is None:
-        factors = [_unit(None, units, "height", "UNITSNAM", source)] * channels
+        factors = [_unit(None, units, "height", "UNITSNAM", "units", source)] * channels
     else:
-        factors = [_unit(unit, units, "height", "UNITSNAM", source) for unit in declared_units]
+        factors = [_unit(unit, units, "height", "UNITSNAM", "units", source)
+                   for unit in declared_units]
 
     rows = [(number + 1, line) for number, line in enumerate(lines[end + 1 :], start=end + 1)
             if line.strip()]
