@@ -19,6 +19,7 @@ PSD_DECADES = 9
 
 __all__ = [
     "plot_acceleration",
+    "plot_continuous_iri",
     "plot_force",
     "plot_iri_segments",
     "plot_lcurve",
@@ -287,4 +288,56 @@ def plot_iri_segments(segments, *, label: str | None = None, ax=None):
     ax.set_ylim(bottom=0.0)
     if label is not None:
         ax.legend()
+    return ax
+
+
+def plot_continuous_iri(continuous, *, labels: Sequence[str] | None = None,
+                        threshold: float | None = None, stretches=(),
+                        iri_units: str = "m/km", ax=None):
+    """Continuous IRI against the window centres [m], with a threshold and rough stretches.
+
+    Parameters
+    ----------
+    continuous : vbi.metrics.ride.ContinuousIRI, or a sequence of them (one per track)
+    labels : sequence of str, optional
+        One per curve.
+    threshold : float, optional [m/km]
+        Drawn as a horizontal line (localized roughness).
+    stretches : sequence of vbi.metrics.ride.RoughStretch
+        Shaded along the distance axis.
+    iri_units : {"m/km", "in/mi"}
+        Unit of the vertical axis (values converted from m/km).
+    ax : matplotlib Axes, optional
+
+    Returns
+    -------
+    matplotlib Axes
+    """
+    from vbi.metrics.ride import ContinuousIRI
+    from vbi.units import roughness_factor
+
+    curves = [continuous] if isinstance(continuous, ContinuousIRI) else list(continuous)
+    for i, curve in enumerate(curves):
+        if not isinstance(curve, ContinuousIRI):
+            raise TypeError(f"continuous[{i}] must be a ContinuousIRI, got {type(curve).__name__}")
+    if labels is not None and len(labels) != len(curves):
+        raise ParameterError(
+            f"labels must hold one label per curve ({len(curves)}), got {len(labels)}"
+        )
+    factor = roughness_factor(iri_units)
+    ax = _axes(ax)
+    for i, curve in enumerate(curves):
+        ax.plot(curve.centres, factor * curve.values, linewidth=1.0,
+                label=None if labels is None else labels[i])
+    for j, stretch in enumerate(stretches):
+        ax.axvspan(stretch.start, stretch.end, color="tab:red", alpha=0.15, linewidth=0,
+                   label="localized roughness" if j == 0 else None)
+    if threshold is not None:
+        ax.axhline(factor * threshold, color="tab:red", linewidth=0.8, linestyle="--",
+                   label=f"threshold {factor * threshold:.3g} {iri_units}")
+    ax.set_xlabel("distance [m]")
+    ax.set_ylabel(f"IRI over {curves[0].base_length:g} m [{iri_units}]")
+    ax.set_ylim(bottom=0.0)
+    if labels is not None or threshold is not None or len(stretches):
+        ax.legend(fontsize=8)
     return ax

@@ -6,7 +6,7 @@
   take the unit given by ``units`` / ``x_units`` (default metres). A unit declared in the file
   and a different one given by the caller is an error, not a silent choice.
 * **ERD** (``.erd``): :func:`vbi.erd.read_erd`.
-* **NPZ**: arrays ``x`` and ``z`` [m] (:func:`vbi.io.read_profile`).
+* **NPZ**: arrays ``x`` and ``z`` [m], or other names (:func:`vbi.io.read_profile`).
 
 Units: ``m``, ``mm``, ``in``, ``ft`` (:data:`vbi.units.LENGTH_UNITS`); everything returned is
 in metres.
@@ -69,10 +69,10 @@ def read_tracks(
     path : path-like
         ``.csv``/``.txt``, ``.erd`` or ``.npz``.
     x_column : str, default "x"
-        CSV: name of the distance column (without its unit).
+        CSV and NPZ: name of the distance column (CSV: without its unit).
     tracks : sequence of str, optional
-        CSV: names of the track columns (without units); ERD: channel names. Default: every
-        column other than ``x_column`` (every channel).
+        CSV: names of the track columns (without units); ERD: channel names; NPZ: array
+        names. Default: every column other than ``x_column`` (every channel; NPZ: ``z``).
     units, x_units : str, optional
         Unit of heights and distances where the file does not declare it (CSV default ``m``).
     delimiter : str, default ","
@@ -99,7 +99,8 @@ def read_tracks(
     if suffix == ".npz":
         if units not in (None, "m") or x_units not in (None, "m"):
             raise ParameterError(f"{source}: NPZ profiles are in metres; do not give units")
-        return _select([io.read_profile(path)], tracks, source, "array")
+        names = ["z"] if tracks is None else list(tracks)
+        return [io.read_profile(path, x_column=x_column, z_column=name) for name in names]
     if suffix not in (".csv", ".txt"):
         raise ParameterError(
             f"{source}: unknown file type {path.suffix!r}; accepted: .csv (or .txt), .erd, .npz"
