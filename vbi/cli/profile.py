@@ -231,9 +231,17 @@ def analyse(args: argparse.Namespace, stages: Stages) -> dict[str, Any]:
 
 def command_profile(args: argparse.Namespace, stages: Stages) -> dict[str, Any]:
     """``vbi profile FILE``: ride statistics, PSD and ISO class of profile tracks."""
-    from vbi.cli.common import planned
+    from vbi.cli.common import InputError, planned
+    from vbi.metrics.iri import IRI_BASE_LENGTH
 
     bases = tuple(args.base_length) if args.base_length else BASE_LENGTHS
+    for option, length in [("--segment-length", args.segment_length),
+                           *(("--base-length", base) for base in bases)]:
+        if length < IRI_BASE_LENGTH:
+            raise InputError(
+                f"{option} must be at least {IRI_BASE_LENGTH:g} m (the IRI's 250 mm slope "
+                f"base), got {length:g} m"
+            )
     names = ["summary.json", "iri_segments.csv", "psd.csv", "profile.png",
              *(_base_name(base) for base in bases)]
     if args.threshold is not None:
