@@ -37,6 +37,17 @@ _EXPORTS = {
     "psd": "vbi.metrics",
     "iso_class": "vbi.metrics",
     "force_rmse_percent": "vbi.metrics",
+    "hri": "vbi.metrics.ride",
+    "mri": "vbi.metrics.ride",
+    "ride_statistics": "vbi.metrics.ride",
+    "interval_iri": "vbi.metrics.ride",
+    "continuous_iri": "vbi.metrics.ride",
+    "localized_roughness": "vbi.metrics.ride",
+    "butterworth_filter": "vbi.filters",
+    "compare_profiles": "vbi.filters",
+    "read_erd": "vbi.erd",
+    "write_erd": "vbi.erd",
+    "read_tracks": "vbi.profile_files",
 }
 
 __all__ = sorted(_EXPORTS) + ["__version__"]
