@@ -7,6 +7,8 @@ linearly with the profile length and does not depend on the base length. Printed
 * best and median time of ``vbi.continuous_iri`` for 1.25, 2.5, 5 and 10 km at 0.05 m (ISO
   8608 class C, seed 0) and both base lengths, the number of windows, the time per window, and
   the ratio of each time to the previous length's (2 for linear cost);
+* on 10 km, the largest difference between the continuous IRI and ``vbi.iri_segments`` at
+  the windows that coincide with its segments (issue 17 asks for 1e-10);
 * for reference, the time of re-running ``vbi.iri`` on each window cut out on its own (what
   the one pass avoids) on a sample of windows, extrapolated to all windows, and the largest
   difference between the two values on that sample (the re-run re-initialises the golden car
@@ -63,6 +65,18 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{length:10.0f} {base:8.2f} {windows:8d} {best:9.3f} {median:10.3f} "
                   f"{1e6 * best / windows:15.2f} {ratio:>10}")
             previous = best
+    # Exactness on the longest profile: windows that coincide with iri_segments' segments
+    # (160.9 m is 3218 spacings, so every segment start is a window start).
+    profile = profiles[LENGTHS[-1]]
+    for base in BASES:
+        continuous = vbi.continuous_iri(profile, base)
+        segments = vbi.iri_segments(profile, base)
+        index = np.round((segments.starts - profile.start) / SPACING).astype(int)
+        aligned = np.abs(continuous.starts[index] - segments.starts) < 1e-9
+        difference = np.abs(continuous.values[index] - segments.values)[aligned]
+        print(f"continuous IRI over {base:g} m against vbi.iri_segments on {LENGTHS[-1]:.0f} m: "
+              f"{int(aligned.sum())} aligned windows, largest difference "
+              f"{difference.max() if difference.size else float('nan'):.2e} m/km")
     # What the one pass avoids: vbi.iri on every window cut out on its own (160.9 m windows,
     # long enough for the 11 m initialisation), timed on a sample and extrapolated.
     profile = profiles[LENGTHS[-1]]
