@@ -217,3 +217,28 @@ def test_compare_reports_raw_and_band_rmse(tmp_path, capsys):
     status, _, err = run(["profile", str(tmp_path / "est.csv"), "--compare",
                           str(tmp_path / "one.csv"), "--out", str(tmp_path / "o2")], capsys)
     assert status == 2 and "has 1 track(s)" in err, err
+
+
+def test_plot_continuous_iri_draws_curves_threshold_and_stretches():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from vbi.metrics.ride import localized_roughness
+    from vbi.plotting import plot_continuous_iri
+
+    left, right = two_tracks(60.0)
+    found = localized_roughness(left, 7.62, 9.0)
+    curves = [found.continuous, continuous_iri(right, 7.62)]
+    figure, ax = plt.subplots()
+    assert plot_continuous_iri(curves, labels=["left", "right"], threshold=9.0,
+                               stretches=found.stretches, iri_units="in/mi", ax=ax) is ax
+    lines = ax.get_lines()
+    assert_allclose(lines[0].get_ydata(), 63.36 * found.continuous.values)  # in/mi
+    assert_allclose(lines[0].get_xdata(), found.continuous.centres)
+    assert_allclose(lines[-1].get_ydata(), [63.36 * 9.0] * 2)  # the threshold
+    assert len(ax.patches) == len(found.stretches) > 0
+    with pytest.raises(TypeError, match="ContinuousIRI"):
+        plot_continuous_iri([left], ax=ax)
+    plt.close(figure)

@@ -185,6 +185,8 @@ def test_tracks_of_unequal_length_or_spacing_are_rejected():
     x[1:-1] += 0.01 * SPACING * np.sin(np.arange(1, x.size - 1))  # same ends, other samples
     with pytest.raises(ParameterError, match="equal spacings"):
         check_tracks([left, vbi.Profile(x, left.z)])
+    with pytest.raises(ParameterError, match="the same start"):
+        hri(left, vbi.Profile(left.x + 1.0, left.z))
     with pytest.raises(TypeError, match="tracks\\[1\\]"):
         check_tracks([left, left.z])
 

@@ -101,8 +101,9 @@ def check_tracks(tracks: Sequence[Profile]) -> list[Profile]:
     step = float(np.min(np.diff(first.x)))
     for i, track in enumerate(tracks[1:], start=1):
         if len(track) != len(first) or abs(track.start - first.start) > _GRID_RTOL * step:
+            what = "equal lengths" if len(track) != len(first) else "the same start"
             raise ParameterError(
-                f"tracks must have equal lengths: {_track_name(first, 0)} has {len(first)} "
+                f"tracks must have {what}: {_track_name(first, 0)} has {len(first)} "
                 f"samples over [{first.start:g}, {first.end:g}] m, {_track_name(track, i)} has "
                 f"{len(track)} over [{track.start:g}, {track.end:g}] m"
             )
