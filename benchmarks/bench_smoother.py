@@ -23,7 +23,7 @@ from collections.abc import Callable
 import numpy as np
 
 import vbi
-from vbi.identification import dp, lam_rules, smoother
+from vbi.identification import LAM_RULES, dp, lam_rules, smoother
 from vbi.identification.orchestrator import default_lam_grid
 from vbi.identification.statespace import vehicle_state_space
 
@@ -73,7 +73,7 @@ def main(argv: list[str] | None = None) -> int:
     rows += [
         (f"identify(lam={rule!r}, method='smoother')",
          lambda rule=rule: vbi.identify(measurement, vehicle, lam=rule, method="smoother"))
-        for rule in lam_rules.RULES + ("lcurve",)
+        for rule in LAM_RULES
     ]
     rows.append(("identify(lam='lcurve', method='dp')",
                  lambda: vbi.identify(measurement, vehicle, lam="lcurve")))

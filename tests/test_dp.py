@@ -179,28 +179,6 @@ def test_norms_are_those_of_eq_12_13():
                     rtol=1e-9)  # r_j = g_{j+1} − g_j; differences of O(1e3) N values
 
 
-@pytest.mark.parametrize("case", ["diagonalisable", "defective"])
-def test_stationary_recursion_equals_direct_stepping(case):
-    """The modal (lfilter) recursion, and its direct fallback for a defective matrix."""
-    rng = np.random.default_rng(4)
-    n, n_steps = 4, 300
-    if case == "diagonalisable":
-        matrix = np.stack([0.9 * np.linalg.qr(rng.standard_normal((n, n)))[0] for _ in range(3)])
-    else:  # a Jordan block: eigenvectors parallel, condition number beyond the modal limit
-        block = np.diag(np.full(n, 0.95)) + np.diag(np.ones(n - 1), 1)
-        matrix = np.stack([block, 0.5 * block])
-    forcing = rng.standard_normal((n_steps, matrix.shape[0], n))
-    start = rng.standard_normal((matrix.shape[0], n))
-    expected = np.empty_like(forcing)
-    x = start.copy()
-    for i in range(n_steps):
-        x = np.einsum("lij,lj->li", matrix, x) + forcing[i]
-        expected[i] = x
-    result = dp.stationary_recursion(matrix, forcing, start)
-    # stable recursions: rounding of the modal transform only (condition number ≤ 1e2 here)
-    assert_allclose(result, expected, rtol=0, atol=1e-10 * np.abs(expected).max())
-
-
 @pytest.mark.parametrize("n_samples", [3, 4, 5, 6, 9, 40])
 def test_short_records_with_gains_converging_at_the_start(n_samples):
     """λ whose gains converge on the very first steps (or never) are handled at any length."""

@@ -6,15 +6,14 @@ force error is the paper's Table 4 measure (SPEC §9): RMSE / max |F_true| in %.
 
 from __future__ import annotations
 
-import sys
-
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
 import vbi
 from vbi.errors import ParameterError
-from vbi.identification import contact
+import vbi.identification
+from vbi.identification import contact, registry
 from vbi.identification.orchestrator import default_lam_grid
 
 
@@ -209,20 +208,38 @@ def test_suspension_law_is_exact_for_linear_forces():
                     atol=1e-15)
 
 
-# ---------------------------------------------------------------- smoother / λ-rule dispatch
-@pytest.mark.parametrize("options", [{"method": "smoother"}, {"lam": "gcv"}, {"lam": "ml"}])
-def test_missing_smoother_modules_raise_clearly(monkeypatch, default_crossing, options):
+# ---------------------------------------------------------------- methods and λ rules by name
+@pytest.mark.parametrize(
+    "options, message",
+    [
+        ({"method": "kalman"}, "method must be one of 'dp', 'smoother'; got 'kalman'"),
+        ({"lam": "aic"}, "lam must be one of 'lcurve', 'gcv', 'ml'; got 'aic'"),
+    ],
+)
+def test_unknown_names_list_the_registry(default_crossing, options, message):
+    """An unknown method or λ rule is refused with the registry's names, in its order."""
     scenario, response = default_crossing
-    for name in ("vbi.identification.smoother", "vbi.identification.lam_rules"):
-        monkeypatch.setitem(sys.modules, name, None)  # import raises ModuleNotFoundError
-    with pytest.raises(ParameterError, match="needs vbi.identification"):
-        vbi.identify(response.measure(snr_db=20.0, seed=1), scenario.vehicle, **options)
+    with pytest.raises(ParameterError, match=message):
+        vbi.identify(_short(response), scenario.vehicle, **options)
+    kind = "method" if "method" in options else "lam"
+    getter = registry.get_method if kind == "method" else registry.get_lam_rule
+    with pytest.raises(ParameterError, match=message):
+        getter(next(iter(options.values())))
+
+
+def test_registry_entries_load_their_implementations():
+    """Every registered name imports; the λ rules are in report order (lcurve, gcv, ml)."""
+    assert tuple(vbi.identification.LAM_RULES) == ("lcurve", "gcv", "ml")
+    assert tuple(vbi.identification.METHODS) == ("dp", "smoother")
+    for name in registry.METHODS:
+        assert callable(registry.get_method(name))
+    for name in registry.LAM_RULES:
+        assert callable(registry.get_lam_rule(name))
+    assert "gcv: generalised cross-validation" in registry.describe(registry.LAM_RULES)
 
 
 def test_smoother_and_rules_dispatch():
-    """method="smoother" and lam="gcv"/"ml" reach the smoother modules (when installed)."""
-    pytest.importorskip("vbi.identification.smoother")
-    pytest.importorskip("vbi.identification.lam_rules")
+    """method="smoother" and lam="gcv"/"ml" reach the smoother and the λ-rule modules."""
     scenario = vbi.Scenario.from_names(approach_length=20.0)
     response = vbi.simulate(scenario)
     measurement = response.measure(snr_db=20.0, seed=6)

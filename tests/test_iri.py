@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import scipy.integrate
+import scipy.linalg
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
@@ -38,11 +40,27 @@ def test_transition_matrices_reproduce_sayers():
     # PR[1:] to one unit of the last printed digit
     published_pr = [1.388776, 0.2275968, 35.79262]
     assert np.all(np.abs(pr[1:] - published_pr) <= np.array([1e-6, 1e-7, 1e-5]))
-    # PR[0]: printed 0.005476107, computed 0.005476206 (1.8e-5 relative). PR[0] comes from
-    # A⁻¹(ST - I)B, where ST - I loses 2-3 digits to cancellation (ST[0,0] = 0.9966):
-    # single precision, as in Sayers' Fortran, moves it by 3e-5 relative. So the printed
-    # value matches to 4 digits only; the double-precision expm result is kept.
+    # PR[0]: printed 0.005476107, computed 0.005476206 (1.8e-5 relative), which the
+    # quadrature of the next test confirms to 1e-14. Sayers forms PR = A⁻¹(ST - I)B, where
+    # ST - I loses 2-3 digits to cancellation (ST[0,0] = 0.9966): in single precision, as in
+    # his Fortran, that moves PR[0] by 4e-5 relative. So the printed value matches to 4
+    # digits only.
     assert pr[0] == pytest.approx(0.005476107, rel=5e-5)
+
+
+def test_input_matrix_matches_quadrature():
+    """PR = ∫_0^dt exp(A s) ds B (zero-order hold), each entry by adaptive quadrature,
+    independent of the block exponential that computes it. Tolerance: quad's error estimate
+    (1.1e-14 relative) plus expm rounding. The closed form A⁻¹(ST - I)B, used before, was
+    off by 7.5e-14 in PR[0] (the cancellation in ST - I) and would fail here."""
+    dt = 0.25 / IRI_SPEED
+    _, pr = golden_car_matrices(0.25)
+    reference = [
+        scipy.integrate.quad(lambda s, i=i: (scipy.linalg.expm(A * s) @ B)[i], 0.0, dt,
+                             epsabs=0.0, epsrel=1e-13)[0]
+        for i in range(4)
+    ]
+    assert_allclose(pr, reference, rtol=2e-14, atol=0)
 
 
 def test_modal_run_equals_transition_matrix_recursion():

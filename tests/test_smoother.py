@@ -215,9 +215,10 @@ def test_ml_recovers_the_variance_ratio(system):
     true_lam = noise_std**2 / walk_std**2  # λ = σ² / σ_w²
     data = _random_walk_record(system, 4000, noise_std, walk_std, seed=21)
     grid = true_lam * np.logspace(-2, 2, 41)
-    lam, scores = lam_rules.select("ml", system, data, grid, initial_state=np.zeros(
-        system.n_state), initial_force_known=True)
-    assert scores.shape == grid.shape
+    choice = lam_rules.choose_ml(system, data, grid, initial_state=np.zeros(system.n_state),
+                                 initial_force_known=True)
+    lam = choice.lam
+    assert choice.scores.shape == grid.shape
     # 8 000 observations: over 20 seeds the ML λ scattered with a standard deviation of 0.11 in
     # log10 (a factor 1.29), worst a factor 2.0; a factor 2.5 is 3.6 standard deviations. A
     # likelihood without its log-determinant term would run to the grid's edge (factor 100).
@@ -268,9 +269,10 @@ def test_bands_are_calibrated_on_model_data(system):
 
 def test_gcv_picks_an_interior_lambda(system, record):
     grid = np.logspace(-13, -3, 21)
-    lam, scores = lam_rules.select("gcv", system, record, grid, initial_state=None)
-    assert grid[0] < lam < grid[-1]
-    assert scores.shape == grid.shape and np.all(scores > 0)
+    choice = lam_rules.choose_gcv(system, record, grid, initial_state=None)
+    assert grid[0] < choice.lam < grid[-1]
+    assert choice.scores.shape == grid.shape and np.all(choice.scores > 0)
+    assert choice.lam == grid[np.argmin(choice.scores)]
 
 
 def test_bad_input(system, record):
@@ -300,10 +302,8 @@ def test_bad_input(system, record):
         lam_rules.gcv(system, record, [1e-8, 1e-9], initial_state=None)
     with pytest.raises(ParameterError, match="lam_grid"):
         lam_rules.log_marginal_likelihood(system, record, [0.0, 1e-9], initial_state=None)
-    with pytest.raises(ParameterError, match="rule"):
-        lam_rules.select("lcurve", system, record, [1e-9, 1e-8], initial_state=None)
-    with pytest.raises(TypeError, match="noise_variance"):
-        lam_rules.select("gcv", system, record, [1e-9, 1e-8], initial_state=None,
-                         noise_variance=1.0)
+    with pytest.raises(ParameterError, match="noise_variance"):
+        lam_rules.choose_ml(system, record, [1e-9, 1e-8], initial_state=None,
+                            noise_variance=-1.0)
     with pytest.raises(TypeError, match="initial_state"):
-        lam_rules.select("ml", system, record, [1e-9, 1e-8])
+        lam_rules.choose_ml(system, record, [1e-9, 1e-8])

@@ -5,17 +5,46 @@ Modules, one job each:
 * :mod:`~vbi.identification.statespace`: the augmented discrete model of Eq. (9)–(10) and its
   split into observable and rigid-body parts;
 * :mod:`~vbi.identification.dp`: the dynamic-programming solution of Eq. (11), batched over λ;
-* :mod:`~vbi.identification.lcurve`: the L-curve and its corner (Eq. 12–13);
+* :mod:`~vbi.identification.smoother`: the same solution as a Kalman/RTS smoother, with the
+  posterior standard deviations;
+* :mod:`~vbi.identification.lcurve`, :mod:`~vbi.identification.lam_rules`: the choice of λ by
+  the L-curve (Eq. 12–13), generalised cross-validation or maximum likelihood;
+* :mod:`~vbi.identification.registry`: the methods and λ rules by name (:data:`METHODS`,
+  :data:`LAM_RULES`, in report order);
 * :mod:`~vbi.identification.contact`: the displacement under each wheel (Eq. 3–4) and the
   linear drift correction;
 * :mod:`~vbi.identification.orchestrator`: the orchestrator :func:`identify`;
 * :mod:`~vbi.identification.result`: :class:`Identification`.
+
+The registry is imported at once (it is light); everything else on first use, so that the
+command line can list the methods and rules without loading SciPy.
 """
 
 from __future__ import annotations
 
-from vbi.identification.lcurve import LCurve
-from vbi.identification.orchestrator import default_lam_grid, identify
-from vbi.identification.result import Identification
+import importlib
+from typing import Any
 
-__all__ = ["Identification", "LCurve", "default_lam_grid", "identify"]
+from vbi.identification.registry import LAM_RULES, METHODS
+
+# public name -> module that defines it, imported on first use
+_EXPORTS = {
+    "Identification": "vbi.identification.result",
+    "LCurve": "vbi.identification.lcurve",
+    "default_lam_grid": "vbi.identification.orchestrator",
+    "identify": "vbi.identification.orchestrator",
+}
+
+__all__ = sorted([*_EXPORTS, "LAM_RULES", "METHODS"])
+
+
+def __getattr__(name: str) -> Any:
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(_EXPORTS[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'vbi.identification' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return __all__

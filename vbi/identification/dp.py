@@ -20,7 +20,8 @@ batch as soon as its own gains have converged; the convergence is geometric, slo
 10⁴/m_total², the top of the default grid). Rounding keeps
 ``R_j`` from settling below about 1e-11 relative, so a tighter ``steady_tol`` means the full
 recursion. With stationary gains both sweeps are linear time-invariant recursions, run mode by
-mode in compiled code (:func:`scipy.signal.lfilter`); only the tail near ``j = N`` is stepped.
+mode in compiled code (:func:`vbi._lti.stationary_recursion`); only the tail near ``j = N``
+is stepped.
 
 The sweeps run on the observable part ``z`` of the state only (see
 :class:`~vbi.identification.statespace.ObservableSplit`); the rigid-body part, which the
@@ -32,14 +33,16 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
-import scipy.signal
 
-from vbi.errors import SolverError
-from vbi.identification.statespace import AugmentedStateSpace, ObservableSplit, observable_split
+from vbi import _lti
+from vbi.identification.registry import Estimate
+from vbi.identification.statespace import (
+    AugmentedStateSpace,
+    observable_split,
+    rigid_body_motion,
+)
+from vbi.vehicle import Vehicle
 
-#: Largest condition number of a closed-loop eigenvector matrix for the modal recursion.
-_MAX_MODAL_CONDITION = 1e6
 #: The convergence of the Riccati recursion is tested every this many steps.
 _CHECK_EVERY = 4
 
@@ -106,9 +109,7 @@ def _gains(
         R_new = 0.5 * (R_new + np.swapaxes(R_new, 1, 2))  # symmetric in exact arithmetic
         history.append((active, K, H_inv))
         if steady_tol is not None and j % _CHECK_EVERY == 0:
-            diagonal = np.sqrt(np.abs(np.diagonal(R_new, axis1=1, axis2=2)))
-            scale = diagonal[:, :, None] * diagonal[:, None, :]
-            done = np.all(np.abs(R_new - R) <= steady_tol * scale, axis=(1, 2))
+            done = _lti.converged(R_new, R, steady_tol)
             if done.any():  # these λ have converged: stationary from here on
                 stationary_gain[active[done]] = K[done]
                 stationary_h_inverse[active[done]] = H_inv[done]
@@ -201,7 +202,9 @@ def solve(
         s[j] = (s[j + 1, :, None, :] @ closed_tail[j - first])[:, 0] - weighted[j]
     if first:  # stationary gains: an LTI recursion, run backward
         forcing = np.broadcast_to(-weighted[first - 1 :: -1, None, :], (first, n_lam, n_z))
-        s[first - 1 :: -1] = stationary_recursion(np.swapaxes(closed, 1, 2), forcing, s[first])
+        s[first - 1 :: -1] = _lti.stationary_recursion(
+            np.swapaxes(closed, 1, 2), forcing, s[first]
+        )
     k = np.empty((n_samples - 1, n_lam, n_f))  # k_j = H_j⁻¹ Pᵀ s_{j+1}
     k[:first] = np.einsum("lfg,jlg->jlf", h_inverse[0], s[1 : first + 1, :, -n_f:])
     k[first:] = np.einsum("jlfg,jlg->jlf", h_inverse, s[first + 1 :, :, -n_f:])
@@ -220,7 +223,7 @@ def solve(
     if first:
         forcing = np.zeros((first, n_lam, n_z))
         forcing[..., -n_f:] = -k[:first]
-        z[1 : first + 1] = stationary_recursion(closed, forcing, z[0])
+        z[1 : first + 1] = _lti.stationary_recursion(closed, forcing, z[0])
     for j in range(first, n_samples - 1):  # with r_j = −K_j z_j − k_j:
         z[j + 1] = (closed_tail[j - first] @ z[j, :, :, None])[..., 0]  # (T − P K_j) z_j
         z[j + 1, :, -n_f:] -= k[j]  # ... − P k_j
@@ -245,97 +248,37 @@ def solve(
     )
 
 
-def stationary_recursion(
-    matrix: np.ndarray, forcing: np.ndarray, start: np.ndarray
-) -> np.ndarray:
-    """``x_{i+1} = A x_i + f_i`` for i = 0 .. n−1 with one constant ``A`` per λ.
-
-    Each ``A`` is balanced and diagonalised, ``A = E Λ E⁻¹``; every mode is then a scalar
-    first-order recursion that :func:`scipy.signal.lfilter` runs in compiled code, for all
-    right-hand sides at once. The closed loops of the DP sweeps and of the smoother are
-    stable and, after balancing, well conditioned (condition number of ``E`` below 1e3 for
-    the shipped vehicles); a λ whose eigenvector matrix is worse than
-    ``_MAX_MODAL_CONDITION`` is stepped directly instead.
+def estimate(
+    system: AugmentedStateSpace,
+    data: np.ndarray,
+    lam: float,
+    *,
+    vehicle: Vehicle,
+    initial_state: np.ndarray | None,
+    initial_force_known: bool = False,
+    noise_variance: float | None = None,
+) -> Estimate:
+    """Method ``"dp"`` of :data:`vbi.identification.registry.METHODS`: :func:`solve` at one λ.
 
     Parameters
     ----------
-    matrix : ndarray, shape (n_lam, n, n)
-    forcing : ndarray, shape (n_steps, n_lam, ..., n)
-        Any axes between λ and the state are independent right-hand sides.
-    start : ndarray, shape (n_lam, ..., n)
+    system, data, initial_state, initial_force_known
+        As for :func:`solve`.
+    lam : float [(m/s²)² / N²]
+        λ > 0.
+    vehicle : Vehicle
+        Not needed by DP (part of the method contract).
+    noise_variance : float or None
+        Not needed by DP: its solution does not depend on σ² (part of the method contract).
 
     Returns
     -------
-    ndarray, shape of ``forcing``
-        ``x_1 .. x_n``.
+    Estimate
+        The states, no standard deviations, and ``info["steady_steps"]``.
     """
-    n_lam, n = matrix.shape[0], matrix.shape[-1]
-    n_steps = forcing.shape[0]
-    forcing_rhs = forcing.reshape(n_steps, n_lam, -1, n)  # (n_steps, n_lam, n_rhs, n)
-    start_rhs = start.reshape(n_lam, -1, n)
-    balanced, scale = np.empty_like(matrix), np.empty((n_lam, n))
-    for lam_index, A in enumerate(matrix):
-        balanced[lam_index], (scale[lam_index], _) = scipy.linalg.matrix_balance(
-            A, permute=False, separate=True
-        )
-    eigenvalues, vectors = np.linalg.eig(balanced)  # balanced = V Λ V⁻¹
-    modal_ok = np.linalg.cond(vectors) <= _MAX_MODAL_CONDITION
-    modes = scale[:, :, None] * vectors  # E = D V (right eigenvectors of A = D balanced D⁻¹)
-    inverse = np.zeros_like(vectors)
-    inverse[modal_ok] = np.linalg.inv(vectors[modal_ok]) / scale[modal_ok, None, :]  # V⁻¹ D⁻¹
-    # A is real: its complex modes come in conjugate pairs whose ω are conjugate, so only the
-    # mode with Im μ > 0 of each pair is filtered and counted twice in x = Re Σ w_m E_m ω_m
-    weight = np.where(eigenvalues.imag > 0.0, 2.0, np.where(eigenvalues.imag == 0.0, 1.0, 0.0))
-    result = np.empty(forcing_rhs.shape)
-    for lam_index in np.flatnonzero(modal_ok):
-        kept = np.flatnonzero(weight[lam_index])
-        left = inverse[lam_index, kept]  # rows of E⁻¹, shape (n_kept, n)
-        f = forcing_rhs[:, lam_index]  # (n_steps, n_rhs, n), real
-        modal = f @ left.real.T + 1j * (f @ left.imag.T)  # ω forcing E⁻¹ f_i, real products
-        modal_start = start_rhs[lam_index] @ left.T  # E⁻¹ x_0, shape (n_rhs, n_kept)
-        for row, m in enumerate(kept):  # ω_{i+1} = μ ω_i + (E⁻¹ f)_i, compiled scalar filter
-            mu = eigenvalues[lam_index, m]
-            modal[:, :, row] = scipy.signal.lfilter(
-                [1.0], [1.0, -mu], modal[:, :, row], axis=0, zi=mu * modal_start[None, :, row]
-            )[0]
-        right = modes[lam_index][:, kept] * weight[lam_index, kept]  # w_m E_m, shape (n, n_kept)
-        result[:, lam_index] = modal.real @ right.real.T - modal.imag @ right.imag.T  # x = E ω
-    for lam_index in np.flatnonzero(~modal_ok):
-        A, f, x = matrix[lam_index], forcing_rhs[:, lam_index], start_rhs[lam_index]
-        for i in range(n_steps):  # ill-conditioned modes: step the recursion directly
-            x = x @ A.T + f[i]
-            result[i, lam_index] = x
-    return result.reshape(forcing.shape)
-
-
-def rigid_body_motion(
-    split: ObservableSplit, z: np.ndarray, start: np.ndarray, time_step: float
-) -> np.ndarray:
-    """Rigid-body coordinates ``u_j`` (n_samples, n_lam, n_u) from ``u_{j+1} = T_uz z_j + T_u u_j``.
-
-    ``T_u = [[I, h I], [0, I]]`` exactly (rigid displacement advances by ``h`` times rigid
-    velocity), so the recursion is two cumulative sums.
-    """
-    n_rigid = split.rigid_basis.shape[1] // 2
-    jordan = np.eye(2 * n_rigid)
-    jordan[:n_rigid, n_rigid:] = time_step * np.eye(n_rigid)
-    if not np.allclose(split.rigid_transition, jordan, rtol=0.0, atol=1e-12):
-        raise SolverError(
-            "the rigid-body block of the transition matrix is not [[I, hI], [0, I]]; the "
-            "vehicle's rigid-body modes are not free (check K_v and C_v)"
-        )
-    driven = z[:-1] @ split.coupling.T  # T_uz z_j
-    u = np.empty((z.shape[0], z.shape[1], 2 * n_rigid))
-    u[0] = start
-    velocity = start[n_rigid:] + np.cumsum(driven[..., n_rigid:], axis=0)  # u̇-part, j = 2..N
-    u[1:, :, n_rigid:] = velocity
-    previous_velocity = np.concatenate(
-        [np.broadcast_to(start[n_rigid:], (1, *velocity.shape[1:])), velocity[:-1]]
-    )
-    u[1:, :, :n_rigid] = start[:n_rigid] + np.cumsum(
-        time_step * previous_velocity + driven[..., :n_rigid], axis=0
-    )
-    return u
+    solution = solve(system, data, np.array([lam]), initial_state,
+                     initial_force_known=initial_force_known)
+    return Estimate(states=solution.states[0], info={"steady_steps": solution.steady_steps})
 
 
 def _pad_rows(gain: np.ndarray, n_z: int) -> np.ndarray:

@@ -14,23 +14,21 @@
   out (at each λ, ``σ̂² = `` the minimum of Eq. 11 over ``N m − n_δ``) unless it is given.
   λ maximises it.
 
-Both are evaluated on a grid (no continuous optimisation): the chosen λ is the best grid point.
+Both are evaluated on a grid (no continuous optimisation): the chosen λ is the best grid point
+(:func:`choose_gcv`, :func:`choose_ml`, the rules ``"gcv"`` and ``"ml"`` of
+:data:`vbi.identification.registry.LAM_RULES`).
 """
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
 from vbi import _checks
+from vbi.identification.registry import LamChoice
 from vbi.identification.smoother import grid_statistics
 from vbi.identification.statespace import AugmentedStateSpace
 
-__all__ = ["RULES", "gcv", "log_marginal_likelihood", "select"]
-
-#: λ rules of this module.
-RULES = ("gcv", "ml")
+__all__ = ["choose_gcv", "choose_ml", "gcv", "log_marginal_likelihood"]
 
 
 def gcv(
@@ -95,49 +93,58 @@ def log_marginal_likelihood(
     return statistics.log_likelihood(noise_variance)
 
 
-def select(
-    rule: str,
+def choose_gcv(
     system: AugmentedStateSpace,
     data: np.ndarray,
     lam_grid: np.ndarray,
-    **options: Any,
-) -> tuple[float, np.ndarray]:
-    """λ chosen by ``rule`` on ``lam_grid`` and the rule's scores.
+    *,
+    initial_state: np.ndarray | None,
+    initial_force_known: bool = False,
+    noise_variance: float | None = None,
+) -> LamChoice:
+    """λ rule ``"gcv"`` of :data:`vbi.identification.registry.LAM_RULES`: minimum of :func:`gcv`.
 
     Parameters
     ----------
-    rule : {"gcv", "ml"}
-        Minimum of :func:`gcv` or maximum of :func:`log_marginal_likelihood`.
-    system, data, lam_grid
+    system, data, lam_grid, initial_state, initial_force_known
         As for :func:`gcv`.
-    **options
-        ``initial_state`` (required), ``initial_force_known``, and for ``"ml"``
-        ``noise_variance``.
+    noise_variance : float or None
+        Not used: GCV needs no σ² (part of the λ-rule contract).
 
     Returns
     -------
-    lam : float
-    scores : ndarray, shape (n_lam,)
-
-    Raises
-    ------
-    TypeError
-        On an option the rule does not take.
+    LamChoice
+        The grid point of least ``V(λ)``, and ``V`` on the grid as the scores.
     """
-    rule = _checks.choice("rule", rule, RULES)
-    accepted = {"initial_state", "initial_force_known"} | (
-        {"noise_variance"} if rule == "ml" else set()
-    )
-    _checks.reject_unknown_kwargs(f"select({rule!r})", {
-        key: value for key, value in options.items() if key not in accepted
-    })
-    if "initial_state" not in options:
-        raise TypeError("select() needs initial_state (an array, or None for unknown)")
-    grid = np.asarray(lam_grid, dtype=float)
-    if rule == "gcv":
-        scores = gcv(system, data, lam_grid, **options)
-        best = int(np.argmin(scores))
-    else:
-        scores = log_marginal_likelihood(system, data, lam_grid, **options)
-        best = int(np.argmax(scores))
-    return float(grid[best]), scores
+    scores = gcv(system, data, lam_grid, initial_state=initial_state,
+                 initial_force_known=initial_force_known)
+    return LamChoice(lam=float(np.asarray(lam_grid, dtype=float)[np.argmin(scores)]),
+                     scores=scores)
+
+
+def choose_ml(
+    system: AugmentedStateSpace,
+    data: np.ndarray,
+    lam_grid: np.ndarray,
+    *,
+    initial_state: np.ndarray | None,
+    initial_force_known: bool = False,
+    noise_variance: float | None = None,
+) -> LamChoice:
+    """λ rule ``"ml"`` of :data:`vbi.identification.registry.LAM_RULES`: maximum likelihood.
+
+    Parameters
+    ----------
+    system, data, lam_grid, initial_state, initial_force_known, noise_variance
+        As for :func:`log_marginal_likelihood`.
+
+    Returns
+    -------
+    LamChoice
+        The grid point of largest ``log p(d | λ)``, and ``log p`` on the grid as the scores.
+    """
+    scores = log_marginal_likelihood(system, data, lam_grid, initial_state=initial_state,
+                                     initial_force_known=initial_force_known,
+                                     noise_variance=noise_variance)
+    return LamChoice(lam=float(np.asarray(lam_grid, dtype=float)[np.argmax(scores)]),
+                     scores=scores)

@@ -34,6 +34,10 @@ from typing import Any
 import numpy as np
 import scipy.signal
 
+from vbi.identification import dp
+from vbi.identification.registry import LamChoice
+from vbi.identification.statespace import AugmentedStateSpace
+
 logger = logging.getLogger(__name__)
 
 #: Points of the Savitzky–Golay window (odd) and the order of its local polynomial.
@@ -78,27 +82,10 @@ class LCurve:
         return float(self.lam[self.corner])
 
     def plot(self, ax: Any = None) -> Any:
-        """Draw the L-curve log–log with the chosen corner marked; returns the axes.
+        """Draw the L-curve with its corner marked: :func:`vbi.plotting.plot_lcurve`."""
+        from vbi.plotting import plot_lcurve
 
-        Parameters
-        ----------
-        ax : matplotlib Axes, optional
-            Axes to draw on; default a new figure.
-        """
-        import matplotlib.pyplot as plt
-
-        if ax is None:
-            _, ax = plt.subplots()
-        ax.loglog(self.residual_norm, self.solution_norm, ".-", label="L-curve")
-        label = f"λ = {self.lam_corner:.3g}" + (" (fallback)" if self.fallback else "")
-        ax.loglog(
-            self.residual_norm[self.corner], self.solution_norm[self.corner], "o",
-            markersize=9, markerfacecolor="none", label=label,
-        )
-        ax.set_xlabel("residual norm $E_{norm}$ [m/s²]")
-        ax.set_ylabel("solution norm $F_{norm}$ [N]")
-        ax.legend()
-        return ax
+        return plot_lcurve(self.residual_norm, self.solution_norm, corner=self.corner, ax=ax)
 
 
 def _derivatives(
@@ -212,3 +199,37 @@ def _nearest_origin(residual_norm: np.ndarray, solution_norm: np.ndarray) -> int
         span = logs.max() - logs.min()
         scaled.append((logs - logs.min()) / span if span > 0.0 else np.zeros_like(logs))
     return int(np.argmin(scaled[0] ** 2 + scaled[1] ** 2))
+
+
+def choose(
+    system: AugmentedStateSpace,
+    data: np.ndarray,
+    lam_grid: np.ndarray,
+    *,
+    initial_state: np.ndarray | None,
+    initial_force_known: bool = False,
+    noise_variance: float | None = None,
+) -> LamChoice:
+    """λ rule ``"lcurve"`` of :data:`vbi.identification.registry.LAM_RULES`.
+
+    The norms of Eq. (12)–(13) for every λ of the grid by one batched DP solution
+    (:func:`vbi.identification.dp.solve`), then :func:`corner`.
+
+    Parameters
+    ----------
+    system, data, initial_state, initial_force_known
+        As for :func:`vbi.identification.dp.solve`.
+    lam_grid : ndarray, shape (n_lam,) [(m/s²)² / N²]
+        Increasing grid (checked by the caller), n_lam >= MIN_GRID.
+    noise_variance : float or None
+        Not used: the L-curve needs no σ² (part of the λ-rule contract).
+
+    Returns
+    -------
+    LamChoice
+        The corner's λ and the :class:`LCurve` (no scores).
+    """
+    solution = dp.solve(system, data, lam_grid, initial_state,
+                        initial_force_known=initial_force_known, keep_states=False)
+    curve = corner(lam_grid, solution.residual_norm, solution.increment_norm)
+    return LamChoice(lam=curve.lam_corner, lcurve=curve)

@@ -25,7 +25,6 @@ mean is the same solution); the smoother then gives the posterior at the chosen 
 
 from __future__ import annotations
 
-import importlib
 import logging
 import os
 import time as _time
@@ -35,7 +34,7 @@ import numpy as np
 
 from vbi import _checks
 from vbi.errors import ParameterError
-from vbi.identification import dp, lcurve
+from vbi.identification import lcurve, registry
 from vbi.identification.contact import contact_displacement, linear_drift_correction
 from vbi.identification.result import Identification
 from vbi.identification.statespace import AugmentedStateSpace, vehicle_state_space
@@ -44,9 +43,7 @@ from vbi.vehicle import Vehicle
 
 logger = logging.getLogger(__name__)
 
-#: λ rules and methods accepted by :func:`identify`.
-LAM_RULES = ("lcurve", "gcv", "ml")
-METHODS = ("dp", "smoother")
+#: Initial states accepted by :func:`identify` (see the module docstring).
 INITIAL_STATES = ("rest", "unknown")
 #: Fewest samples accepted in a record.
 MIN_SAMPLES = 4
@@ -151,7 +148,7 @@ def identify(
         raise ParameterError(
             f"measurement has {n_samples} samples; identification needs at least {MIN_SAMPLES}"
         )
-    method = _checks.choice("method", method, METHODS)
+    estimator = registry.get_method(method)
     initial_state = _checks.choice("initial_state", initial_state, INITIAL_STATES)
     rule, lam_value, grid = _parse_lam(lam, lam_grid, vehicle)
     drift = _parse_drift(drift_correction)
@@ -166,45 +163,26 @@ def identify(
     info: dict[str, Any] = {"initial_state": initial_state, "drift_correction": drift}
 
     curve, scores = None, {}
-    if rule == "lcurve":
-        solution = dp.solve(system, data, grid, start, initial_force_known=force_known,
-                            keep_states=False)
-        curve = lcurve.corner(grid, solution.residual_norm, solution.increment_norm)
-        lam_value = curve.lam_corner
+    if rule != "given":  # a λ rule of the registry chooses λ on the grid
+        choice = registry.get_lam_rule(rule)(
+            system, data, grid, initial_state=start, initial_force_known=force_known,
+            noise_variance=noise_variance,
+        )
+        lam_value, curve = choice.lam, choice.lcurve
         info["n_lam"] = grid.size
-    elif rule in ("gcv", "ml"):
-        lam_rules = _optional_module("lam_rules", f'lam="{rule}"')
-        options = {"initial_state": start, "initial_force_known": force_known}
-        if rule == "ml" and noise_variance is not None:
-            options["noise_variance"] = noise_variance  # the likelihood's σ², else estimated
-        lam_value, score = lam_rules.select(rule, system, data, grid, **options)
-        lam_value = float(lam_value)
-        scores[rule] = np.asarray(score)
-        info["n_lam"] = grid.size
-        info["lam_grid"] = grid  # the λ of the scores
+        if choice.scores is not None:
+            scores[rule] = np.asarray(choice.scores)
+            info["lam_grid"] = grid  # the λ of the scores
     info["time_lam"] = _time.perf_counter() - started
 
-    force_std = displacement_std = None
-    if method == "dp":
-        final = dp.solve(system, data, np.array([lam_value]), start,
-                         initial_force_known=force_known)
-        augmented = final.states[0]
-        info["steady_steps"] = final.steady_steps
-    else:
-        smoother = _optional_module("smoother", 'method="smoother"')
-        outputs, has_displacement = smoother.output_rows(system, vehicle)
-        smoothed = smoother.smooth(
-            system, data, lam_value, initial_state=start, initial_force_known=force_known,
-            noise_variance=noise_variance, outputs=outputs,
-        )
-        augmented = np.asarray(smoothed.states)
-        n_axles = vehicle.n_axles
-        force_std = np.asarray(smoothed.output_std)[:, :n_axles]
-        if has_displacement:
-            displacement_std = np.asarray(smoothed.output_std)[:, n_axles:]
-        info["noise_variance"] = float(smoothed.noise_variance)
-        info["log_likelihood"] = float(smoothed.log_likelihood)
-
+    estimate = estimator(
+        system, data, lam_value, vehicle=vehicle, initial_state=start,
+        initial_force_known=force_known, noise_variance=noise_variance,
+    )
+    augmented = estimate.states
+    info.update(estimate.info)
+    displacement_std = estimate.contact_displacement_std
+    force_std = estimate.force_std
     n_dof = system.n_dof
     forces = sample_forces(system, -augmented[:, system.force_slice])  # g = −F (paper §2.3)
     if force_std is not None:
@@ -298,13 +276,14 @@ def _check_grid(name: str, values: Any) -> np.ndarray:
 def _parse_lam(lam: Any, lam_grid: Any, vehicle: Vehicle) -> tuple[str, float | None, Any]:
     """Return ``(rule, λ or None, grid or None)``, rejecting conflicting arguments."""
     if isinstance(lam, str):
-        rule = _checks.choice("lam", lam, LAM_RULES)
+        rule = _checks.choice("lam", lam, registry.LAM_RULES)
         grid = default_lam_grid(vehicle) if lam_grid is None else _check_grid("lam_grid", lam_grid)
         return rule, None, grid
     if lam_grid is not None:
+        rules = ", ".join(map(repr, registry.LAM_RULES))
         raise ParameterError(
-            f"lam_grid is only used with a rule (lam='lcurve', 'gcv' or 'ml'); got lam={lam!r} "
-            "as well: pass the grid as lam for the L-curve on it, or drop lam_grid"
+            f"lam_grid is only used with a rule (lam = one of {rules}); got lam={lam!r} as "
+            "well: pass the grid as lam for the L-curve on it, or drop lam_grid"
         )
     if np.ndim(lam) == 0:
         return "given", _checks.positive("lam", lam), None
@@ -326,13 +305,15 @@ def _parse_drift(drift: Any) -> tuple[float, float] | None:
 
 
 def _parse_noise(noise_std: Any, method: str, rule: str, n_sensors: int) -> float | None:
-    """Noise variance for the smoother and the likelihood [(m/s²)²], from one or more std."""
+    """Noise variance for the entries that use it [(m/s²)²], from one or more std."""
     if noise_std is None:
         return None
-    if method != "smoother" and rule != "ml":
+    users = registry.noise_variance_users()
+    if method not in users["method"] and rule not in users["lam"]:
+        accepted = " and ".join(f"{kind}={name!r}" for kind, names in users.items()
+                                for name in names)
         raise ParameterError(
-            f"noise_std is used only by method='smoother' and lam='ml', got method={method!r} "
-            f"and lam rule {rule!r}"
+            f"noise_std is used only by {accepted}, got method={method!r} and lam rule {rule!r}"
         )
     std = np.atleast_1d(_checks.finite_array("noise_std", noise_std))
     if std.ndim != 1 or std.size not in (1, n_sensors):
@@ -342,17 +323,3 @@ def _parse_noise(noise_std: Any, method: str, rule: str, n_sensors: int) -> floa
     if not (std > 0.0).all():
         raise ParameterError(f"noise_std must be > 0, got {noise_std!r}")
     return float(np.mean(std**2))  # W = I in Eq. (11): one variance for all channels
-
-
-def _optional_module(name: str, option: str) -> Any:
-    """Import ``vbi.identification.<name>`` lazily; a clear error if it is not there."""
-    module = f"vbi.identification.{name}"
-    try:
-        return importlib.import_module(module)
-    except ModuleNotFoundError as exc:
-        if exc.name != module:
-            raise
-        raise ParameterError(
-            f"{option} needs {module}, which this installation of vbi does not have; use "
-            "method='dp' with lam='lcurve' or a number"
-        ) from exc

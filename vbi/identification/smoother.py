@@ -47,7 +47,8 @@ diagonal blocks are the posterior covariances of the fit over σ²); unbiased un
 The model is time invariant, so ``P_j``, ``F_j``, ``K_j`` converge to the stationary Riccati
 solution: once every entry of ``P_j`` has stopped changing to ``steady_tol`` relative to
 ``√(P_aa P_bb)``, the stationary gains are used for all later steps, and the stationary mean
-recursions run as modal scalar recursions in compiled code (as in :mod:`dp`).
+recursions run as modal scalar recursions in compiled code
+(:func:`vbi._lti.stationary_recursion`, as in :mod:`dp`).
 """
 
 from __future__ import annotations
@@ -56,13 +57,25 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vbi import _checks
+from vbi import _checks, _lti
 from vbi.errors import ParameterError, SolverError
-from vbi.identification.dp import rigid_body_motion, stationary_recursion
-from vbi.identification.statespace import AugmentedStateSpace, ObservableSplit, observable_split
+from vbi.identification.registry import Estimate
+from vbi.identification.statespace import (
+    AugmentedStateSpace,
+    ObservableSplit,
+    observable_split,
+    rigid_body_motion,
+)
 from vbi.vehicle import Vehicle
 
-__all__ = ["GridStatistics", "SmootherSolution", "grid_statistics", "output_rows", "smooth"]
+__all__ = [
+    "GridStatistics",
+    "SmootherSolution",
+    "estimate",
+    "grid_statistics",
+    "output_rows",
+    "smooth",
+]
 
 #: Relative tolerance on ``P_j`` for switching to the stationary filter gains.
 STEADY_TOL = 1e-11
@@ -220,9 +233,7 @@ def _filter_gains(
         P_next = 0.5 * (P_next + np.swapaxes(P_next, 1, 2))
         P_next[frozen] = P[frozen]
         if steady_tol is not None:
-            diagonal = np.sqrt(np.abs(np.diagonal(P_next, axis1=1, axis2=2)))
-            scale = diagonal[:, :, None] * diagonal[:, None, :]
-            frozen |= np.all(np.abs(P_next - P) <= steady_tol * scale, axis=(1, 2))
+            frozen |= _lti.converged(P_next, P, steady_tol)
         P = P_next
         if frozen.all():
             first = j  # steps j, j+1, ... use the (stationary) quantities of step j
@@ -257,7 +268,7 @@ def _filter_means(
         a[j + 1] = a[j] @ T.T + np.einsum("lzm,lrm->lrz", gains.gain[j], v)
     if first < n_samples - 1:  # stationary: a_{j+1} = L a_j + K d_j, an LTI recursion
         forcing = np.einsum("lzm,jrm->jlrz", gains.gain[first], rhs_data[first:-1])
-        a[first + 1 :] = stationary_recursion(gains.closed[first], forcing, a[first])
+        a[first + 1 :] = _lti.stationary_recursion(gains.closed[first], forcing, a[first])
     innovations = rhs_data[:, None] - a @ Q.T  # v_j = d_j − Q a_j
     return a, innovations
 
@@ -277,7 +288,7 @@ def _smoothed_means(
     start = np.zeros(a.shape[1:])
     if first < n_samples - 1:  # stationary part, run backward: r_{j−1} = Lᵀ r_j + Qᵀ F⁻¹ v_j
         closed_t = np.swapaxes(gains.closed[first], 1, 2)
-        tail = stationary_recursion(closed_t, weighted[first:][::-1], start)
+        tail = _lti.stationary_recursion(closed_t, weighted[first:][::-1], start)
         r[first:] = tail[::-1]
         later = r[first]
         stop = first
@@ -338,9 +349,7 @@ def _smoother_information(
         N_new = 0.5 * (N_new + np.swapaxes(N_new, 1, 2))
         (tail if j >= first else head).append(N_new)
         if j > first and steady_tol is not None:
-            diagonal = np.sqrt(np.abs(np.diagonal(N_new, axis1=1, axis2=2)))
-            scale = diagonal[:, :, None] * diagonal[:, None, :]
-            if np.all(np.abs(N_new - N) <= steady_tol * scale):
+            if _lti.converged(N_new, N, steady_tol).all():
                 stop = j  # steps first .. j−1 hold the stationary N_new
                 j = first
         N = N_new
@@ -528,7 +537,7 @@ def _rigid_covariance(
 ) -> tuple[np.ndarray, np.ndarray]:
     """``Cov(u_j)`` and ``Cov(u_j, z_j)`` given ``u_1`` and δ, for one λ (see module docstring).
 
-    ``T_u = [[I, h I], [0, I]]`` (checked by ``dp.rigid_body_motion``): the recursion of
+    ``T_u = [[I, h I], [0, I]]`` (checked by ``statespace.rigid_body_motion``): the recursion of
     ``Cov(u_j)`` is three nested cumulative sums, and that of ``G_j`` an LTI recursion in the
     stationary range.
     """
@@ -547,11 +556,11 @@ def _rigid_covariance(
         L = gains.closed[first, 0]
         steps = n_samples - 1 - first
         velocity = np.broadcast_to(driven[first, n_rigid:] @ L.T, (steps, 1, n_rigid, L.shape[0]))
-        G[first + 1 :, n_rigid:] = stationary_recursion(
+        G[first + 1 :, n_rigid:] = _lti.stationary_recursion(
             L[None], velocity, G[first, n_rigid:][None]
         )[:, 0]
         displacement = (time_step * G[first:-1, n_rigid:] + driven[first, :n_rigid]) @ L.T
-        G[first + 1 :, :n_rigid] = stationary_recursion(
+        G[first + 1 :, :n_rigid] = _lti.stationary_recursion(
             L[None], displacement[:, None], G[first, :n_rigid][None]
         )[:, 0]
     cross = G - G @ information @ P  # Cov(u_j, z_j) = G_j (I − N_{j−1} P_j)
@@ -726,3 +735,49 @@ def output_rows(system: AugmentedStateSpace, vehicle: Vehicle) -> tuple[np.ndarr
         displacement[:, system.force_slice] = np.diag(1.0 / vehicle.contact_stiffness)  # + g/k
         rows = np.vstack([rows, displacement])
     return rows, has_displacement
+
+
+def estimate(
+    system: AugmentedStateSpace,
+    data: np.ndarray,
+    lam: float,
+    *,
+    vehicle: Vehicle,
+    initial_state: np.ndarray | None,
+    initial_force_known: bool = False,
+    noise_variance: float | None = None,
+) -> Estimate:
+    """Method ``"smoother"`` of :data:`vbi.identification.registry.METHODS`.
+
+    :func:`smooth` at one λ, with the standard deviations of the forces and (undamped
+    contacts) of the displacement under each wheel, from the rows of :func:`output_rows`.
+
+    Parameters
+    ----------
+    system, data, lam, initial_state, initial_force_known, noise_variance
+        As for :func:`smooth`.
+    vehicle : Vehicle
+        The identified vehicle (contact stiffness and damping for the output rows).
+
+    Returns
+    -------
+    Estimate
+        States, step-value standard deviations and ``info["noise_variance"]``,
+        ``info["log_likelihood"]``.
+    """
+    outputs, has_displacement = output_rows(system, vehicle)
+    solution = smooth(
+        system, data, lam, initial_state=initial_state, initial_force_known=initial_force_known,
+        noise_variance=noise_variance, outputs=outputs,
+    )
+    std = np.asarray(solution.output_std)
+    n_axles = vehicle.n_axles
+    return Estimate(
+        states=np.asarray(solution.states),
+        force_std=std[:, :n_axles],
+        contact_displacement_std=std[:, n_axles:] if has_displacement else None,
+        info={
+            "noise_variance": float(solution.noise_variance),
+            "log_likelihood": float(solution.log_likelihood),
+        },
+    )

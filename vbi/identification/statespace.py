@@ -10,7 +10,7 @@ held constant and change by ``r_j`` between samples (first-order Tikhonov unknow
 ``M = e^{A h}`` and ``G = ∫_0^h e^{A s} ds B`` (Eq. 10 writes ``G = A⁻¹ (M − I) B``). Without the
 contact springs ``K_v`` is singular (the free vehicle has rigid-body modes) and so is ``A``; both
 blocks therefore come from one exponential of the block matrix ``[[A, B], [0, 0]] h`` (Van Loan),
-which is exact and needs no inverse.
+which is exact and needs no inverse (:func:`vbi._lti.zero_order_hold`).
 
 Measurements are accelerations ``d_j = Q X̂_j`` with ``Q = S M_v⁻¹ [−K_v, −C_v, L]`` (Eq. 1 solved
 for ``ÿ``), so any layout of at least ``n_axles`` accelerometers is accepted. Its ``g`` columns
@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
+from vbi import _lti
 from vbi.errors import ParameterError
 from vbi.vehicle import Vehicle
 
@@ -131,10 +132,12 @@ def discretise(
     """
     n_dof, n_forces = load.shape
     generator = continuous_generator(mass, damping, stiffness, load)
-    # Eq. (9)–(10): expm([[A, B], [0, 0]] h) = [[M, G], [0, I]] = T, exact, no A⁻¹ (Van Loan 1978)
-    transition = scipy.linalg.expm(generator * time_step)
-    transition[2 * n_dof :, :] = 0.0  # the g block of expm is exactly [0, I]; drop rounding
-    transition[2 * n_dof :, 2 * n_dof :] = np.eye(n_forces)
+    x = slice(0, 2 * n_dof)  # {y, ẏ}
+    # Eq. (9)–(10): T = [[M, G], [0, I]] with M = e^{A h}, G = ∫_0^h e^{A s} ds B (no A⁻¹)
+    transition = np.eye(2 * n_dof + n_forces)
+    transition[x, :] = np.hstack(
+        _lti.zero_order_hold(generator[x, x], generator[x, 2 * n_dof :], time_step)
+    )
     input_matrix = np.zeros((2 * n_dof + n_forces, n_forces))
     input_matrix[2 * n_dof :, :] = np.eye(n_forces)  # Eq. (9): P = [0; I]
     # d_j = S ÿ_j = S M_v⁻¹ (−K_v y − C_v ẏ + L g) = Q X̂_j  (Eq. 1)
@@ -253,3 +256,34 @@ def observable_split(system: AugmentedStateSpace) -> ObservableSplit:
         coupling=rigid.T @ T @ observable,
         rigid_transition=rigid.T @ T @ rigid,
     )
+
+
+def rigid_body_motion(
+    split: ObservableSplit, z: np.ndarray, start: np.ndarray, time_step: float
+) -> np.ndarray:
+    """Rigid-body coordinates ``u_j`` from ``u_{j+1} = T_uz z_j + T_u u_j`` (see ObservableSplit).
+
+    ``T_u = [[I, h I], [0, I]]`` exactly (rigid displacement advances by ``h`` times rigid
+    velocity), so the recursion is :func:`vbi._lti.double_integrator`.
+
+    Parameters
+    ----------
+    split : ObservableSplit
+    z : ndarray, shape (n_samples, ..., n_z)
+        Observable coordinates ``z_j``.
+    start : ndarray, shape (n_u,)
+        ``u_1``.
+    time_step : float [s]
+        ``h``.
+
+    Returns
+    -------
+    ndarray, shape (n_samples, ..., n_u)
+
+    Raises
+    ------
+    SolverError
+        If ``T_u`` is not ``[[I, h I], [0, I]]`` (the rigid-body modes are not free).
+    """
+    return _lti.double_integrator(split.rigid_transition, z[:-1] @ split.coupling.T, start,
+                                  time_step)

@@ -7,7 +7,10 @@ sprung mass (k1 = 653 s⁻², k2 = 63.3 s⁻², c = 6.0 s⁻¹, µ = 0.15) drive
 ``IRI = mean |z_s' - z_u'|`` [m/m], reported in m/km. The state is initialised from the
 average slope over the first 11 m. The discrete model is exact for any uniform spacing dx: its
 transition matrix is the matrix exponential ``ST = exp(A dx/v)`` and its input matrix
-``PR = A⁻¹ (ST - I) B`` (input held constant over each step), as in Sayers' program.
+``PR = ∫_0^{dx/v} exp(A s) ds B`` (input held constant over each step), as in Sayers' program,
+which writes it ``A⁻¹ (ST - I) B``; both come from one exponential of a block matrix
+(:func:`vbi._lti.zero_order_hold`), which does not lose digits to the cancellation in
+``ST - I``.
 
 Non-uniform profiles are resampled to a uniform grid at their median spacing (linear
 interpolation, logged). Arrays are not accepted: wrap them as ``Profile(x, z)``.
@@ -19,9 +22,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
-import scipy.signal
 
+from vbi import _lti
 from vbi._checks import positive
 from vbi.errors import ParameterError
 from vbi.profiles import Profile, uniform_profile
@@ -51,7 +53,8 @@ def golden_car_matrices(spacing: float) -> tuple[np.ndarray, np.ndarray]:
     ST : ndarray, shape (4, 4)
         ``exp(A dt)``, ``dt = spacing / v``.
     PR : ndarray, shape (4,)
-        ``A⁻¹ (ST - I) B`` (zero-order hold of the input over a step).
+        ``∫_0^dt exp(A s) ds B`` (zero-order hold of the input over a step; Sayers writes it
+        ``A⁻¹ (ST - I) B``).
     """
     spacing = positive("spacing", spacing)
     k1, k2, c, mu = (GOLDEN_CAR[key] for key in ("k1", "k2", "c", "mu"))
@@ -65,9 +68,8 @@ def golden_car_matrices(spacing: float) -> tuple[np.ndarray, np.ndarray]:
         ]
     )
     b = np.array([0.0, 0.0, 0.0, k1 / mu])
-    st = scipy.linalg.expm(a * (spacing / IRI_SPEED))
-    pr = np.linalg.solve(a, (st - np.eye(4)) @ b)
-    return st, pr
+    st, pr = _lti.zero_order_hold(a, b[:, None], spacing / IRI_SPEED)
+    return st, pr[:, 0]
 
 
 @dataclass(frozen=True)
@@ -95,21 +97,15 @@ class IRISegments:
 def _golden_car_response(spacing: float, slope: np.ndarray, initial: float) -> np.ndarray:
     """``z_s' - z_u'`` after each step of ``Z_{j+1} = ST Z_j + PR u_j``, ``Z_0 = [s0, 0, s0, 0]``.
 
-    Run in the golden car's modal coordinates (A has four distinct eigenvalues), where the
-    recurrence decouples into four first-order complex recurrences ``q_{j+1} = p q_j + g u_j``
-    with ``p = exp(λ dt)`` (the eigenvalues of ST) and ``g = V⁻¹ PR``; each one is a single
-    ``scipy.signal.lfilter`` call. Same result as iterating with ST and PR, to rounding.
+    Run in the golden car's modal coordinates by :func:`vbi._lti.stationary_recursion` (four
+    first-order recurrences in compiled code). Same result as iterating with ST and PR, to
+    rounding.
     """
     st, pr = golden_car_matrices(spacing)
-    eigenvalues, vectors = np.linalg.eig(st)
-    gain = np.linalg.solve(vectors, pr.astype(complex))
-    start = np.linalg.solve(vectors, np.array([initial, 0.0, initial, 0.0], dtype=complex))
-    output = vectors[0] - vectors[2]  # row C = [1, 0, -1, 0] applied to V
-    response = np.zeros(slope.size)
-    for p, g, q0, c in zip(eigenvalues, gain, start, output, strict=True):
-        q, _ = scipy.signal.lfilter([g], [1.0, -p], slope.astype(complex), zi=[p * q0])
-        response += (c * q).real
-    return response
+    start = np.array([initial, 0.0, initial, 0.0])
+    forcing = slope[:, None, None] * pr  # PR u_j, shape (n_steps, 1, 4)
+    states = _lti.stationary_recursion(st[None], forcing, start[None])[:, 0]
+    return states[:, 0] - states[:, 2]  # C Z_{j+1}, C = [1, 0, -1, 0]
 
 
 def _rectified_slopes(profile: Profile) -> tuple[np.ndarray, np.ndarray]:

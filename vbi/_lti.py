@@ -1,0 +1,212 @@
+"""Linear time-invariant (LTI) systems: discretisation and recursions that vbi uses everywhere.
+
+One home for three operations that the inverse problem (:mod:`vbi.identification`) and the
+IRI (:mod:`vbi.metrics.iri`) share:
+
+* :func:`zero_order_hold`: the exact discrete model of ``ẋ = A x + B u`` with ``u`` held
+  constant over each step, from one matrix exponential of a block matrix (Van Loan 1978);
+* :func:`stationary_recursion`: ``x_{i+1} = A x_i + f_i`` with a constant ``A``, run mode by
+  mode in compiled code;
+* :func:`double_integrator`: the same recursion for the Jordan block ``[[I, h I], [0, I]]``
+  of free rigid-body modes, by cumulative sums;
+
+and :func:`converged`, the test that stops a Riccati recursion once it has become stationary.
+
+Conventions. Time runs along axis 0 of every time series (``docs/architecture.md``); states are
+the last axis. ``time_step`` is in seconds when ``A`` is in 1/s; any consistent unit works (the
+IRI's golden car steps in seconds of travel at 80 km/h). A recursion's result holds
+``x_1 .. x_n`` (the start ``x_0`` is not repeated), as :func:`scipy.signal.lfilter` does.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg
+import scipy.signal
+
+from vbi.errors import SolverError
+
+__all__ = ["converged", "double_integrator", "stationary_recursion", "zero_order_hold"]
+
+#: Largest condition number of an eigenvector matrix for the modal recursion; a worse
+#: (nearly defective) matrix is stepped directly.
+MAX_MODAL_CONDITION = 1e6
+
+
+def zero_order_hold(
+    state_matrix: np.ndarray, input_matrix: np.ndarray, time_step: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Exact discrete model of ``ẋ = A x + B u`` with ``u`` held over each step.
+
+    ``x_{j+1} = Φ x_j + Γ u_j`` with ``Φ = e^{A h}`` and ``Γ = ∫_0^h e^{A s} ds B``, both read
+    from one exponential (Van Loan 1978, IEEE TAC 23)::
+
+        expm([[A, B], [0, 0]] h) = [[Φ, Γ], [0, I]]
+
+    which is exact for any ``A``. It needs no ``A⁻¹``: the closed form ``Γ = A⁻¹ (Φ − I) B``
+    fails for a singular ``A`` (free rigid-body modes) and loses digits to the cancellation in
+    ``Φ − I`` when ``h`` is small against the time constants of ``A``.
+
+    Parameters
+    ----------
+    state_matrix : ndarray, shape (n, n) [1/s]
+        ``A``.
+    input_matrix : ndarray, shape (n, m) [state unit / (input unit s)]
+        ``B``.
+    time_step : float [s]
+        ``h``.
+
+    Returns
+    -------
+    transition : ndarray, shape (n, n)
+        ``Φ``.
+    input_transition : ndarray, shape (n, m)
+        ``Γ`` [state unit / input unit].
+    """
+    n, m = input_matrix.shape
+    block = np.zeros((n + m, n + m))
+    block[:n, :n] = state_matrix
+    block[:n, n:] = input_matrix
+    exponential = scipy.linalg.expm(block * time_step)  # [[Φ, Γ], [0, I]]
+    return exponential[:n, :n], exponential[:n, n:]
+
+
+def stationary_recursion(
+    matrix: np.ndarray, forcing: np.ndarray, start: np.ndarray
+) -> np.ndarray:
+    """``x_{i+1} = A x_i + f_i`` for i = 0 .. n−1 with one constant ``A`` per batch entry.
+
+    Each ``A`` is balanced and diagonalised, ``A = E Λ E⁻¹``; every mode is then a scalar
+    first-order recursion ``ω_{i+1} = μ ω_i + (E⁻¹ f)_i`` that :func:`scipy.signal.lfilter`
+    runs in compiled code, for all right-hand sides at once, and ``x = E ω``. A batch entry
+    whose eigenvector matrix is worse conditioned than :data:`MAX_MODAL_CONDITION` (a nearly
+    defective ``A``) is stepped directly instead. The result equals direct stepping to
+    rounding times the condition number of ``E`` (below 1e3 after balancing for the closed
+    loops of the identification and for the golden car).
+
+    Parameters
+    ----------
+    matrix : ndarray, shape (n_batch, n, n)
+        ``A`` for each batch entry (e.g. each λ of a grid).
+    forcing : ndarray, shape (n_steps, n_batch, ..., n)
+        ``f_i``; any axes between the batch axis and the state are independent right-hand
+        sides.
+    start : ndarray, shape (n_batch, ..., n)
+        ``x_0``.
+
+    Returns
+    -------
+    ndarray, shape of ``forcing``
+        ``x_1 .. x_n``.
+    """
+    n_batch, n = matrix.shape[0], matrix.shape[-1]
+    n_steps = forcing.shape[0]
+    forcing_rhs = forcing.reshape(n_steps, n_batch, -1, n)  # (n_steps, n_batch, n_rhs, n)
+    start_rhs = start.reshape(n_batch, -1, n)
+    balanced, scale = np.empty_like(matrix), np.empty((n_batch, n))
+    for index, A in enumerate(matrix):
+        balanced[index], (scale[index], _) = scipy.linalg.matrix_balance(
+            A, permute=False, separate=True
+        )
+    eigenvalues, vectors = np.linalg.eig(balanced)  # balanced = V Λ V⁻¹
+    modal_ok = np.linalg.cond(vectors) <= MAX_MODAL_CONDITION
+    modes = scale[:, :, None] * vectors  # E = D V (right eigenvectors of A = D balanced D⁻¹)
+    inverse = np.zeros_like(vectors)
+    inverse[modal_ok] = np.linalg.inv(vectors[modal_ok]) / scale[modal_ok, None, :]  # V⁻¹ D⁻¹
+    # A is real: its complex modes come in conjugate pairs whose ω are conjugate, so only the
+    # mode with Im μ > 0 of each pair is filtered and counted twice in x = Re Σ w_m E_m ω_m
+    weight = np.where(eigenvalues.imag > 0.0, 2.0, np.where(eigenvalues.imag == 0.0, 1.0, 0.0))
+    result = np.empty(forcing_rhs.shape)
+    for index in np.flatnonzero(modal_ok):
+        kept = np.flatnonzero(weight[index])
+        left = inverse[index, kept]  # rows of E⁻¹, shape (n_kept, n)
+        f = forcing_rhs[:, index]  # (n_steps, n_rhs, n), real
+        modal = f @ left.real.T + 1j * (f @ left.imag.T)  # ω forcing E⁻¹ f_i, real products
+        modal_start = start_rhs[index] @ left.T  # E⁻¹ x_0, shape (n_rhs, n_kept)
+        for row, m in enumerate(kept):  # ω_{i+1} = μ ω_i + (E⁻¹ f)_i, compiled scalar filter
+            mu = eigenvalues[index, m]
+            modal[:, :, row] = scipy.signal.lfilter(
+                [1.0], [1.0, -mu], modal[:, :, row], axis=0, zi=mu * modal_start[None, :, row]
+            )[0]
+        right = modes[index][:, kept] * weight[index, kept]  # w_m E_m, shape (n, n_kept)
+        result[:, index] = modal.real @ right.real.T - modal.imag @ right.imag.T  # x = E ω
+    for index in np.flatnonzero(~modal_ok):
+        A, f, x = matrix[index], forcing_rhs[:, index], start_rhs[index]
+        for i in range(n_steps):  # ill-conditioned modes: step the recursion directly
+            x = x @ A.T + f[i]
+            result[i, index] = x
+    return result.reshape(forcing.shape)
+
+
+def double_integrator(
+    transition: np.ndarray, forcing: np.ndarray, start: np.ndarray, time_step: float
+) -> np.ndarray:
+    """``u_{j+1} = J u_j + f_j`` for the Jordan block ``J = [[I, h I], [0, I]]``.
+
+    ``u = {p, v}`` (``k`` positions, then ``k`` velocities): ``v_{j+1} = v_j + f_v,j`` and
+    ``p_{j+1} = p_j + h v_j + f_p,j``, so the recursion is two cumulative sums. This is the
+    discrete model of free rigid-body modes (no stiffness, no damping), whose eigenvalue 1 is
+    defective and so has no modal form.
+
+    Parameters
+    ----------
+    transition : ndarray, shape (2 k, 2 k)
+        ``J``; checked against ``[[I, h I], [0, I]]`` to 1e-12.
+    forcing : ndarray, shape (n_steps, ..., 2 k)
+        ``f_j`` for j = 0 .. n_steps − 1.
+    start : ndarray, shape (2 k,) or broadcastable to ``forcing[0]``
+        ``u_0``.
+    time_step : float [s]
+        ``h``.
+
+    Returns
+    -------
+    ndarray, shape (n_steps + 1, ...) + (2 k,)
+        ``u_0 .. u_{n_steps}`` (the start included).
+
+    Raises
+    ------
+    SolverError
+        If ``transition`` is not the Jordan block of free rigid-body modes.
+    """
+    k = transition.shape[0] // 2
+    jordan = np.eye(2 * k)
+    jordan[:k, k:] = time_step * np.eye(k)
+    if not np.allclose(transition, jordan, rtol=0.0, atol=1e-12):
+        raise SolverError(
+            "the rigid-body block of the transition matrix is not [[I, hI], [0, I]]; the "
+            "vehicle's rigid-body modes are not free (check K_v and C_v)"
+        )
+    u = np.empty((forcing.shape[0] + 1, *forcing.shape[1:]))
+    u[0] = start
+    velocity = start[..., k:] + np.cumsum(forcing[..., k:], axis=0)  # v_1 .. v_n
+    u[1:, ..., k:] = velocity
+    previous_velocity = np.concatenate(
+        [np.broadcast_to(start[..., k:], (1, *velocity.shape[1:])), velocity[:-1]]
+    )  # v_0 .. v_{n−1}
+    u[1:, ..., :k] = start[..., :k] + np.cumsum(
+        time_step * previous_velocity + forcing[..., :k], axis=0
+    )
+    return u
+
+
+def converged(new: np.ndarray, old: np.ndarray, tol: float) -> np.ndarray:
+    """Whether a batch of symmetric matrices has stopped changing, entry by entry.
+
+    ``|new_ab − old_ab| <= tol √(new_aa new_bb)`` for every entry: a relative test that does not
+    depend on the units of the states (the Riccati recursions of the identification converge
+    geometrically to a stationary solution; this decides when it has been reached).
+
+    Parameters
+    ----------
+    new, old : ndarray, shape (n_batch, n, n)
+    tol : float
+        Relative tolerance.
+
+    Returns
+    -------
+    ndarray of bool, shape (n_batch,)
+    """
+    diagonal = np.sqrt(np.abs(np.diagonal(new, axis1=1, axis2=2)))
+    scale = diagonal[:, :, None] * diagonal[:, None, :]
+    return np.all(np.abs(new - old) <= tol * scale, axis=(1, 2))
