@@ -9,9 +9,8 @@ from pathlib import Path
 from typing import Any
 
 from vbi.cli.common import EXIT_INPUT
+from vbi.identification.registry import LAM_RULES, METHODS, describe
 
-#: The λ rules of :func:`vbi.identify` (not imported from it: the parser stays light).
-LAM_RULES = ("lcurve", "gcv", "ml")
 #: Default λ rule and identification method (``vbi run`` and ``vbi identify``).
 DEFAULT_LAM = "lcurve"
 DEFAULT_METHOD = "dp"
@@ -125,11 +124,10 @@ def add_identification_options(parser: argparse.ArgumentParser, defaults: bool) 
         "--lam", type=lam_option, default=None if not defaults else DEFAULT_LAM,
         metavar="RULE_OR_VALUE",
         help="regularisation parameter λ [(m/s²)²/N²]: a number, or the rule that chooses it: "
-             "lcurve, gcv or ml (default: lcurve)")
+             f"{describe(LAM_RULES)} (default: {DEFAULT_LAM})")
     parser.add_argument(
-        "--method", choices=("dp", "smoother"), default=None if not defaults else DEFAULT_METHOD,
-        help="dp: dynamic programming (paper §2.3); smoother: the equivalent Kalman/RTS "
-             "smoother, which also gives ±2σ bands (default: dp)")
+        "--method", choices=tuple(METHODS), default=None if not defaults else DEFAULT_METHOD,
+        help=f"{describe(METHODS)} (default: {DEFAULT_METHOD})")
     parser.add_argument(
         "--initial-state", choices=("rest", "unknown"), default="rest",
         help="rest: the vehicle is at static equilibrium at the first sample; unknown: "

@@ -123,11 +123,11 @@ METHODS: dict[str, Entry] = {
 #: λ rules, in report order: name -> implementation of the λ-rule contract.
 LAM_RULES: dict[str, Entry] = {
     "lcurve": Entry("vbi.identification.lcurve:choose",
-                    "corner of the L-curve, maximum curvature (Hansen 1992; paper Eq. 12-13)"),
+                    "the L-curve's corner (paper Eq. 12-13)"),
     "gcv": Entry("vbi.identification.lam_rules:choose_gcv",
-                 "generalised cross-validation (Golub, Heath & Wahba 1979)"),
+                 "generalised cross-validation"),
     "ml": Entry("vbi.identification.lam_rules:choose_ml",
-                "maximum marginal likelihood of the data (type-II maximum likelihood)",
+                "maximum marginal likelihood",
                 uses_noise_variance=True),
 }
 
