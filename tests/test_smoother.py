@@ -14,7 +14,7 @@ from numpy.testing import assert_allclose
 
 import vbi
 from vbi.errors import ParameterError
-from vbi.identification import dp, lam_rules, smoother, statespace
+from vbi.identification import dp, lam_rules, registry, smoother, statespace
 
 FS = 1000.0  # [Hz]
 
@@ -215,8 +215,9 @@ def test_ml_recovers_the_variance_ratio(system):
     true_lam = noise_std**2 / walk_std**2  # λ = σ² / σ_w²
     data = _random_walk_record(system, 4000, noise_std, walk_std, seed=21)
     grid = true_lam * np.logspace(-2, 2, 41)
-    choice = lam_rules.choose_ml(system, data, grid, initial_state=np.zeros(system.n_state),
-                                 initial_force_known=True)
+    problem = registry.Problem(system, data, vbi.load_vehicle("halfcar"),
+                               initial_state=np.zeros(system.n_state), initial_force_known=True)
+    choice = lam_rules.choose_ml(problem, grid)
     lam = choice.lam
     assert choice.scores.shape == grid.shape
     # 8 000 observations: over 20 seeds the ML λ scattered with a standard deviation of 0.11 in
@@ -269,7 +270,9 @@ def test_bands_are_calibrated_on_model_data(system):
 
 def test_gcv_picks_an_interior_lambda(system, record):
     grid = np.logspace(-13, -3, 21)
-    choice = lam_rules.choose_gcv(system, record, grid, initial_state=None)
+    problem = registry.Problem(system, record, vbi.load_vehicle("halfcar"), initial_state=None,
+                               initial_force_known=False)
+    choice = lam_rules.choose_gcv(problem, grid)
     assert grid[0] < choice.lam < grid[-1]
     assert choice.scores.shape == grid.shape and np.all(choice.scores > 0)
     assert choice.lam == grid[np.argmin(choice.scores)]
@@ -303,7 +306,5 @@ def test_bad_input(system, record):
     with pytest.raises(ParameterError, match="lam_grid"):
         lam_rules.log_marginal_likelihood(system, record, [0.0, 1e-9], initial_state=None)
     with pytest.raises(ParameterError, match="noise_variance"):
-        lam_rules.choose_ml(system, record, [1e-9, 1e-8], initial_state=None,
-                            noise_variance=-1.0)
-    with pytest.raises(TypeError, match="initial_state"):
-        lam_rules.choose_ml(system, record, [1e-9, 1e-8])
+        lam_rules.log_marginal_likelihood(system, record, [1e-9, 1e-8], initial_state=None,
+                                          noise_variance=-1.0)

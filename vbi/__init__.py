@@ -9,8 +9,7 @@ Units are SI throughout; conventions are in ``docs/architecture.md``.
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from vbi._lazy import lazy_exports
 
 __version__ = "0.1.0"
 
@@ -39,16 +38,4 @@ _EXPORTS = {
     "force_rmse_percent": "vbi.metrics",
 }
 
-__all__ = sorted(_EXPORTS) + ["__version__"]
-
-
-def __getattr__(name: str) -> Any:
-    if name in _EXPORTS:
-        value = getattr(importlib.import_module(_EXPORTS[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'vbi' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return __all__
+__all__, __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, globals(), ["__version__"])

@@ -22,9 +22,7 @@ command line can list the methods and rules without loading SciPy.
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
-
+from vbi._lazy import lazy_exports
 from vbi.identification.registry import LAM_RULES, METHODS
 
 # public name -> module that defines it, imported on first use
@@ -35,16 +33,6 @@ _EXPORTS = {
     "identify": "vbi.identification.orchestrator",
 }
 
-__all__ = sorted([*_EXPORTS, "LAM_RULES", "METHODS"])
-
-
-def __getattr__(name: str) -> Any:
-    if name in _EXPORTS:
-        value = getattr(importlib.import_module(_EXPORTS[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'vbi.identification' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return __all__
+__all__, __getattr__, __dir__ = lazy_exports(
+    __name__, _EXPORTS, globals(), ["LAM_RULES", "METHODS"]
+)

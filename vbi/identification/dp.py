@@ -35,13 +35,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from vbi import _lti
-from vbi.identification.registry import Estimate
+from vbi.identification.registry import Estimate, Problem
 from vbi.identification.statespace import (
     AugmentedStateSpace,
     observable_split,
     rigid_body_motion,
 )
-from vbi.vehicle import Vehicle
 
 #: The convergence of the Riccati recursion is tested every this many steps.
 _CHECK_EVERY = 4
@@ -248,36 +247,14 @@ def solve(
     )
 
 
-def estimate(
-    system: AugmentedStateSpace,
-    data: np.ndarray,
-    lam: float,
-    *,
-    vehicle: Vehicle,
-    initial_state: np.ndarray | None,
-    initial_force_known: bool = False,
-    noise_variance: float | None = None,
-) -> Estimate:
-    """Method ``"dp"`` of :data:`vbi.identification.registry.METHODS`: :func:`solve` at one λ.
+def estimate(problem: Problem, lam: float) -> Estimate:
+    """Method ``"dp"`` of :data:`vbi.identification.registry.METHODS` (its contract).
 
-    Parameters
-    ----------
-    system, data, initial_state, initial_force_known
-        As for :func:`solve`.
-    lam : float [(m/s²)² / N²]
-        λ > 0.
-    vehicle : Vehicle
-        Not needed by DP (part of the method contract).
-    noise_variance : float or None
-        Not needed by DP: its solution does not depend on σ² (part of the method contract).
-
-    Returns
-    -------
-    Estimate
-        The states, no standard deviations, and ``info["steady_steps"]``.
+    :func:`solve` at one λ [(m/s²)² / N²]: the states, no standard deviations, and
+    ``info["steady_steps"]``.
     """
-    solution = solve(system, data, np.array([lam]), initial_state,
-                     initial_force_known=initial_force_known)
+    solution = solve(problem.system, problem.data, np.array([lam]), problem.initial_state,
+                     initial_force_known=problem.initial_force_known)
     return Estimate(states=solution.states[0], info={"steady_steps": solution.steady_steps})
 
 

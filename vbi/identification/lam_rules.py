@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 from vbi import _checks
-from vbi.identification.registry import LamChoice
+from vbi.identification.registry import LamChoice, Problem
 from vbi.identification.smoother import grid_statistics
 from vbi.identification.statespace import AugmentedStateSpace
 
@@ -93,58 +93,26 @@ def log_marginal_likelihood(
     return statistics.log_likelihood(noise_variance)
 
 
-def choose_gcv(
-    system: AugmentedStateSpace,
-    data: np.ndarray,
-    lam_grid: np.ndarray,
-    *,
-    initial_state: np.ndarray | None,
-    initial_force_known: bool = False,
-    noise_variance: float | None = None,
-) -> LamChoice:
-    """λ rule ``"gcv"`` of :data:`vbi.identification.registry.LAM_RULES`: minimum of :func:`gcv`.
+def choose_gcv(problem: Problem, lam_grid: np.ndarray) -> LamChoice:
+    """λ rule ``"gcv"`` of :data:`vbi.identification.registry.LAM_RULES`: least :func:`gcv`.
 
-    Parameters
-    ----------
-    system, data, lam_grid, initial_state, initial_force_known
-        As for :func:`gcv`.
-    noise_variance : float or None
-        Not used: GCV needs no σ² (part of the λ-rule contract).
-
-    Returns
-    -------
-    LamChoice
-        The grid point of least ``V(λ)``, and ``V`` on the grid as the scores.
+    Returns the grid point of least ``V(λ)``, with ``V`` on the grid as the scores.
     """
-    scores = gcv(system, data, lam_grid, initial_state=initial_state,
-                 initial_force_known=initial_force_known)
+    scores = gcv(problem.system, problem.data, lam_grid, initial_state=problem.initial_state,
+                 initial_force_known=problem.initial_force_known)
     return LamChoice(lam=float(np.asarray(lam_grid, dtype=float)[np.argmin(scores)]),
                      scores=scores)
 
 
-def choose_ml(
-    system: AugmentedStateSpace,
-    data: np.ndarray,
-    lam_grid: np.ndarray,
-    *,
-    initial_state: np.ndarray | None,
-    initial_force_known: bool = False,
-    noise_variance: float | None = None,
-) -> LamChoice:
+def choose_ml(problem: Problem, lam_grid: np.ndarray) -> LamChoice:
     """λ rule ``"ml"`` of :data:`vbi.identification.registry.LAM_RULES`: maximum likelihood.
 
-    Parameters
-    ----------
-    system, data, lam_grid, initial_state, initial_force_known, noise_variance
-        As for :func:`log_marginal_likelihood`.
-
-    Returns
-    -------
-    LamChoice
-        The grid point of largest ``log p(d | λ)``, and ``log p`` on the grid as the scores.
+    Returns the grid point of largest :func:`log_marginal_likelihood` (σ² from
+    ``problem.noise_variance``, profiled out if None), with ``log p`` on the grid as the scores.
     """
-    scores = log_marginal_likelihood(system, data, lam_grid, initial_state=initial_state,
-                                     initial_force_known=initial_force_known,
-                                     noise_variance=noise_variance)
+    scores = log_marginal_likelihood(
+        problem.system, problem.data, lam_grid, initial_state=problem.initial_state,
+        initial_force_known=problem.initial_force_known, noise_variance=problem.noise_variance,
+    )
     return LamChoice(lam=float(np.asarray(lam_grid, dtype=float)[np.argmax(scores)]),
                      scores=scores)

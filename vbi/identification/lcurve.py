@@ -35,8 +35,7 @@ import numpy as np
 import scipy.signal
 
 from vbi.identification import dp
-from vbi.identification.registry import LamChoice
-from vbi.identification.statespace import AugmentedStateSpace
+from vbi.identification.registry import LamChoice, Problem
 
 logger = logging.getLogger(__name__)
 
@@ -201,35 +200,14 @@ def _nearest_origin(residual_norm: np.ndarray, solution_norm: np.ndarray) -> int
     return int(np.argmin(scaled[0] ** 2 + scaled[1] ** 2))
 
 
-def choose(
-    system: AugmentedStateSpace,
-    data: np.ndarray,
-    lam_grid: np.ndarray,
-    *,
-    initial_state: np.ndarray | None,
-    initial_force_known: bool = False,
-    noise_variance: float | None = None,
-) -> LamChoice:
+def choose(problem: Problem, lam_grid: np.ndarray) -> LamChoice:
     """λ rule ``"lcurve"`` of :data:`vbi.identification.registry.LAM_RULES`.
 
     The norms of Eq. (12)–(13) for every λ of the grid by one batched DP solution
-    (:func:`vbi.identification.dp.solve`), then :func:`corner`.
-
-    Parameters
-    ----------
-    system, data, initial_state, initial_force_known
-        As for :func:`vbi.identification.dp.solve`.
-    lam_grid : ndarray, shape (n_lam,) [(m/s²)² / N²]
-        Increasing grid (checked by the caller), n_lam >= MIN_GRID.
-    noise_variance : float or None
-        Not used: the L-curve needs no σ² (part of the λ-rule contract).
-
-    Returns
-    -------
-    LamChoice
-        The corner's λ and the :class:`LCurve` (no scores).
+    (:func:`vbi.identification.dp.solve`), then :func:`corner`; returns the corner's λ and the
+    :class:`LCurve` (no scores).
     """
-    solution = dp.solve(system, data, lam_grid, initial_state,
-                        initial_force_known=initial_force_known, keep_states=False)
+    solution = dp.solve(problem.system, problem.data, lam_grid, problem.initial_state,
+                        initial_force_known=problem.initial_force_known, keep_states=False)
     curve = corner(lam_grid, solution.residual_norm, solution.increment_norm)
     return LamChoice(lam=curve.lam_corner, lcurve=curve)

@@ -162,12 +162,11 @@ def identify(
         start, force_known = None, False
     info: dict[str, Any] = {"initial_state": initial_state, "drift_correction": drift}
 
+    problem = registry.Problem(system=system, data=data, vehicle=vehicle, initial_state=start,
+                               initial_force_known=force_known, noise_variance=noise_variance)
     curve, scores = None, {}
     if rule != "given":  # a λ rule of the registry chooses λ on the grid
-        choice = registry.get_lam_rule(rule)(
-            system, data, grid, initial_state=start, initial_force_known=force_known,
-            noise_variance=noise_variance,
-        )
+        choice = registry.get_lam_rule(rule)(problem, grid)
         lam_value, curve = choice.lam, choice.lcurve
         info["n_lam"] = grid.size
         if choice.scores is not None:
@@ -175,10 +174,7 @@ def identify(
             info["lam_grid"] = grid  # the λ of the scores
     info["time_lam"] = _time.perf_counter() - started
 
-    estimate = estimator(
-        system, data, lam_value, vehicle=vehicle, initial_state=start,
-        initial_force_known=force_known, noise_variance=noise_variance,
-    )
+    estimate = estimator(problem, lam_value)
     augmented = estimate.states
     info.update(estimate.info)
     displacement_std = estimate.contact_displacement_std

@@ -6,16 +6,13 @@ command line to read (``vbi run --help`` lists :data:`METHODS` and :data:`LAM_RU
 The dicts keep their order, the order in which reports list the rules. A user can register an
 implementation of their own under a new name, following the contracts below.
 
-Contracts (``system`` an :class:`~vbi.identification.statespace.AugmentedStateSpace`, ``data``
-the record, shape (n_samples, n_sensors) [m/s²]; ``initial_state`` ``X̂_1``, shape (n_state,),
-or None for unknown, and ``initial_force_known`` as for :func:`vbi.identification.dp.solve`;
-``noise_variance`` σ² [(m/s²)²] when the caller knows it, else None, used by the entries that
-need it and accepted by the others):
+Contracts. Every entry is given the :class:`Problem` (the record, the model, what is known of
+the start):
 
-* a method ``estimate(system, data, lam, *, vehicle, initial_state, initial_force_known,
-  noise_variance) -> Estimate`` solves Eq. (11) for one λ [(m/s²)² / N²];
-* a λ rule ``choose(system, data, lam_grid, *, initial_state, initial_force_known,
-  noise_variance) -> LamChoice`` picks λ on an increasing grid (n_lam,) [(m/s²)² / N²].
+* a method ``estimate(problem, lam) -> Estimate`` solves Eq. (11) for one λ
+  [(m/s²)² / N²];
+* a λ rule ``choose(problem, lam_grid) -> LamChoice`` picks λ on an increasing grid, shape
+  (n_lam,) [(m/s²)² / N²] (at least :data:`vbi.identification.lcurve.MIN_GRID` values).
 """
 
 from __future__ import annotations
@@ -31,6 +28,8 @@ if TYPE_CHECKING:
     import numpy as np
 
     from vbi.identification.lcurve import LCurve
+    from vbi.identification.statespace import AugmentedStateSpace
+    from vbi.vehicle import Vehicle
 
 __all__ = [
     "LAM_RULES",
@@ -38,6 +37,7 @@ __all__ = [
     "Entry",
     "Estimate",
     "LamChoice",
+    "Problem",
     "describe",
     "get_lam_rule",
     "get_method",
@@ -68,6 +68,35 @@ class Entry:
         """Import and return the implementation."""
         module, function = self.target.split(":")
         return getattr(importlib.import_module(module), function)
+
+
+@dataclass(frozen=True)
+class Problem:
+    """What every method and λ rule is given: Eq. (11) for one record.
+
+    Attributes
+    ----------
+    system : AugmentedStateSpace
+        ``T, P, Q`` of Eq. (9) for the vehicle and its sensors.
+    data : ndarray, shape (n_samples, n_sensors) [m/s²]
+        The measured accelerations ``d_j``.
+    vehicle : Vehicle
+        The identified vehicle.
+    initial_state : ndarray, shape (n_state,) or None
+        ``X̂_1`` as for :func:`vbi.identification.dp.solve` (None: unknown).
+    initial_force_known : bool
+        ``g_1`` is known (taken from ``initial_state``).
+    noise_variance : float or None [(m/s²)²]
+        Measurement noise variance σ² when the caller knows it, for the entries that use it
+        (``uses_noise_variance``); None: they estimate it.
+    """
+
+    system: AugmentedStateSpace
+    data: np.ndarray
+    vehicle: Vehicle
+    initial_state: np.ndarray | None
+    initial_force_known: bool
+    noise_variance: float | None = None
 
 
 @dataclass(frozen=True)

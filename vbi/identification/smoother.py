@@ -59,7 +59,7 @@ import numpy as np
 
 from vbi import _checks, _lti
 from vbi.errors import ParameterError, SolverError
-from vbi.identification.registry import Estimate
+from vbi.identification.registry import Estimate, Problem
 from vbi.identification.statespace import (
     AugmentedStateSpace,
     ObservableSplit,
@@ -737,41 +737,21 @@ def output_rows(system: AugmentedStateSpace, vehicle: Vehicle) -> tuple[np.ndarr
     return rows, has_displacement
 
 
-def estimate(
-    system: AugmentedStateSpace,
-    data: np.ndarray,
-    lam: float,
-    *,
-    vehicle: Vehicle,
-    initial_state: np.ndarray | None,
-    initial_force_known: bool = False,
-    noise_variance: float | None = None,
-) -> Estimate:
-    """Method ``"smoother"`` of :data:`vbi.identification.registry.METHODS`.
+def estimate(problem: Problem, lam: float) -> Estimate:
+    """Method ``"smoother"`` of :data:`vbi.identification.registry.METHODS` (its contract).
 
-    :func:`smooth` at one λ, with the standard deviations of the forces and (undamped
-    contacts) of the displacement under each wheel, from the rows of :func:`output_rows`.
-
-    Parameters
-    ----------
-    system, data, lam, initial_state, initial_force_known, noise_variance
-        As for :func:`smooth`.
-    vehicle : Vehicle
-        The identified vehicle (contact stiffness and damping for the output rows).
-
-    Returns
-    -------
-    Estimate
-        States, step-value standard deviations and ``info["noise_variance"]``,
-        ``info["log_likelihood"]``.
+    :func:`smooth` at one λ [(m/s²)² / N²]: the states, the standard deviations of the step
+    forces and (undamped contacts) of the displacement under each wheel, from the rows of
+    :func:`output_rows`, and ``info["noise_variance"]``, ``info["log_likelihood"]``.
     """
-    outputs, has_displacement = output_rows(system, vehicle)
+    outputs, has_displacement = output_rows(problem.system, problem.vehicle)
     solution = smooth(
-        system, data, lam, initial_state=initial_state, initial_force_known=initial_force_known,
-        noise_variance=noise_variance, outputs=outputs,
+        problem.system, problem.data, lam, initial_state=problem.initial_state,
+        initial_force_known=problem.initial_force_known,
+        noise_variance=problem.noise_variance, outputs=outputs,
     )
     std = np.asarray(solution.output_std)
-    n_axles = vehicle.n_axles
+    n_axles = problem.vehicle.n_axles
     return Estimate(
         states=np.asarray(solution.states),
         force_std=std[:, :n_axles],
