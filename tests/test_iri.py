@@ -12,11 +12,12 @@ from numpy.testing import assert_allclose
 
 from vbi.errors import ParameterError
 from vbi.metrics import iri, iri_segments
-from vbi.metrics.iri import IRI_SPEED, _golden_car_response, golden_car_matrices
+from vbi.metrics.iri import GOLDEN_CAR, IRI_SPEED, _golden_car_response, golden_car_matrices
 from vbi.profiles import ISO8608_CLASSES, Profile, iso8608_profile
 
-# Golden-car state matrix per unit sprung mass (Sayers 1995), for the closed-form checks.
-K1, K2, C, MU = 653.0, 63.3, 6.0, 0.15
+# Golden-car state matrix per unit sprung mass, written out here from the equations of motion
+# (Sayers 1995) for the closed-form checks; the parameters are read from their one home.
+K1, K2, C, MU = (GOLDEN_CAR[key] for key in ("k1", "k2", "c", "mu"))
 A = np.array(
     [
         [0.0, 1.0, 0.0, 0.0],

@@ -51,7 +51,8 @@ def test_zero_order_hold_matches_quadrature():
 
 @pytest.mark.parametrize("case", ["diagonalisable", "defective"])
 def test_stationary_recursion_equals_direct_stepping(case):
-    """The modal (lfilter) recursion, and its direct fallback for a defective matrix."""
+    """The modal (lfilter) recursion, and its direct fallback for a defective matrix; states
+    and outputs ``C x``."""
     rng = np.random.default_rng(4)
     n, n_steps = 4, 300
     if case == "diagonalisable":
@@ -69,6 +70,9 @@ def test_stationary_recursion_equals_direct_stepping(case):
     result = _lti.stationary_recursion(matrix, forcing, start)
     # stable recursions: rounding of the modal transform only (condition number ≤ 1e2 here)
     assert_allclose(result, expected, rtol=0, atol=1e-10 * np.abs(expected).max())
+    output = rng.standard_normal((2, n))  # y = C x
+    outputs = _lti.stationary_recursion(matrix, forcing, start, output)
+    assert_allclose(outputs, expected @ output.T, rtol=0, atol=1e-10 * np.abs(expected).max())
 
 
 def test_double_integrator_equals_direct_stepping():

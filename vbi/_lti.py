@@ -72,7 +72,10 @@ def zero_order_hold(
 
 
 def stationary_recursion(
-    matrix: np.ndarray, forcing: np.ndarray, start: np.ndarray
+    matrix: np.ndarray,
+    forcing: np.ndarray,
+    start: np.ndarray,
+    output: np.ndarray | None = None,
 ) -> np.ndarray:
     """``x_{i+1} = A x_i + f_i`` for i = 0 .. n−1 with one constant ``A`` per batch entry.
 
@@ -93,11 +96,13 @@ def stationary_recursion(
         sides.
     start : ndarray, shape (n_batch, ..., n)
         ``x_0``.
+    output : ndarray, shape (n_out, n), optional
+        ``C``: return ``y_i = C x_i`` instead of the states (cheaper when ``n_out < n``).
 
     Returns
     -------
-    ndarray, shape of ``forcing``
-        ``x_1 .. x_n``.
+    ndarray, shape of ``forcing`` (last axis n_out with ``output``)
+        ``x_1 .. x_n`` (or ``y_1 .. y_n``).
     """
     n_batch, n = matrix.shape[0], matrix.shape[-1]
     n_steps = forcing.shape[0]
@@ -116,7 +121,8 @@ def stationary_recursion(
     # A is real: its complex modes come in conjugate pairs whose ω are conjugate, so only the
     # mode with Im μ > 0 of each pair is filtered and counted twice in x = Re Σ w_m E_m ω_m
     weight = np.where(eigenvalues.imag > 0.0, 2.0, np.where(eigenvalues.imag == 0.0, 1.0, 0.0))
-    result = np.empty(forcing_rhs.shape)
+    n_out = n if output is None else output.shape[0]
+    result = np.empty((*forcing_rhs.shape[:-1], n_out))
     for index in np.flatnonzero(modal_ok):
         kept = np.flatnonzero(weight[index])
         left = inverse[index, kept]  # rows of E⁻¹, shape (n_kept, n)
@@ -129,13 +135,15 @@ def stationary_recursion(
                 [1.0], [1.0, -mu], modal[:, :, row], axis=0, zi=mu * modal_start[None, :, row]
             )[0]
         right = modes[index][:, kept] * weight[index, kept]  # w_m E_m, shape (n, n_kept)
+        if output is not None:
+            right = output @ right  # y = C E ω
         result[:, index] = modal.real @ right.real.T - modal.imag @ right.imag.T  # x = E ω
     for index in np.flatnonzero(~modal_ok):
         A, f, x = matrix[index], forcing_rhs[:, index], start_rhs[index]
         for i in range(n_steps):  # ill-conditioned modes: step the recursion directly
             x = x @ A.T + f[i]
-            result[i, index] = x
-    return result.reshape(forcing.shape)
+            result[i, index] = x if output is None else x @ output.T
+    return result.reshape(*forcing.shape[:-1], n_out)
 
 
 def double_integrator(

@@ -175,15 +175,13 @@ def identify(
     info["time_lam"] = _time.perf_counter() - started
 
     estimate = estimator(problem, lam_value)
-    augmented = estimate.states
     info.update(estimate.info)
-    displacement_std = estimate.contact_displacement_std
-    force_std = estimate.force_std
     n_dof = system.n_dof
-    forces = sample_forces(system, -augmented[:, system.force_slice])  # g = −F (paper §2.3)
+    forces = sample_forces(system, -estimate.states[:, system.force_slice])  # g = −F (§2.3)
+    force_std = estimate.force_std
     if force_std is not None:
         force_std = sample_forces(system, force_std)  # upper bound, see sample_forces
-    states = augmented[:, : 2 * n_dof]
+    states = estimate.states[:, : 2 * n_dof]
     contact = contact_displacement(vehicle, states[:, :n_dof], forces, measurement.fs)
     if drift is not None:
         contact = linear_drift_correction(contact, measurement.axle_positions, *drift)
@@ -205,7 +203,7 @@ def identify(
         lcurve=curve,
         scores=scores,
         force_std=force_std,
-        contact_displacement_std=displacement_std,
+        contact_displacement_std=estimate.contact_displacement_std,
         info=info,
     )
 

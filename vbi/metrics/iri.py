@@ -104,8 +104,8 @@ def _golden_car_response(spacing: float, slope: np.ndarray, initial: float) -> n
     st, pr = golden_car_matrices(spacing)
     start = np.array([initial, 0.0, initial, 0.0])
     forcing = slope[:, None, None] * pr  # PR u_j, shape (n_steps, 1, 4)
-    states = _lti.stationary_recursion(st[None], forcing, start[None])[:, 0]
-    return states[:, 0] - states[:, 2]  # C Z_{j+1}, C = [1, 0, -1, 0]
+    output = np.array([[1.0, 0.0, -1.0, 0.0]])  # z_s' - z_u' = C Z
+    return _lti.stationary_recursion(st[None], forcing, start[None], output)[:, 0, 0]
 
 
 def _rectified_slopes(profile: Profile) -> tuple[np.ndarray, np.ndarray]:
