@@ -11,8 +11,8 @@ import pytest
 from numpy.testing import assert_allclose
 
 import vbi
-from vbi.errors import ParameterError
 import vbi.identification
+from vbi.errors import ParameterError
 from vbi.identification import contact, registry
 from vbi.identification.orchestrator import default_lam_grid
 
@@ -236,6 +236,22 @@ def test_registry_entries_load_their_implementations():
     for name in registry.LAM_RULES:
         assert callable(registry.get_lam_rule(name))
     assert "gcv: generalised cross-validation" in registry.describe(registry.LAM_RULES)
+
+
+def test_a_registered_rule_is_found_by_name(monkeypatch, default_crossing):
+    """A λ rule registered under a new name is used by identify and accepted by the CLI."""
+    from vbi.cli.options import lam_option
+
+    entry = registry.Entry("vbi.identification.lam_rules:choose_gcv", "GCV, registered again")
+    monkeypatch.setitem(registry.LAM_RULES, "gcv-again", entry)
+    scenario, response = default_crossing
+    measurement = _short(response)
+    ours = vbi.identify(measurement, scenario.vehicle, lam="gcv-again")
+    reference = vbi.identify(measurement, scenario.vehicle, lam="gcv")
+    assert ours.lam_rule == "gcv-again"
+    assert_allclose(ours.lam, reference.lam, rtol=0)  # the same grid point, chosen the same way
+    assert_allclose(ours.scores["gcv-again"], reference.scores["gcv"], rtol=0)
+    assert lam_option("gcv-again") == "gcv-again"
 
 
 def test_smoother_and_rules_dispatch():

@@ -23,7 +23,8 @@ command line can list the methods and rules without loading SciPy.
 from __future__ import annotations
 
 from vbi._lazy import lazy_exports
-from vbi.identification.registry import LAM_RULES, METHODS
+from vbi.identification.registry import LAM_RULES as LAM_RULES  # re-exported
+from vbi.identification.registry import METHODS as METHODS  # re-exported
 
 # public name -> module that defines it, imported on first use
 _EXPORTS = {

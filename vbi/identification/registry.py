@@ -3,8 +3,9 @@
 Like the forward solvers (:data:`vbi.solvers.SOLVERS`), every entry names its implementation as
 ``"module:function"``, imported only when it is used, so this module stays light enough for the
 command line to read (``vbi run --help`` lists :data:`METHODS` and :data:`LAM_RULES` from here).
-The dicts keep their order, the order in which reports list the rules. A user can register an
-implementation of their own under a new name, following the contracts below.
+The dicts keep their order, the order in which reports list the rules: ``tuple(LAM_RULES)`` is
+``("lcurve", "gcv", "ml")``. A user can register an implementation of their own under a new
+name (an :class:`Entry`), following the contracts below.
 
 Contracts. Every entry is given the :class:`Problem` (the record, the model, what is known of
 the start):
