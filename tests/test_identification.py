@@ -236,6 +236,8 @@ def test_registry_entries_load_their_implementations():
     for name in registry.LAM_RULES:
         assert callable(registry.get_lam_rule(name))
     assert "gcv: generalised cross-validation" in registry.describe(registry.LAM_RULES)
+    with pytest.raises(ParameterError, match="target must be 'module:function'"):
+        registry.Entry("vbi.identification.dp.estimate", "a dot where the colon goes")
 
 
 def test_a_registered_rule_is_found_by_name(monkeypatch, default_crossing):

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from vbi import _checks
+from vbi.errors import ParameterError
 
 if TYPE_CHECKING:
     import numpy as np
@@ -64,6 +65,14 @@ class Entry:
     target: str
     description: str
     uses_noise_variance: bool = False
+
+    def __post_init__(self) -> None:
+        module, _, function = str(self.target).partition(":")
+        if not (isinstance(self.target, str) and module and function):
+            raise ParameterError(
+                f"target must be 'module:function' (e.g. 'vbi.identification.dp:estimate'), "
+                f"got {self.target!r}"
+            )
 
     def load(self) -> Callable[..., Any]:
         """Import and return the implementation."""
