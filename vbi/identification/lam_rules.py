@@ -14,23 +14,21 @@
   out (at each λ, ``σ̂² = `` the minimum of Eq. 11 over ``N m − n_δ``) unless it is given.
   λ maximises it.
 
-Both are evaluated on a grid (no continuous optimisation): the chosen λ is the best grid point.
+Both are evaluated on a grid (no continuous optimisation): the chosen λ is the best grid point
+(:func:`choose_gcv`, :func:`choose_ml`, the rules ``"gcv"`` and ``"ml"`` of
+:data:`vbi.identification.registry.LAM_RULES`).
 """
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
 from vbi import _checks
+from vbi.identification.registry import LamChoice, Problem
 from vbi.identification.smoother import grid_statistics
 from vbi.identification.statespace import AugmentedStateSpace
 
-__all__ = ["RULES", "gcv", "log_marginal_likelihood", "select"]
-
-#: λ rules of this module.
-RULES = ("gcv", "ml")
+__all__ = ["choose_gcv", "choose_ml", "gcv", "log_marginal_likelihood"]
 
 
 def gcv(
@@ -95,49 +93,26 @@ def log_marginal_likelihood(
     return statistics.log_likelihood(noise_variance)
 
 
-def select(
-    rule: str,
-    system: AugmentedStateSpace,
-    data: np.ndarray,
-    lam_grid: np.ndarray,
-    **options: Any,
-) -> tuple[float, np.ndarray]:
-    """λ chosen by ``rule`` on ``lam_grid`` and the rule's scores.
+def choose_gcv(problem: Problem, lam_grid: np.ndarray) -> LamChoice:
+    """λ rule ``"gcv"`` of :data:`vbi.identification.registry.LAM_RULES`: least :func:`gcv`.
 
-    Parameters
-    ----------
-    rule : {"gcv", "ml"}
-        Minimum of :func:`gcv` or maximum of :func:`log_marginal_likelihood`.
-    system, data, lam_grid
-        As for :func:`gcv`.
-    **options
-        ``initial_state`` (required), ``initial_force_known``, and for ``"ml"``
-        ``noise_variance``.
-
-    Returns
-    -------
-    lam : float
-    scores : ndarray, shape (n_lam,)
-
-    Raises
-    ------
-    TypeError
-        On an option the rule does not take.
+    Returns the grid point of least ``V(λ)``, with ``V`` on the grid as the scores.
     """
-    rule = _checks.choice("rule", rule, RULES)
-    accepted = {"initial_state", "initial_force_known"} | (
-        {"noise_variance"} if rule == "ml" else set()
+    scores = gcv(problem.system, problem.data, lam_grid, initial_state=problem.initial_state,
+                 initial_force_known=problem.initial_force_known)
+    return LamChoice(lam=float(np.asarray(lam_grid, dtype=float)[np.argmin(scores)]),
+                     scores=scores)
+
+
+def choose_ml(problem: Problem, lam_grid: np.ndarray) -> LamChoice:
+    """λ rule ``"ml"`` of :data:`vbi.identification.registry.LAM_RULES`: maximum likelihood.
+
+    Returns the grid point of largest :func:`log_marginal_likelihood` (σ² from
+    ``problem.noise_variance``, profiled out if None), with ``log p`` on the grid as the scores.
+    """
+    scores = log_marginal_likelihood(
+        problem.system, problem.data, lam_grid, initial_state=problem.initial_state,
+        initial_force_known=problem.initial_force_known, noise_variance=problem.noise_variance,
     )
-    _checks.reject_unknown_kwargs(f"select({rule!r})", {
-        key: value for key, value in options.items() if key not in accepted
-    })
-    if "initial_state" not in options:
-        raise TypeError("select() needs initial_state (an array, or None for unknown)")
-    grid = np.asarray(lam_grid, dtype=float)
-    if rule == "gcv":
-        scores = gcv(system, data, lam_grid, **options)
-        best = int(np.argmin(scores))
-    else:
-        scores = log_marginal_likelihood(system, data, lam_grid, **options)
-        best = int(np.argmax(scores))
-    return float(grid[best]), scores
+    return LamChoice(lam=float(np.asarray(lam_grid, dtype=float)[np.argmax(scores)]),
+                     scores=scores)

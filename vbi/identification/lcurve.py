@@ -34,6 +34,9 @@ from typing import Any
 import numpy as np
 import scipy.signal
 
+from vbi.identification import dp
+from vbi.identification.registry import LamChoice, Problem
+
 logger = logging.getLogger(__name__)
 
 #: Points of the Savitzky–Golay window (odd) and the order of its local polynomial.
@@ -78,27 +81,10 @@ class LCurve:
         return float(self.lam[self.corner])
 
     def plot(self, ax: Any = None) -> Any:
-        """Draw the L-curve log–log with the chosen corner marked; returns the axes.
+        """Draw the L-curve with its corner marked: :func:`vbi.plotting.plot_lcurve`."""
+        from vbi.plotting import plot_lcurve
 
-        Parameters
-        ----------
-        ax : matplotlib Axes, optional
-            Axes to draw on; default a new figure.
-        """
-        import matplotlib.pyplot as plt
-
-        if ax is None:
-            _, ax = plt.subplots()
-        ax.loglog(self.residual_norm, self.solution_norm, ".-", label="L-curve")
-        label = f"λ = {self.lam_corner:.3g}" + (" (fallback)" if self.fallback else "")
-        ax.loglog(
-            self.residual_norm[self.corner], self.solution_norm[self.corner], "o",
-            markersize=9, markerfacecolor="none", label=label,
-        )
-        ax.set_xlabel("residual norm $E_{norm}$ [m/s²]")
-        ax.set_ylabel("solution norm $F_{norm}$ [N]")
-        ax.legend()
-        return ax
+        return plot_lcurve(self.residual_norm, self.solution_norm, corner=self.corner, ax=ax)
 
 
 def _derivatives(
@@ -212,3 +198,16 @@ def _nearest_origin(residual_norm: np.ndarray, solution_norm: np.ndarray) -> int
         span = logs.max() - logs.min()
         scaled.append((logs - logs.min()) / span if span > 0.0 else np.zeros_like(logs))
     return int(np.argmin(scaled[0] ** 2 + scaled[1] ** 2))
+
+
+def choose(problem: Problem, lam_grid: np.ndarray) -> LamChoice:
+    """λ rule ``"lcurve"`` of :data:`vbi.identification.registry.LAM_RULES`.
+
+    The norms of Eq. (12)–(13) for every λ of the grid by one batched DP solution
+    (:func:`vbi.identification.dp.solve`), then :func:`corner`; returns the corner's λ and the
+    :class:`LCurve` (no scores).
+    """
+    solution = dp.solve(problem.system, problem.data, lam_grid, problem.initial_state,
+                        initial_force_known=problem.initial_force_known, keep_states=False)
+    curve = corner(lam_grid, solution.residual_norm, solution.increment_norm)
+    return LamChoice(lam=curve.lam_corner, lcurve=curve)
