@@ -166,8 +166,11 @@ def run_settings(args: argparse.Namespace) -> RunSettings:
     if values["solver"] not in vbi.SOLVERS:
         raise InputError(f"solver must be one of {', '.join(vbi.SOLVERS)}, "
                          f"got {values['solver']!r}")
-    if values["method"] not in ("dp", "smoother"):
-        raise InputError(f"method must be dp or smoother, got {values['method']!r}")
+    from vbi.identification.registry import METHODS
+
+    if values["method"] not in METHODS:
+        raise InputError(f"method must be one of {', '.join(METHODS)}, "
+                         f"got {values['method']!r}")
     if values["bridge"].lower() == "none":
         values["bridge"] = None
     drift = None if args.drift_correction is None else tuple(args.drift_correction)

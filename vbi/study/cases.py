@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from vbi.errors import ParameterTypeError
+from vbi.identification.registry import LAM_RULES
 from vbi.study.cache import CaseResult
 
 __all__ = ["LAMBDA_RULES", "CrossingCase", "LabCase", "LambdaRulesCase", "compute",
@@ -123,7 +124,7 @@ class LabCase:
 
 #: The λ rules compared by :class:`LambdaRulesCase`, in report order (L-curve first: the
 #: reference the others are compared with).
-LAMBDA_RULES = ("lcurve", "gcv", "ml")
+LAMBDA_RULES = tuple(LAM_RULES)
 
 
 @dataclass(frozen=True)
