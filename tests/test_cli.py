@@ -313,6 +313,20 @@ def test_entry_point_is_installed(tmp_path):
     assert result.returncode == 0 and vbi.__version__ in result.stdout
 
 
+def test_run_is_reproducible_and_its_noise_seed_follows_the_rule(tmp_path):
+    from vbi.crossing import noise_seed
+
+    summaries = []
+    for folder in ("a", "b"):
+        assert cli.main(["run", *SHORT, "--quiet", "--out", str(tmp_path / folder)]) == 0
+        summaries.append(json.loads((tmp_path / folder / "summary.json").read_text()))
+    first, second = summaries
+    assert first["settings"]["noise_seed"] == noise_seed(first["settings"]["seed"])
+    assert first["axles"] == second["axles"] and first["lam"] == second["lam"]
+    with np.load(tmp_path / "a" / "results.npz") as a, np.load(tmp_path / "b" / "results.npz") as b:
+        assert_array_equal(a["signals"], b["signals"])
+
+
 def test_internal_failure_exits_1_with_a_hint(monkeypatch, tmp_path, capsys):
     import vbi.crossing
 

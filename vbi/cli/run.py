@@ -189,7 +189,8 @@ def crossing(settings: RunSettings):
     return vbi.Crossing.from_names(
         settings.vehicle, settings.bridge, road_class=settings.road_class, seed=settings.seed,
         speed=settings.speed, approach_length=settings.approach, fs=settings.fs,
-        substeps=settings.substeps, noise_seed=settings.noise_seed, solver=settings.solver,
+        substeps=settings.substeps, solver=settings.solver,
+        noise_seed="derived" if settings.noise_seed is None else settings.noise_seed,
         snr_db=settings.snr_db, identification=options)
 
 

@@ -67,17 +67,14 @@ def _profile_figure(arrays, road_class: str, path: Path) -> None:
 
 
 def _lcurve_figure(arrays, path: Path) -> None:
+    from vbi.plotting import plot_lcurve
+
     fig, axes = figure(1, 1, size=(5.0, 4.0))
     ax = axes[0, 0]
     corner = int(arrays["lcurve_corner"])
-    ax.loglog(arrays["lcurve_residual_norm"], arrays["lcurve_solution_norm"], ".-")
-    ax.loglog(arrays["lcurve_residual_norm"][corner], arrays["lcurve_solution_norm"][corner],
-              "o", markersize=10, fillstyle="none",
-              label=f"corner λ = {arrays['lcurve_lam'][corner]:.3g}")
-    ax.set_xlabel("residual norm E_norm (Eq. 12)")
-    ax.set_ylabel("solution norm F_norm (Eq. 13)")
-    ax.set_title("L-curve, 25 m bridge, class A")
-    ax.legend()
+    plot_lcurve(arrays["lcurve_residual_norm"], arrays["lcurve_solution_norm"], corner=corner,
+                ax=ax)
+    ax.set_title(f"L-curve, 25 m bridge, class A; corner λ = {arrays['lcurve_lam'][corner]:.3g}")
     save_figure(fig, path)
 
 
