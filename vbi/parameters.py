@@ -16,7 +16,7 @@ from typing import Any
 
 from vbi.bridge import Bridge
 from vbi.errors import ModelNotFoundError, ParameterError
-from vbi.vehicle import Axle, Vehicle
+from vbi.vehicle import Axle, AxleGroup, Trailer, Vehicle
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -42,6 +42,26 @@ _AXLE_RULES: dict[str, _Rule] = {
     "tyre_damping": ("N s/m", _NON_NEGATIVE, ">= 0"),
 }
 _AXLE_REQUIRED = ("offset", "suspension_stiffness", "suspension_damping")
+_GROUP_AXLE_RULES: dict[str, _Rule] = {
+    key: _AXLE_RULES[key] for key in ("offset", "tyre_stiffness", "tyre_damping")}
+_GROUP_AXLE_REQUIRED = ("offset", "tyre_stiffness")
+_TRAILER_RULES: dict[str, _Rule] = {
+    "mass": ("kg", _POSITIVE, "> 0"),
+    "pitch_inertia": ("kg m^2", _POSITIVE, "> 0"),
+    "hitch_offset": ("m", _ANY, "any real number"),
+    "kingpin_offset": ("m", _ANY, "any real number"),
+}
+_GROUP_RULES: dict[str, _Rule] = {
+    "offset": ("m", _ANY, "any real number"),
+    "mass": ("kg", _POSITIVE, "> 0"),
+    "pitch_inertia": ("kg m^2", _POSITIVE, "> 0"),
+    "suspension_stiffness": ("N/m", _POSITIVE, "> 0"),
+    "suspension_damping": ("N s/m", _NON_NEGATIVE, ">= 0"),
+}
+#: Keys of vehicle items whose value is the name of another item, not a quantity.
+_REFERENCES = ("name", "body", "group")
+#: Name by which axles and groups refer to the lead body.
+LEAD_BODY = "body"
 _BRIDGE_RULES: dict[str, _Rule] = {
     "span": ("m", _POSITIVE, "> 0"),
     "youngs_modulus": ("N/m^2", _POSITIVE, "> 0"),
@@ -152,7 +172,14 @@ def load_vehicle(name_or_path: str | Path) -> Vehicle:
     ----------
     name_or_path : str or Path
         A shipped name (see :func:`available_vehicles`: ``"halfcar"``, ``"lab-v1"``,
-        ``"lab-v2"``, ``"single-axle"``) or the path of a TOML file in the same format.
+        ``"lab-v2"``, ``"single-axle"``, ``"truck3"``, ``"truck5"``, ``"truck5-tridem"``) or the
+        path of a TOML file in the same format: a ``[body]`` table (the lead body), ``[[axle]]``
+        tables front to rear, and optionally ``[[trailer]]`` tables (``name``, ``mass``,
+        ``pitch_inertia``, ``hitch_offset``, ``kingpin_offset``; each hinged to the body before
+        it) and ``[[group]]`` tables (``name``, ``body``, ``offset``, ``mass``,
+        ``pitch_inertia``, ``suspension_stiffness``, ``suspension_damping``). An axle names its
+        ``body`` (a trailer's name; default the lead body) or its ``group`` (then it has only
+        ``offset`` from the group centre, ``tyre_stiffness`` and ``tyre_damping``).
 
     Returns
     -------
@@ -171,18 +198,85 @@ def load_vehicle(name_or_path: str | Path) -> Vehicle:
     axles_table = table.get("axle")
     if not isinstance(axles_table, list) or not axles_table:
         raise ParameterError(f"vehicle {label!r}: needs at least one [[axle]] table")
-    body_required = ("mass", "pitch_inertia") if len(axles_table) >= 2 else ("mass",)
-    body = _section(table["body"], _BODY_RULES, body_required, f"vehicle {label!r}: body.")
-    axles = []
+    trailer_tables = _items(table, "trailer", label)
+    group_tables = _items(table, "group", label)
+    where = f"vehicle {label!r}: "
+    bodies = {LEAD_BODY: 0}
+    trailers = []
+    for k, entry in enumerate(trailer_tables, start=1):
+        name = _item_name(entry, f"{where}trailer[{k}]", bodies)
+        values = _section(_quantities(entry), _TRAILER_RULES, tuple(_TRAILER_RULES),
+                          f"{where}trailer[{k}] ({name!r}).")
+        trailers.append(Trailer(name=name, **values))
+        bodies[name] = k
+    groups, group_index = [], {}
+    for g, entry in enumerate(group_tables, start=1):
+        name = _item_name(entry, f"{where}group[{g}]", group_index)
+        item = f"{where}group[{g}] ({name!r})"
+        values = _section(_quantities(entry), _GROUP_RULES, tuple(_GROUP_RULES), f"{item}.")
+        groups.append(AxleGroup(body=_reference(entry, "body", bodies, item), name=name,
+                                **values))
+        group_index[name] = g - 1
+    axles, lead_supports = [], (1 if trailers else 0) + sum(g.body == 0 for g in groups)
     for i, entry in enumerate(axles_table, start=1):
-        values = _section(entry, _AXLE_RULES, _AXLE_REQUIRED, f"vehicle {label!r}: axle[{i}].")
-        axles.append(Axle(**values))
+        item = f"{where}axle[{i}]"
+        if not isinstance(entry, dict):
+            raise ParameterError(f"{item} must be a table, got {entry!r}")
+        if "group" in entry:
+            group = _reference(entry, "group", group_index, item)
+            if "body" in entry:
+                raise ParameterError(f"{item}: an axle of a group rides on the group's body; "
+                                     "drop its 'body' key")
+            values = _section(_quantities(entry), _GROUP_AXLE_RULES, _GROUP_AXLE_REQUIRED,
+                              f"{item}.")
+            axles.append(Axle(group=group, **values))
+            continue
+        body = _reference(entry, "body", bodies, item)
+        values = _section(_quantities(entry), _AXLE_RULES, _AXLE_REQUIRED, f"{item}.")
+        axles.append(Axle(body=body, **values))
+        lead_supports += body == 0
+    body_required = ("mass", "pitch_inertia") if lead_supports >= 2 else ("mass",)
+    body = _section(table["body"], _BODY_RULES, body_required, f"{where}body.")
     return Vehicle(
         body_mass=body["mass"],
-        pitch_inertia=body.get("pitch_inertia", 0.0) if len(axles) >= 2 else 0.0,
+        pitch_inertia=body.get("pitch_inertia", 0.0) if lead_supports >= 2 else 0.0,
         axles=tuple(axles),
         name=label,
+        trailers=tuple(trailers),
+        groups=tuple(groups),
     )
+
+
+def _items(table: dict[str, Any], key: str, label: str) -> list[dict[str, Any]]:
+    """The optional array of tables ``[[key]]`` of a vehicle file."""
+    items = table.get(key, [])
+    if not isinstance(items, list) or not all(isinstance(i, dict) for i in items):
+        raise ParameterError(f"vehicle {label!r}: {key} must be an array of tables [[{key}]]")
+    return items
+
+
+def _quantities(entry: dict[str, Any]) -> dict[str, Any]:
+    return {key: value for key, value in entry.items() if key not in _REFERENCES}
+
+
+def _item_name(entry: dict[str, Any], item: str, taken: dict[str, int]) -> str:
+    name = entry.get("name")
+    if not isinstance(name, str) or not name:
+        raise ParameterError(f"{item} needs a name = \"...\" (axles refer to it)")
+    if name in taken or name == LEAD_BODY:
+        raise ParameterError(f"{item}: the name {name!r} is already used")
+    return name
+
+
+def _reference(entry: dict[str, Any], key: str, known: dict[str, int], item: str) -> int:
+    """Index of the item that ``entry[key]`` names (the lead body when ``body`` is omitted)."""
+    if key not in entry:
+        return 0
+    name = entry[key]
+    if name not in known:
+        raise ParameterError(
+            f"{item}.{key} = {name!r} names no {key}; known: {', '.join(map(repr, known))}")
+    return known[name]
 
 
 def load_bridge(name_or_path: str | Path) -> Bridge:
