@@ -8,6 +8,7 @@ only), Exudyn's eigenvalue analysis of the jointed multibody model, and Wilson-�
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import pathlib
 
@@ -16,7 +17,7 @@ import pytest
 import scipy.linalg
 from numpy.testing import assert_allclose
 
-from vbi import load_vehicle
+from vbi import Profile, Scenario, load_bridge, load_vehicle, simulate
 from vbi.errors import ParameterError
 from vbi.vehicle import GRAVITY, Axle, AxleGroup, Trailer, Vehicle
 
@@ -250,3 +251,104 @@ def test_bad_vehicles_in_python():
         AxleGroup(-2.5, 0.0, 100.0, 1e6, 1e3)
     with pytest.raises(ParameterError, match="no suspension"):
         Axle(1.1, 1e6, group=0, **tyre)
+
+
+# ---------------------------------------------------------------------- Exudyn against Wilson-θ
+def _short_crossing(vehicle, road_class, seed):
+    """span25 with a 2 m approach, until the rear axle is 12 m on (the tractor has left)."""
+    return Scenario.from_names(vehicle, "span25", road_class=road_class, seed=seed,
+                               approach_length=2.0, distance=14.0)
+
+
+def _agreement(scenario, **options):
+    """max|exudyn − wilson| / max|wilson| per signal column, away from damped road kinks."""
+    from test_exudyn import _away_from_road_kinks, _signals
+
+    wilson, exudyn = simulate(scenario, "wilson"), simulate(scenario, "exudyn", **options)
+    keep = _away_from_road_kinks(scenario)
+    reference, other = _signals(wilson), _signals(exudyn)
+    return {name: np.abs(other[name] - signal)[keep].max(axis=0) / np.abs(signal).max(axis=0)
+            for name, signal in reference.items()}
+
+
+TRUCK_AGREEMENT = {
+    # vehicle: bound at 1 ms [-], the worst measured figure (classes A and C, seeds 3 and 4,
+    # span25) times 1.3 for another road realisation. Both integrators are second order and
+    # their difference is integration error, which grows as (ω Δt)² with the highest mode that
+    # the road excites: the half-car's 10.2 Hz gives 0.19 % (test_exudyn.py); truck3's 10.2 Hz
+    # modes 0.15 %; truck5's 12.1 Hz modes with 10 kN s/m tyre dampers (F_t = k_t Δ + c_t Δ̇
+    # amplifies the high frequencies) 0.36 %; the tridem's group pitch at 32.8 Hz (its outer
+    # tyres) 0.89 %. At 0.5 ms the same differences are four times smaller (asserted order).
+    "truck3": 0.2e-2,
+    "truck5": 0.47e-2,
+    "truck5-tridem": 1.16e-2,
+}
+
+
+@pytest.mark.exudyn
+@pytest.mark.parametrize("road_class", ["A", "C"])
+@pytest.mark.parametrize("vehicle", list(TRUCK_AGREEMENT))
+def test_exudyn_agrees_with_wilson_at_second_order_for_trucks(vehicle, road_class):
+    pytest.importorskip("exudyn")
+    scenario = _short_crossing(vehicle, road_class, seed=3 if road_class == "A" else 4)
+    # The engines are compared on the same model: the hinge as Wilson-θ's linear constraint
+    # (hinge="linear"; the revolute joint's exact geometry is a model difference, see below).
+    coarse = _agreement(scenario, hinge="linear")
+    fine = _agreement(dataclasses.replace(scenario, substeps=2), hinge="linear")
+    for signal, difference in coarse.items():
+        assert difference.max() <= TRUCK_AGREEMENT[vehicle], (signal, difference)
+        # second order as for the half-car (orders 1.86-2.18 there; measured 1.93-2.02 here)
+        order = np.log2(difference / fine[signal])
+        assert np.all((order > 1.7) & (order < 2.4)), (signal, order)
+
+
+@pytest.mark.exudyn
+def test_revolute_joint_differs_from_the_linear_hinge_by_the_square_of_the_pitch():
+    # The revolute joint (the default, exact rotated geometry) against the linearised hinge,
+    # both in Exudyn at the same step, so integration error cancels: a model difference that
+    # grows with the square of the pitch. Measured on this crossing: 4e-5 (A) and 6.4e-4 (C)
+    # of the peak tyre force, ratio about 16 for a roughness amplitude ratio of 4
+    # (√(256/16), ISO classes). Bounds: C below 0.1 %, and a ratio above 8 (linear growth, a
+    # lagged or first-order effect, would give 4).
+    pytest.importorskip("exudyn")
+    differences = {}
+    for road_class in "AC":
+        scenario = _short_crossing("truck5", road_class, seed=5)
+        revolute = simulate(scenario, "exudyn")
+        linear = simulate(scenario, "exudyn", hinge="linear")
+        assert revolute.info["hinge"] == "revolute"
+        peak = np.abs(linear.tyre_force).max()
+        differences[road_class] = np.abs(revolute.tyre_force - linear.tyre_force).max() / peak
+    assert differences["C"] <= 1e-3, differences
+    assert differences["C"] / differences["A"] > 8.0, differences
+
+
+@pytest.mark.exudyn
+@pytest.mark.parametrize(("vehicle", "hinge"), [("truck5", "revolute"), ("truck5", "linear"),
+                                                ("truck5-tridem", "revolute"),
+                                                ("truck3", "revolute")])
+def test_exudyn_eigenvalues_of_the_jointed_trucks(vehicle, hinge):
+    # Exudyn's own eigenvalue analysis of its multibody model (joint as a constraint: projected
+    # on the null space of the constraint Jacobian by SVD) against the hand-assembled,
+    # hinge-eliminated matrices: vehicle on rigid ground plus the bare beam (every wheel on a
+    # flat approach). The horizontal coordinates of the bodies carry no stiffness: their zero
+    # eigenvalues (one per free horizontal motion) are dropped. rtol 1e-7 as in test_exudyn.py
+    # (numerical differentiation of the contact user function).
+    pytest.importorskip("exudyn")
+    from vbi.solvers import exudyn_solver
+
+    scenario = Scenario(load_vehicle(vehicle), load_bridge("span25"), Profile([0.0, 60.0],
+                                                                             [0.0, 0.0]),
+                        approach_length=15.0)
+    model = exudyn_solver.build_model(scenario, hinge=hinge)
+    frequencies, _ = model.mbs.ComputeODE2Eigenvalues(convert2Frequencies=True)
+    frequencies = np.sort(frequencies)
+    n_free = int(np.sum(frequencies < 1e-3))
+    assert 1 <= n_free <= len(model.passive_coordinates)
+    if vehicle == "truck3":
+        mass, stiffness = _truck3_by_hand()
+    else:
+        mass, stiffness, _, _ = _truck5_by_hand(vehicle == "truck5-tridem")
+    expected = np.sort(np.concatenate([_frequencies(stiffness, mass),
+                                       scenario.bridge.natural_frequencies()]))
+    assert_allclose(frequencies[n_free:], expected, rtol=1e-7)

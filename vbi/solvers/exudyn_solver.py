@@ -54,7 +54,8 @@ from vbi.scenario import Scenario
 from vbi.vehicle import GRAVITY
 
 __all__ = [
-    "ABSOLUTE_TOLERANCE_FACTOR", "DEFAULT_SPECTRAL_RADIUS", "INTEGRATORS", "MINIMUM_EXUDYN",
+    "ABSOLUTE_TOLERANCE_FACTOR", "DEFAULT_SPECTRAL_RADIUS", "HINGES", "INTEGRATORS",
+    "MINIMUM_EXUDYN",
     "ExudynModel", "build_model", "simulate_exudyn",
 ]
 
@@ -65,6 +66,14 @@ MINIMUM_EXUDYN = (1, 13)
 
 #: Accepted names of the implicit time integrators.
 INTEGRATORS = ("generalized-alpha", "trapezoidal")
+
+#: Hinge (fifth wheel) models of articulated vehicles. ``"revolute"``: a revolute joint with the
+#: exact rotated geometry, the multibody engine's own model; ``"linear"``: the linearised hinge
+#: of Wilson-θ (``y + h θ`` shared) as a coordinate constraint. On span25 the two differ by up to
+#: 0.064 % of the peak tyre force and 0.13 % of the peak vehicle displacement on a class C road
+#: (tractor pitch 0.022 rad) and by about 16 times less on class A (pitch 0.0056 rad): the
+#: difference grows with the square of the pitch, a model difference, not an integration error.
+HINGES = ("revolute", "linear")
 
 #: Default ρ∞ of generalised-α: slight damping of the highest beam modes (SPEC §6: ρ∞ ≈ 0.9).
 DEFAULT_SPECTRAL_RADIUS = 0.9
@@ -161,26 +170,22 @@ def _wheel_entries(geometry: ContactGeometry) -> list:
     return entries
 
 
-def build_model(scenario: Scenario) -> ExudynModel:
+def build_model(scenario: Scenario, *, hinge: str = "revolute") -> ExudynModel:
     """Build and assemble the Exudyn model of ``scenario`` in its quasi-static start state.
 
     Parameters
     ----------
     scenario : Scenario
+    hinge : {"revolute", "linear"}
+        Model of the hinges of articulated vehicles (see :data:`HINGES`).
 
     Returns
     -------
     ExudynModel
     """
+    _checks.choice("hinge", hinge, HINGES)
     exu = _import_exudyn()
-    from exudyn.itemInterface import (
-        Node1D,
-        NodeGenericODE2,
-        NodeRigidBody2D,
-        ObjectGenericODE2,
-        ObjectMass1D,
-        ObjectRigidBody2D,
-    )
+    from exudyn.itemInterface import NodeGenericODE2, ObjectGenericODE2
 
     vehicle, bridge = scenario.vehicle, scenario.bridge
     system = CoupledSystem.of(scenario)
@@ -192,45 +197,8 @@ def build_model(scenario: Scenario) -> ExudynModel:
 
     container = exu.SystemContainer()
     mbs = container.AddSystem()
-    node_of_dof: list[tuple[int, int]] = []  # (node, local coordinate) of each vehicle DOF
-
-    # body: bounce (and pitch)
-    if vehicle.has_pitch:
-        body_node = mbs.AddNode(NodeRigidBody2D(
-            referenceCoordinates=[0.0, 0.0, 0.0], initialCoordinates=[0.0, u0[0], u0[1]],
-            initialVelocities=[0.0, v0[0], v0[1]]))
-        mbs.AddObject(ObjectRigidBody2D(
-            mass=vehicle.body_mass, inertia=vehicle.pitch_inertia, nodeNumber=body_node))
-        node_of_dof += [(body_node, 1), (body_node, 2)]
-        passive = [(body_node, 0)]
-    else:
-        body_node = mbs.AddNode(Node1D(
-            referenceCoordinates=[0.0], initialCoordinates=[u0[0]], initialVelocities=[v0[0]]))
-        mbs.AddObject(ObjectMass1D(
-            mass=vehicle.body_mass, nodeNumber=body_node,
-            referencePosition=[vehicle.axles[0].offset, 0.0, 0.0], referenceRotation=_VERTICAL))
-        node_of_dof.append((body_node, 0))
-        passive = []
-
-    # unsprung axles and their suspensions (Eq. 1)
-    axle_nodes = []
-    for axle in vehicle.axles:
-        if not axle.has_unsprung_mass:
-            continue
-        dof = len(node_of_dof)
-        node = mbs.AddNode(Node1D(referenceCoordinates=[0.0], initialCoordinates=[u0[dof]],
-                                  initialVelocities=[v0[dof]]))
-        mbs.AddObject(ObjectMass1D(
-            mass=axle.unsprung_mass, nodeNumber=node, referencePosition=[axle.offset, 0.0, 0.0],
-            referenceRotation=_VERTICAL))
-        # suspension on y_u − (y + D θ) (Eq. 1, 5); body node coordinates (x, y, θ) or (y)
-        strain = np.array(([0.0, 1.0, axle.offset] if vehicle.has_pitch else [1.0]) + [-1.0])
-        mbs.AddObject(ObjectGenericODE2(
-            nodeNumbers=[body_node, node],
-            stiffnessMatrix=axle.suspension_stiffness * np.outer(strain, strain),
-            dampingMatrix=axle.suspension_damping * np.outer(strain, strain)))
-        node_of_dof.append((node, 0))
-        axle_nodes.append(node)
+    units = _add_vehicle(mbs, vehicle, u0[:n_v], v0[:n_v], hinge)
+    node_of_dof = units.node_of_coordinate[:n_v]  # y_v is the head of p (vehicle module)
 
     # beam (Eq. 6 without the contact forces)
     nodes_in_coupling: list[int] = []
@@ -245,37 +213,44 @@ def build_model(scenario: Scenario) -> ExudynModel:
         nodes_in_coupling.append(beam_node)
         node_sizes[beam_node] = n_b
 
-    # coupling: contact elements and moving static loads (Eq. 2–4, 6–7)
-    L = system.contact_matrix
-    contact_dofs = sorted({int(d) for d in np.flatnonzero(np.any(L != 0.0, axis=1))})
-    for dof in contact_dofs:
-        node = node_of_dof[dof][0]
+    # coupling: contact elements and moving static loads (Eq. 2–4, 6–7), acting on the
+    # physical coordinates (a wheel on a trailer pushes the trailer; the joint carries it on)
+    L = vehicle.physical_contact_matrix()
+    contact_coordinates = sorted({int(d) for d in np.flatnonzero(np.any(L != 0.0, axis=1))})
+    for coordinate in contact_coordinates:
+        node = units.node_of_coordinate[coordinate][0]
         if node not in node_sizes:
             nodes_in_coupling.append(node)
-            node_sizes[node] = 3 if (vehicle.has_pitch and node == body_node) else 1
+            node_sizes[node] = units.node_size[node]
     start, local_start = 0, {}
     for node in nodes_in_coupling:
         local_start[node] = start
         start += node_sizes[node]
     vehicle_rows = [
-        [(local_start[node_of_dof[d][0]] + node_of_dof[d][1], float(L[d, i]))
-         for d in contact_dofs if L[d, i] != 0.0]
+        [(local_start[units.node_of_coordinate[d][0]] + units.node_of_coordinate[d][1],
+          float(L[d, i])) for d in contact_coordinates if L[d, i] != 0.0]
         for i in range(vehicle.n_axles)
     ]
     force = _coupling_force(system, geometry, vehicle_rows, n_local=start, step=step)
     mbs.AddObject(ObjectGenericODE2(nodeNumbers=nodes_in_coupling, forceUserFunction=force))
 
-    # sensors: states for the response, accelerations for the accelerometers
+    # sensors: states for the response, accelerations of every physical coordinate
+    state_nodes = dict.fromkeys([node for node, _ in node_of_dof] + nodes_in_coupling)
     sensors = {node: _node_sensors(exu, mbs, node, ("Coordinates", "Coordinates_t",
                                                     "Coordinates_tt"))
-               for node in dict.fromkeys([body_node, *axle_nodes, *nodes_in_coupling])}
-    if vehicle.has_pitch:  # body centre: translational and angular acceleration (Eq. 5)
-        body_acceleration = _node_sensors(exu, mbs, body_node,
-                                          ("Acceleration", "AngularAcceleration"))
-        acceleration_sensors = [(body_acceleration[0], 1), (body_acceleration[1], 2)]
-    else:
-        acceleration_sensors = [(sensors[body_node][2], 0)]
-    acceleration_sensors += [(sensors[node][2], 0) for node in axle_nodes]
+               for node in state_nodes}
+    acceleration_sensors = []
+    for node, local in units.node_of_coordinate:
+        if units.node_size[node] == 3:  # rigid body: translational / angular acceleration
+            if node not in units.acceleration_sensors:
+                units.acceleration_sensors[node] = _node_sensors(
+                    exu, mbs, node, ("Acceleration", "AngularAcceleration"))
+            acceleration_sensors.append((units.acceleration_sensors[node][local - 1], local))
+        else:
+            if node not in sensors:
+                sensors[node] = _node_sensors(exu, mbs, node, ("Coordinates", "Coordinates_t",
+                                                               "Coordinates_tt"))
+            acceleration_sensors.append((sensors[node][2], local))
     mbs.Assemble()
 
     coordinates = [mbs.GetNodeODE2Index(node) + local for node, local in node_of_dof]
@@ -286,10 +261,144 @@ def build_model(scenario: Scenario) -> ExudynModel:
         order += [(beam_node, j) for j in range(n_b)]
     return ExudynModel(
         system_container=container, mbs=mbs, coordinates=np.asarray(coordinates, dtype=int),
-        passive_coordinates=[mbs.GetNodeODE2Index(n) + c for n, c in passive], step=step,
-        n_steps=n_steps, _sensors={"order": order, "nodes": sensors},
+        passive_coordinates=[mbs.GetNodeODE2Index(n) + c for n, c in units.passive],
+        step=step, n_steps=n_steps, _sensors={"order": order, "nodes": sensors},
         _vehicle_acceleration_sensors=acceleration_sensors,
     )
+
+
+@dataclass
+class _VehicleItems:
+    """Exudyn nodes of a vehicle: where each physical coordinate ``p`` lives."""
+
+    node_of_coordinate: list[tuple[int, int]]  # (node, local coordinate) per entry of p
+    node_size: dict[int, int]  # number of ODE2 coordinates of each node
+    passive: list[tuple[int, int]]  # horizontal coordinates of rigid bodies (no force)
+    acceleration_sensors: dict[int, list[int]]
+
+
+def _add_vehicle(mbs: Any, vehicle: Any, q0: np.ndarray, q0_t: np.ndarray,
+                 hinge: str) -> _VehicleItems:
+    """Add the vehicle's bodies, groups, axles, suspensions and hinges to ``mbs``.
+
+    Bodies and groups that pitch are ``ObjectRigidBody2D`` (coordinates x, y, θ, reference x at
+    their centre's road position relative to the lead body); a body without pitch and every
+    unsprung axle are ``ObjectMass1D`` moving vertically. Suspensions are linear spring-dampers
+    on the elongation of :meth:`vbi.vehicle.Vehicle.suspensions` (Eq. 1, 5). A trailer is joined
+    to the unit ahead at the fifth wheel by a constraint whose Lagrange multiplier carries the
+    hinge force (:data:`HINGES`): ``"revolute"``, an ``ObjectJointRevolute2D`` between body
+    markers at the hinge, with the exact rotated geometry (``x + h cos θ``, ``y + h sin θ``); or
+    ``"linear"``, an ``ObjectConnectorCoordinateVector`` enforcing the linearised hinge
+    ``y + h θ = y_k + c θ_k`` of Wilson-θ's constraint matrix. The start state is the linear one,
+    ``p = T y_v``, made consistent with the chosen constraint (for the revolute joint its x and
+    y rows) so that no constraint is violated at t = 0: a violation of even 1e-8 m is corrected
+    in the first steps with accelerations of order violation / Δt².
+    """
+    from exudyn.itemInterface import (
+        MarkerBodyPosition,
+        MarkerNodeCoordinates,
+        Node1D,
+        NodeRigidBody2D,
+        ObjectConnectorCoordinateVector,
+        ObjectGenericODE2,
+        ObjectJointRevolute2D,
+        ObjectMass1D,
+        ObjectRigidBody2D,
+    )
+
+    names = vehicle.physical_dof_names
+    T = vehicle.constraint_matrix
+    p0, p0_t = T @ q0, T @ q0_t
+    index = {name: i for i, name in enumerate(names)}
+    node_of: list[tuple[int, int] | None] = [None] * len(names)
+    sizes: dict[int, int] = {}
+    passive: list[tuple[int, int]] = []
+    origins = vehicle.body_origins
+
+    def rigid(mass, inertia, bounce, pitch, x_ref, x0=0.0, x0_t=0.0, y0=None, y0_t=None):
+        y0 = p0[bounce] if y0 is None else y0
+        y0_t = p0_t[bounce] if y0_t is None else y0_t
+        node = mbs.AddNode(NodeRigidBody2D(
+            referenceCoordinates=[x_ref, 0.0, 0.0], initialCoordinates=[x0, y0, p0[pitch]],
+            initialVelocities=[x0_t, y0_t, p0_t[pitch]]))
+        body = mbs.AddObject(ObjectRigidBody2D(mass=mass, inertia=inertia, nodeNumber=node))
+        node_of[bounce], node_of[pitch] = (node, 1), (node, 2)
+        sizes[node] = 3
+        passive.append((node, 0))
+        return node, body
+
+    def point_mass(mass, coordinate, x_ref):
+        node = mbs.AddNode(Node1D(referenceCoordinates=[0.0], initialCoordinates=[p0[coordinate]],
+                                  initialVelocities=[p0_t[coordinate]]))
+        mbs.AddObject(ObjectMass1D(mass=mass, nodeNumber=node, referencePosition=[x_ref, 0.0, 0.0],
+                                   referenceRotation=_VERTICAL))
+        node_of[coordinate] = (node, 0)
+        sizes[node] = 1
+        return node
+
+    # bodies: the lead body, then each trailer joined to the unit ahead
+    bodies = []
+    if vehicle.has_pitch:
+        bodies.append(rigid(vehicle.body_mass, vehicle.pitch_inertia, 0, 1, 0.0))
+    else:
+        point_mass(vehicle.body_mass, 0, vehicle.axles[0].offset)
+        bodies.append((None, None))
+    x_state = [(0.0, 0.0)]  # horizontal displacement and rate of each body's centre
+    y_state = [(p0[0], p0_t[0])]  # vertical displacement and rate of each body's centre
+    for k, trailer in enumerate(vehicle.trailers, start=1):
+        ahead = 1 if k == 1 else index[f"trailer{k - 1}_pitch"]
+        pitch = index[f"trailer{k}_pitch"]
+        bounce = index[f"trailer{k}_bounce"]
+        h, c = trailer.hitch_offset, trailer.kingpin_offset
+        a, a_t, b, b_t = p0[ahead], p0_t[ahead], p0[pitch], p0_t[pitch]
+        if hinge == "revolute":  # joint rows: x + h cos a = x_k + c cos b, y + h sin a = ...
+            x0 = x_state[-1][0] + h * (np.cos(a) - 1.0) - c * (np.cos(b) - 1.0)
+            x0_t = x_state[-1][1] - h * np.sin(a) * a_t + c * np.sin(b) * b_t
+            y0 = y_state[-1][0] + h * np.sin(a) - c * np.sin(b)
+            y0_t = y_state[-1][1] + h * np.cos(a) * a_t - c * np.cos(b) * b_t
+        else:  # the linear hinge row of T: y_k = y_{k-1} + h a − c b
+            x0 = x0_t = 0.0
+            y0, y0_t = p0[bounce], p0_t[bounce]
+        x_state.append((x0, x0_t))
+        y_state.append((y0, y0_t))
+        node, body = rigid(trailer.mass, trailer.pitch_inertia, bounce, pitch, origins[k], x0,
+                           x0_t, y0, y0_t)
+        if hinge == "revolute":
+            hitch = mbs.AddMarker(MarkerBodyPosition(bodyNumber=bodies[k - 1][1],
+                                                     localPosition=[h, 0.0, 0.0]))
+            kingpin = mbs.AddMarker(MarkerBodyPosition(bodyNumber=body,
+                                                       localPosition=[c, 0.0, 0.0]))
+            mbs.AddObject(ObjectJointRevolute2D(markerNumbers=[hitch, kingpin]))
+        else:  # y + h θ of the unit ahead equals y_k + c θ_k: one linear constraint equation
+            ahead_marker = mbs.AddMarker(MarkerNodeCoordinates(nodeNumber=bodies[k - 1][0]))
+            own_marker = mbs.AddMarker(MarkerNodeCoordinates(nodeNumber=node))
+            # Exudyn 1.13 enforces scalingMarker1 · q1 − scalingMarker0 · q0 = offset
+            mbs.AddObject(ObjectConnectorCoordinateVector(
+                markerNumbers=[ahead_marker, own_marker], scalingMarker0=[[0.0, 1.0, h]],
+                scalingMarker1=[[0.0, 1.0, c]], offset=[0.0]))
+        bodies.append((node, body))
+    for g, group in enumerate(vehicle.groups):
+        rigid(group.mass, group.pitch_inertia, index[f"group{g + 1}_bounce"],
+              index[f"group{g + 1}_pitch"], origins[group.body] + group.offset)
+    positions = vehicle.axle_offsets
+    for i, axle in enumerate(vehicle.axles):
+        if axle.has_unsprung_mass:
+            point_mass(axle.unsprung_mass, index[f"axle{i + 1}_hop"], positions[i])
+
+    # suspensions (Eq. 1, 5): linear spring-dampers on the elongation r·p
+    for row, stiffness, damping in vehicle.suspensions():
+        nodes = list(dict.fromkeys(node_of[j][0] for j in np.flatnonzero(row)))
+        start = {node: sum(sizes[n] for n in nodes[:position])
+                 for position, node in enumerate(nodes)}
+        strain = np.zeros(sum(sizes[n] for n in nodes))
+        for j in np.flatnonzero(row):
+            node, local = node_of[j]
+            strain[start[node] + local] += row[j]
+        mbs.AddObject(ObjectGenericODE2(
+            nodeNumbers=nodes, stiffnessMatrix=stiffness * np.outer(strain, strain),
+            dampingMatrix=damping * np.outer(strain, strain)))
+    return _VehicleItems(node_of_coordinate=node_of, node_size=sizes, passive=passive,
+                         acceleration_sensors={})
 
 
 def _coupling_force(
@@ -414,6 +523,7 @@ def simulate_exudyn(
     newton_relative_tolerance: float = 1e-8,
     newton_absolute_tolerance: float | None = None,
     newton_max_iterations: int = 25,
+    hinge: str = "revolute",
     **kwargs: Any,
 ) -> Response:
     """Simulate ``scenario`` with Exudyn (implicit, fixed step ``1 / (fs · substeps)``).
@@ -440,6 +550,9 @@ def simulate_exudyn(
         residual stalls at round-off (~2e-10 N).
     newton_max_iterations : int
         Newton iterations per step (>= 1) before the step fails.
+    hinge : {"revolute", "linear"}
+        Hinge model of articulated vehicles (:data:`HINGES`): a revolute joint (default) or the
+        linearised hinge that Wilson-θ eliminates.
 
     Returns
     -------
@@ -478,10 +591,11 @@ def simulate_exudyn(
             scenario.vehicle.total_mass)
     absolute = _checks.positive("newton_absolute_tolerance", newton_absolute_tolerance)
     iterations = _checks.positive_int("newton_max_iterations", newton_max_iterations)
+    _checks.choice("hinge", hinge, HINGES)
     exu = _import_exudyn()
 
     started = _time.perf_counter()
-    model = build_model(scenario)
+    model = build_model(scenario, hinge=hinge)
     settings = _settings(exu, model, integrator, spectral_radius, relative, absolute, iterations)
     printing = exu.config.printToConsole
     exu.config.printToConsole = False
@@ -510,12 +624,15 @@ def simulate_exudyn(
             f"Exudyn's state became non-finite at t = {scenario.time[np.argmin(finite)]:g} s "
             f"(integrator={integrator!r}, step={model.step:g} s)"
         )
-    sensor_acceleration = measured @ scenario.vehicle.sensor_matrix(scenario.sensors).T  # Eq. 5
+    vehicle = scenario.vehicle
+    physical_sensors = np.vstack([vehicle.physical_sensor_row(n) for n in scenario.sensors])
+    sensor_acceleration = measured @ physical_sensors.T  # Eq. 5 on the physical coordinates
     info = {
         "integrator": integrator, "spectral_radius": spectral_radius, "step": model.step,
         "n_steps": model.n_steps, "wall_time": solve_time,
         "newton_relative_tolerance": relative,
         "newton_absolute_tolerance": absolute, "exudyn_version": exu.__version__,
+        "hinge": hinge,
     }
     logger.debug("Exudyn crossing: %d steps in %.3f s", model.n_steps, solve_time)
     return build_response(scenario, "exudyn", *states, sensor_acceleration=sensor_acceleration,
