@@ -352,3 +352,61 @@ def test_exudyn_eigenvalues_of_the_jointed_trucks(vehicle, hinge):
     expected = np.sort(np.concatenate([_frequencies(stiffness, mass),
                                        scenario.bridge.natural_frequencies()]))
     assert_allclose(frequencies[n_free:], expected, rtol=1e-7)
+
+
+# ---------------------------------------------------------------------- VBI-2D's own results
+def _vbi2d_case():
+    """VBI-2D's run c1_truck5_smooth as a vbi scenario, on VBI-2D's time axis.
+
+    VBI-2D starts its clock when the front axle is at the left support, with the other axles
+    on the flat approach; vbi's starts with the rear axle at x = 0 (docs/architecture.md). An
+    approach as long as the axle spacing (12.8 m) puts vbi's front axle on the support at t = 0,
+    so both records share t_k = k Δt; the bridge is built from params.json (VBI-2D's I).
+    """
+    from vbi.bridge import Bridge
+
+    beam = json.loads((VBI2D / "params.json").read_text())["beam"]
+    bridge = Bridge(span=beam["L_m"], youngs_modulus=beam["E_Pa"], second_moment=beam["I_m4"],
+                    mass_per_length=beam["rho_A_kg_per_m"],
+                    damping_ratio=beam["damping_ratio_percent"] / 100.0,
+                    n_elements=beam["n_elements"])
+    vehicle = load_vehicle("truck5")
+    scenario = Scenario(vehicle, bridge, Profile([0.0, 60.0], [0.0, 0.0]), speed=22.0,
+                        approach_length=vehicle.axle_spacing)
+    history = np.genfromtxt(VBI2D / "history.csv", delimiter=",", names=True)
+    return scenario, history, beam
+
+
+@needs_vbi2d
+@pytest.mark.parametrize(("solver", "options", "bound"), [
+    # Exudyn's Newmark average acceleration is VBI-2D's integrator ("Coupled" procedure,
+    # β = 1/4, γ = 1/2, same 1 ms step, same 20 elements, the same hinge elimination in effect),
+    # so the only differences left are Newton's tolerance and round-off: measured 2.5e-9 of the
+    # peak mid-span displacement, 5e-9 of the peak contact force; bound 1e-6.
+    ("exudyn", {"integrator": "trapezoidal"}, 1e-6),
+    # Wilson-θ (θ = 1.421) is another second-order integrator at the same step: measured 2.9e-5
+    # of the peak mid-span displacement and 2.1e-5 of the peak contact force (0.4 % of the peak
+    # *dynamic* contact force, axle 1), integration error of the two methods. The issue asks for
+    # 1 % of the peak; bound 1e-4, still far inside it.
+    ("wilson", {}, 1e-4),
+])
+def test_truck5_reproduces_vbi2d_on_a_smooth_25m_beam(solver, options, bound):
+    if solver == "exudyn":
+        pytest.importorskip("exudyn")
+    scenario, history, beam = _vbi2d_case()
+    assert_allclose(scenario.bridge.rayleigh_coefficients,
+                    (beam["rayleigh_alpha_1_per_s"], beam["rayleigh_beta_s"]), rtol=1e-9)
+    response = simulate(scenario, solver, **options)
+    n = response.time.size  # VBI-2D stores one more step (t = 1.719 s); compare the common part
+    assert n == history.size - 1
+    assert_allclose(response.time, history["t_s"][:n], rtol=0, atol=1e-9)
+    positions = np.column_stack([history[f"x_axle{i}_m"] for i in range(1, 6)])[:n]
+    assert_allclose(response.axle_positions - scenario.bridge_start, positions, atol=1e-9)
+    midspan = history["w_mid_m"][:n]
+    assert np.abs(response.midspan_displacement - midspan).max() <= bound * np.abs(midspan).max()
+    contact = np.column_stack([history[f"P_axle{i}_N"] for i in range(1, 6)])[:n]
+    assert np.all(np.abs(response.contact_force - contact).max(axis=0)
+                  <= bound * np.abs(contact).max(axis=0))
+    dynamic = contact - scenario.vehicle.static_axle_loads
+    assert np.all(np.abs(response.contact_force - contact).max(axis=0)
+                  <= 1e-2 * np.abs(dynamic).max(axis=0))  # 1 % of the dynamic part, too
