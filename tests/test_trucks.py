@@ -17,8 +17,10 @@ import pytest
 import scipy.linalg
 from numpy.testing import assert_allclose
 
-from vbi import Profile, Scenario, load_bridge, load_vehicle, simulate
+from vbi import Profile, Scenario, identify, load_bridge, load_vehicle, simulate
 from vbi.errors import ParameterError
+from vbi.identification.identifiability import determinate_part, force_identifiability
+from vbi.metrics import force_rmse_percent
 from vbi.vehicle import GRAVITY, Axle, AxleGroup, Trailer, Vehicle
 
 VBI2D = pathlib.Path("/work/shared/reference/vbi2d/c1_truck5_smooth")
@@ -410,3 +412,107 @@ def test_truck5_reproduces_vbi2d_on_a_smooth_25m_beam(solver, options, bound):
     dynamic = contact - scenario.vehicle.static_axle_loads
     assert np.all(np.abs(response.contact_force - contact).max(axis=0)
                   <= 1e-2 * np.abs(dynamic).max(axis=0))  # 1 % of the dynamic part, too
+
+
+# ---------------------------------------------------------------------- identification
+_AXLES = {"truck3": ("axle1", "axle2", "axle3"),
+          "truck5": ("axle1", "axle2", "axle3", "axle4", "axle5")}
+
+
+@pytest.mark.parametrize(("vehicle", "sensors", "match"), [
+    # one rigid body: its body points see only bounce and pitch, rank 2 for 3 forces
+    ("truck3", None, r"see only 2 independent combinations of the 3 .* add the "
+                     r"accelerometer\(s\) axle1 "),
+    # tractor and trailer: three body motions for five forces
+    ("truck5", None, r"see only 3 .* of the 5 .* add the accelerometer\(s\) axle1, axle3 "),
+    # a walking-beam group: its three tyres act through two DOFs, whatever the sensors
+    ("truck5-tridem", _AXLES["truck5"], r"axles 3, 4, 5 share group 1 \('tridem'\)"),
+])
+def test_layouts_that_cannot_see_every_force_are_refused(vehicle, sensors, match):
+    scenario = Scenario.from_names(vehicle, None, road_class="A", seed=1, distance=20.0,
+                                   sensors=sensors)
+    measurement = simulate(scenario, "wilson").measure(snr_db=20, seed=2)
+    with pytest.raises(ParameterError, match=match):
+        identify(measurement, scenario.vehicle)
+
+
+def test_rank_of_body_and_axle_layouts():
+    # Closed form of the rank: body sensors span the body DOFs (2 for a rigid truck, 3 with a
+    # trailer); each axle accelerometer adds its own force (direct feedthrough m_u ÿ_u = ... − F).
+    truck3, truck5 = load_vehicle("truck3"), load_vehicle("truck5")
+    assert force_identifiability(truck3, ("body1", "body2")).rank == 2
+    assert force_identifiability(truck3, ("body1", "body2", "axle2")).rank == 3
+    assert force_identifiability(truck5, ("body1", "body3", "body5")).rank == 3
+    assert force_identifiability(truck5, ("body1", "body3", "body5", "axle1", "axle4")).rank == 5
+    # statically indeterminate combinations: axles minus rigid-body modes (2 and 3 here)
+    assert force_identifiability(truck3, _AXLES["truck3"]).indeterminate.shape == (3, 1)
+    assert force_identifiability(truck5, _AXLES["truck5"]).indeterminate.shape == (5, 2)
+    assert force_identifiability(load_vehicle("halfcar"),
+                                 ("body1", "body2")).indeterminate.shape == (2, 0)
+
+
+def test_indeterminate_load_sharing_is_what_accelerations_cannot_see():
+    # Noise-free axle accelerometers on truck3 (class A): the identification error lies almost
+    # entirely (measured 99.93 % of its energy) in the self-equilibrated combination of the
+    # three forces, which deflects the suspensions without accelerating anything; the
+    # determinate part is identified to within 5 % of its peak (measured 1.6-4.6 %, the
+    # half-car's noise-free figure with axle sensors is 2.8 %).
+    scenario = Scenario.from_names("truck3", "span25", road_class="A", seed=1,
+                                   sensors=_AXLES["truck3"], approach_length=20.0)
+    response = simulate(scenario, "wilson")
+    identified = identify(response.measure(snr_db=200, seed=2), scenario.vehicle, lam=1e-14)
+    basis = identified.info["indeterminate_forces"]
+    error = identified.forces - response.tyre_force
+    assert np.sum((error @ basis) ** 2) / np.sum(error**2) > 0.99
+    assert np.all(force_rmse_percent(determinate_part(identified.forces, basis),
+                                     determinate_part(response.tyre_force, basis)) < 5.0)
+
+
+@pytest.mark.parametrize(("vehicle", "layout", "bound"), [
+    # Bounds in % of the peak dynamic force, on the determinate part, class A, 20 dB, L-curve.
+    # The half-car achieves 5.7 / 5.8 % with its two body accelerometers on this road (5.2 /
+    # 5.3 % in `vbi run`; paper Table 4: 6.18 / 8.32 %). With a body accelerometer above each
+    # axle *and* an axle accelerometer on each, every force is seen directly and through the
+    # body: no axle should do worse than the half-car (measured 1.5-4.6 %): 6 %.
+    ("truck3", "body+axle", 6.0),
+    ("truck5", "body+axle", 6.0),
+    # Axle accelerometers alone see each force only through its unsprung mass, whose signal is
+    # dominated by the hop mode and carries noise scaled to that larger signal (20 dB per
+    # channel): measured 3.3-6.2 % (truck3) and 4.3-11.4 % (truck5, two seeds): twice the
+    # half-car's figure for truck3, 13 % for truck5 (its 12 Hz trailer hop modes are the least
+    # damped, 1 kN s/m suspensions).
+    ("truck3", "axle", 12.0),
+    ("truck5", "axle", 13.0),
+])
+def test_trucks_identified_from_axle_accelerometers(vehicle, layout, bound):
+    axles = _AXLES[vehicle]
+    bodies = tuple(name.replace("axle", "body") for name in axles)
+    sensors = axles if layout == "axle" else bodies + axles
+    scenario = Scenario.from_names(vehicle, "span25", road_class="A", seed=1, sensors=sensors,
+                                   approach_length=20.0)
+    response = simulate(scenario, "wilson")
+    identified = identify(response.measure(snr_db=20, seed=2), scenario.vehicle)
+    basis = identified.info["indeterminate_forces"]
+    rmse = force_rmse_percent(determinate_part(identified.forces, basis),
+                              determinate_part(response.tyre_force, basis))
+    assert rmse.shape == (scenario.vehicle.n_axles,)
+    assert np.all(rmse < bound), rmse
+
+
+def test_smoother_and_likelihood_rule_work_for_an_articulated_truck():
+    # The Kalman/RTS smoother and the marginal-likelihood λ on truck5 (8 DOF, 5 forces): same
+    # bound as DP with the same layout above (measured 3.1-5.6 % here), and a posterior
+    # standard deviation per axle that is positive and below the peak dynamic force.
+    sensors = tuple(f"body{i}" for i in range(1, 6)) + _AXLES["truck5"]
+    scenario = Scenario.from_names("truck5", "span25", road_class="A", seed=1, sensors=sensors,
+                                   approach_length=20.0)
+    response = simulate(scenario, "wilson")
+    identified = identify(response.measure(snr_db=20, seed=2), scenario.vehicle,
+                          method="smoother", lam="ml")
+    basis = identified.info["indeterminate_forces"]
+    rmse = force_rmse_percent(determinate_part(identified.forces, basis),
+                              determinate_part(response.tyre_force, basis))
+    assert np.all(rmse < 6.0), rmse
+    std = identified.force_std
+    assert std.shape == response.tyre_force.shape
+    assert np.all(std > 0.0) and np.all(std < np.abs(response.tyre_force).max(axis=0))

@@ -37,6 +37,7 @@ from vbi import _checks
 from vbi.errors import ParameterError
 from vbi.identification import dp, lcurve
 from vbi.identification.contact import contact_displacement, linear_drift_correction
+from vbi.identification.identifiability import require_identifiable
 from vbi.identification.result import Identification
 from vbi.identification.statespace import AugmentedStateSpace, vehicle_state_space
 from vbi.response import Measurement
@@ -158,12 +159,14 @@ def identify(
     noise_variance = _parse_noise(noise_std, method, rule, len(sensors))
 
     system = vehicle_state_space(vehicle, sensors, measurement.fs)
+    indeterminate = require_identifiable(vehicle, sensors).indeterminate  # names missing sensors
     data = measurement.signals
     if initial_state == "rest":  # static equilibrium: X̂_1 = 0 with g_1 = 0 known
         start, force_known = np.zeros(system.n_state), True
     else:
         start, force_known = None, False
-    info: dict[str, Any] = {"initial_state": initial_state, "drift_correction": drift}
+    info: dict[str, Any] = {"initial_state": initial_state, "drift_correction": drift,
+                            "indeterminate_forces": indeterminate}
 
     curve, scores = None, {}
     if rule == "lcurve":
