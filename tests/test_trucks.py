@@ -502,7 +502,8 @@ def test_trucks_identified_from_axle_accelerometers(vehicle, layout, bound):
 def test_smoother_and_likelihood_rule_work_for_an_articulated_truck():
     # The Kalman/RTS smoother and the marginal-likelihood λ on truck5 (8 DOF, 5 forces): same
     # bound as DP with the same layout above (measured 3.1-5.6 % here), and a posterior
-    # standard deviation per axle that is positive and below the peak dynamic force.
+    # standard deviation per axle that is zero at the known start ("rest") and positive after
+    # it, below the peak dynamic force (it includes the indeterminate load sharing's spread).
     sensors = tuple(f"body{i}" for i in range(1, 6)) + _AXLES["truck5"]
     scenario = Scenario.from_names("truck5", "span25", road_class="A", seed=1, sensors=sensors,
                                    approach_length=20.0)
@@ -515,4 +516,5 @@ def test_smoother_and_likelihood_rule_work_for_an_articulated_truck():
     assert np.all(rmse < 6.0), rmse
     std = identified.force_std
     assert std.shape == response.tyre_force.shape
-    assert np.all(std > 0.0) and np.all(std < np.abs(response.tyre_force).max(axis=0))
+    assert np.all(std[0] == 0.0) and np.all(std[1:] > 0.0)
+    assert np.all(std < np.abs(response.tyre_force).max(axis=0))
