@@ -46,6 +46,10 @@ class ContactGeometry:
         Road height ``r_i`` under each wheel.
     road_slope : ndarray, shape (m, n_axles) [-]
         ``dr/dx`` under each wheel (the road rate is ``speed · road_slope``).
+    speed : ndarray, shape (m,) [m/s]
+        Vehicle speed ``v(t)`` (constant unless the scenario accelerates).
+    acceleration : ndarray, shape (m,) [m/s²]
+        Vehicle acceleration ``a(t)``.
     """
 
     time: np.ndarray
@@ -54,12 +58,14 @@ class ContactGeometry:
     location_slope: np.ndarray
     road: np.ndarray
     road_slope: np.ndarray
+    speed: np.ndarray
+    acceleration: np.ndarray
 
     def first(self) -> ContactGeometry:
         """The geometry at the first time only (arrays keep their leading axis, of length 1)."""
         return ContactGeometry(*(a[:1] for a in (
             self.time, self.positions, self.location, self.location_slope, self.road,
-            self.road_slope)))
+            self.road_slope, self.speed, self.acceleration)))
 
 
 def contact_geometry(scenario: Scenario, time: np.ndarray) -> ContactGeometry:
@@ -78,7 +84,8 @@ def contact_geometry(scenario: Scenario, time: np.ndarray) -> ContactGeometry:
     flat = positions.ravel()
     road = scenario.profile.height(flat).reshape(m, n_axles)
     road_slope = scenario.profile.slope(flat).reshape(m, n_axles)
-    return ContactGeometry(time, positions, location, slope, road, road_slope)
+    return ContactGeometry(time, positions, location, slope, road, road_slope,
+                           scenario.speeds(time), scenario.accelerations(time))
 
 
 @dataclass(frozen=True)
@@ -101,7 +108,7 @@ class CoupledSystem:
     contact_stiffness: np.ndarray
     contact_damping: np.ndarray
     static_loads: np.ndarray
-    speed: float
+    inertia_load: np.ndarray
 
     @classmethod
     def of(cls, scenario: Scenario) -> CoupledSystem:
@@ -123,7 +130,7 @@ class CoupledSystem:
             contact_stiffness=vehicle.contact_stiffness,
             contact_damping=vehicle.contact_damping,
             static_loads=vehicle.static_axle_loads,
-            speed=scenario.speed,
+            inertia_load=vehicle.longitudinal_inertia_load,
         )
 
     @property
@@ -144,25 +151,33 @@ class CoupledSystem:
         slope = np.concatenate(
             [np.zeros((m, self.n_vehicle, n_axles)), geometry.location_slope], axis=1
         )  # E = [0; N']
-        stiffness = basis * self.contact_stiffness - slope * (self.contact_damping * self.speed)
+        speed = geometry.speed[:, None, None]
+        stiffness = basis * self.contact_stiffness - slope * (self.contact_damping * speed)
         damping = basis * self.contact_damping
         return LowRankCoupling(basis=basis, stiffness=stiffness, damping=damping)
 
     def load(self, geometry: ContactGeometry) -> np.ndarray:
-        """``f(t) = G (k_c r + c_c v r') + [0; −N P]``, shape (m, n) [N, N m]."""
+        """``f(t) = G (k_c r + c_c v r') + [a(t) m h; −N P]``, shape (m, n) [N, N m].
+
+        ``a(t) m h`` is the pitch moment of the longitudinal inertia (braking load transfer,
+        :attr:`vbi.vehicle.Vehicle.longitudinal_inertia_load`), zero at constant speed.
+        """
         basis = self.basis(geometry)
         road_force = (
             self.contact_stiffness * geometry.road
-            + self.contact_damping * self.speed * geometry.road_slope
+            + self.contact_damping * geometry.speed[:, None] * geometry.road_slope
         )
         load = np.einsum("mna,ma->mn", basis, road_force)
         load[:, self.n_vehicle:] -= geometry.location @ self.static_loads
+        if np.any(self.inertia_load != 0.0):
+            load[:, : self.n_vehicle] += geometry.acceleration[:, None] * self.inertia_load
         return load
 
     def static_state(self, geometry: ContactGeometry) -> tuple[np.ndarray, np.ndarray]:
         """Quasi-static displacement and velocity at the first time of ``geometry``.
 
-        Solves ``K_s u0 = f_s(0)`` and ``K_s u̇0 = G k_c ṙ(0)`` with the static stiffness
+        Solves ``K_s u0 = f_s(0)`` (road, static loads and any braking moment at t = 0) and
+        ``K_s u̇0 = G k_c ṙ(0)`` with the static stiffness
         ``K_s = K0 + G k_c Gᵀ`` (no damping, no convective term): the vehicle sits on the road
         as it would if it had crept there, so a flat road starts with no transient.
         """
@@ -171,7 +186,8 @@ class CoupledSystem:
         static_stiffness = self.stiffness + basis @ (self.contact_stiffness[:, None] * basis.T)
         static_load = basis @ (self.contact_stiffness * first.road[0])
         static_load[self.n_vehicle:] -= first.location[0] @ self.static_loads
-        rate = basis @ (self.contact_stiffness * self.speed * first.road_slope[0])
+        static_load[: self.n_vehicle] += first.acceleration[0] * self.inertia_load
+        rate = basis @ (self.contact_stiffness * first.speed[0] * first.road_slope[0])
         return np.linalg.solve(static_stiffness, static_load), np.linalg.solve(
             static_stiffness, rate
         )
@@ -233,11 +249,12 @@ def build_response(
     y, y_dot, y_ddot = displacement[:, :n_v], velocity[:, :n_v], acceleration[:, :n_v]
     w, w_dot = displacement[:, n_v:], velocity[:, n_v:]
     bridge_under_wheel = np.einsum("mna,mn->ma", geometry.location, w)  # Eq. (7)
-    bridge_rate = np.einsum("mna,mn->ma", geometry.location, w_dot) + scenario.speed * np.einsum(
+    speed = geometry.speed[:, None]
+    bridge_rate = np.einsum("mna,mn->ma", geometry.location, w_dot) + speed * np.einsum(
         "mna,mn->ma", geometry.location_slope, w
     )
     contact_displacement = bridge_under_wheel + geometry.road  # Eq. (4)
-    contact_rate = bridge_rate + scenario.speed * geometry.road_slope
+    contact_rate = bridge_rate + speed * geometry.road_slope
     L = system.contact_matrix
     tyre_force = system.contact_stiffness * (y @ L - contact_displacement) + (
         system.contact_damping * (y_dot @ L - contact_rate)

@@ -32,6 +32,7 @@ _ANY: Callable[[float], bool] = lambda v: True  # noqa: E731
 _BODY_RULES: dict[str, _Rule] = {
     "mass": ("kg", _POSITIVE, "> 0"),
     "pitch_inertia": ("kg m^2", _POSITIVE, "> 0"),
+    "centre_of_gravity_height": ("m", _NON_NEGATIVE, ">= 0"),
 }
 _AXLE_RULES: dict[str, _Rule] = {
     "offset": ("m", _ANY, "any real number"),
@@ -50,7 +51,9 @@ _TRAILER_RULES: dict[str, _Rule] = {
     "pitch_inertia": ("kg m^2", _POSITIVE, "> 0"),
     "hitch_offset": ("m", _ANY, "any real number"),
     "kingpin_offset": ("m", _ANY, "any real number"),
+    "centre_of_gravity_height": ("m", _NON_NEGATIVE, ">= 0"),
 }
+_TRAILER_REQUIRED = ("mass", "pitch_inertia", "hitch_offset", "kingpin_offset")
 _GROUP_RULES: dict[str, _Rule] = {
     "offset": ("m", _ANY, "any real number"),
     "mass": ("kg", _POSITIVE, "> 0"),
@@ -205,7 +208,7 @@ def load_vehicle(name_or_path: str | Path) -> Vehicle:
     trailers = []
     for k, entry in enumerate(trailer_tables, start=1):
         name = _item_name(entry, f"{where}trailer[{k}]", bodies)
-        values = _section(_quantities(entry), _TRAILER_RULES, tuple(_TRAILER_RULES),
+        values = _section(_quantities(entry), _TRAILER_RULES, _TRAILER_REQUIRED,
                           f"{where}trailer[{k}] ({name!r}).")
         trailers.append(Trailer(name=name, **values))
         bodies[name] = k
@@ -244,6 +247,7 @@ def load_vehicle(name_or_path: str | Path) -> Vehicle:
         name=label,
         trailers=tuple(trailers),
         groups=tuple(groups),
+        centre_of_gravity_height=body.get("centre_of_gravity_height", 0.0),
     )
 
 

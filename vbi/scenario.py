@@ -1,7 +1,8 @@
 """One crossing: a vehicle, a bridge (or none), a road profile, a speed and a sampling rate.
 
 Timing (docs/architecture.md): at t = 0 the rear axle is at road coordinate x = 0 and every
-axle is on the road; the vehicle moves at constant ``speed`` in +x; the record ends when the
+axle is on the road; the vehicle moves in +x at ``speed``, constant unless an ``acceleration``
+or a ``speed_profile`` is given (:mod:`vbi.motion`); the record ends when the
 rear axle has travelled ``distance`` (by default to the end of the bridge,
 ``approach_length + span``, or to ``approach_length`` without a bridge). Samples are at
 ``t_k = k / fs``, ``k = 0 … n_samples − 1``; the integration step is ``1 / (fs · substeps)``.
@@ -17,6 +18,7 @@ import numpy as np
 from vbi import _checks
 from vbi.bridge import Bridge
 from vbi.errors import ParameterError
+from vbi.motion import SpeedProfile
 from vbi.profiles import Profile, iso8608_profile
 from vbi.vehicle import Vehicle
 
@@ -38,7 +40,7 @@ class Scenario:
         ``[0, distance + vehicle.axle_spacing]``. Used as given (no tyre-patch smoothing is
         applied here: see :func:`vbi.profiles.moving_average`).
     speed : float [m/s]
-        > 0, constant.
+        > 0: the speed at t = 0 (constant unless ``acceleration`` or ``speed_profile``).
     approach_length : float [m]
         Road before the bridge, >= 0 (paper: 100 m).
     fs : float [Hz]
@@ -51,6 +53,13 @@ class Scenario:
     sensors : tuple of str, optional
         Accelerometers to simulate (``"body1"``, ``"axle2"``, ...); default one body
         accelerometer above each axle (paper Eq. 5).
+    acceleration : float [m/s²]
+        Constant acceleration from ``speed`` (negative: braking); 0 keeps the speed constant.
+    speed_profile : sequence of (travel [m], speed [m/s]), optional
+        Piecewise uniformly accelerated motion through these points of the rear axle's travel
+        (the first at travel 0 with speed ``speed``), constant speed after the last; excludes
+        ``acceleration``. A braking load transfer acts through the vehicle's centre-of-gravity
+        heights (:meth:`vbi.vehicle.Vehicle.longitudinal_inertia_load`).
     """
 
     vehicle: Vehicle
@@ -62,6 +71,8 @@ class Scenario:
     substeps: int = 1
     distance: float | None = None
     sensors: tuple[str, ...] | None = None
+    acceleration: float = 0.0
+    speed_profile: tuple[tuple[float, float], ...] | None = None
     _cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -77,6 +88,8 @@ class Scenario:
                 f"got {type(self.profile).__name__}"
             )
         object.__setattr__(self, "speed", _checks.positive("speed", self.speed))
+        object.__setattr__(self, "acceleration", _checks.real("acceleration", self.acceleration))
+        self._cache["motion"] = self._motion()
         object.__setattr__(
             self, "approach_length", _checks.non_negative("approach_length", self.approach_length)
         )
@@ -91,6 +104,7 @@ class Scenario:
             object.__setattr__(self, "distance", default)
         else:
             object.__setattr__(self, "distance", _checks.positive("distance", self.distance))
+        self.motion.time_at(self.distance)  # raises if braking stops the vehicle before the end
         sensors = self.vehicle.check_sensors(
             self.vehicle.default_sensors if self.sensors is None else self.sensors
         )
@@ -107,6 +121,31 @@ class Scenario:
                 f"travel over [0, {path_end:g}] m (rear axle from 0 to distance={self.distance:g} "
                 f"m, front axle {self.vehicle.axle_spacing:g} m ahead); supply a longer profile"
             )
+
+    def _motion(self) -> SpeedProfile:
+        if self.speed_profile is None:
+            return SpeedProfile((0.0,), (self.speed,), self.acceleration)
+        if self.acceleration != 0.0:
+            raise ParameterError(
+                f"acceleration={self.acceleration!r} conflicts with speed_profile (which sets the "
+                "accelerations between its points); give one of them")
+        try:
+            travel, speeds = zip(*self.speed_profile, strict=True)
+        except (TypeError, ValueError) as exc:
+            raise ParameterError(
+                f"speed_profile must be a sequence of (travel [m], speed [m/s]) pairs, got "
+                f"{self.speed_profile!r}") from exc
+        if speeds[0] != self.speed:
+            raise ParameterError(
+                f"speed={self.speed!r} m/s conflicts with speed_profile's first speed "
+                f"{speeds[0]!r} m/s at travel 0; make them equal")
+        object.__setattr__(self, "speed_profile", tuple(zip(travel, speeds, strict=True)))
+        return SpeedProfile(travel, speeds)
+
+    @property
+    def motion(self) -> SpeedProfile:
+        """Travel, speed and acceleration of the vehicle against time (:mod:`vbi.motion`)."""
+        return self._cache["motion"]
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -125,6 +164,8 @@ class Scenario:
         sensors: tuple[str, ...] | None = None,
         tyre_patch: float | None = 0.24,
         profile_spacing: float = 0.01,
+        acceleration: float = 0.0,
+        speed_profile: tuple[tuple[float, float], ...] | None = None,
     ) -> Scenario:
         """Build a scenario from shipped names (or files) and a generated ISO 8608 profile.
 
@@ -145,13 +186,14 @@ class Scenario:
             road_class, length, seed=seed, spacing=profile_spacing, tyre_patch=tyre_patch
         )
         return cls(vehicle, bridge, profile, speed=speed, approach_length=approach_length, fs=fs,
-                   substeps=substeps, distance=distance, sensors=sensors)
+                   substeps=substeps, distance=distance, sensors=sensors,
+                   acceleration=acceleration, speed_profile=speed_profile)
 
     # ------------------------------------------------------------------ derived timing
     @property
     def duration(self) -> float:
         """Time for the rear axle to travel ``distance`` [s]."""
-        return self.distance / self.speed
+        return self.motion.time_at(self.distance)
 
     @property
     def n_samples(self) -> int:
@@ -177,4 +219,12 @@ class Scenario:
         """Road coordinate of each axle at ``time``, shape (n_times, n_axles) [m]."""
         offsets = self.vehicle.axle_offsets
         start = offsets - offsets[-1]  # rear axle at x = 0 at t = 0
-        return self.speed * np.asarray(time, dtype=float)[:, None] + start[None, :]
+        return self.motion.position(np.asarray(time, dtype=float))[:, None] + start[None, :]
+
+    def speeds(self, time: np.ndarray) -> np.ndarray:
+        """Vehicle speed at ``time``, shape (n_times,) [m/s]."""
+        return self.motion.speed(np.asarray(time, dtype=float))
+
+    def accelerations(self, time: np.ndarray) -> np.ndarray:
+        """Vehicle acceleration at ``time``, shape (n_times,) [m/s²]."""
+        return self.motion.acceleration(np.asarray(time, dtype=float))

@@ -160,6 +160,9 @@ class Trailer:
         Hinge position ahead of the trailer's own centre of gravity (> 0 for a semitrailer).
     name : str, optional
         Label used in messages.
+    centre_of_gravity_height : float [m]
+        Above the road (>= 0), for the braking load transfer (see
+        :attr:`Vehicle.longitudinal_inertia_load`); 0 ignores it.
     """
 
     mass: float
@@ -167,6 +170,7 @@ class Trailer:
     hitch_offset: float
     kingpin_offset: float
     name: str | None = None
+    centre_of_gravity_height: float = 0.0
 
     def __post_init__(self) -> None:
         label = f"trailer {self.name!r}: " if self.name else "trailer "
@@ -174,6 +178,7 @@ class Trailer:
         _checks.positive(f"{label}pitch_inertia", self.pitch_inertia)
         _checks.real(f"{label}hitch_offset", self.hitch_offset)
         _checks.real(f"{label}kingpin_offset", self.kingpin_offset)
+        _checks.non_negative(f"{label}centre_of_gravity_height", self.centre_of_gravity_height)
 
 
 @dataclass(frozen=True)
@@ -249,6 +254,9 @@ class Vehicle:
         Trailer k (from 1) is hinged to body k − 1; axles with ``body=k`` ride on it.
     groups : sequence of AxleGroup
         Axle groups; axles with ``group=g`` belong to ``groups[g]`` (at least two each).
+    centre_of_gravity_height : float [m]
+        Height of the lead body's centre of gravity above the road (>= 0), for the braking
+        load transfer (:attr:`longitudinal_inertia_load`); 0 (the default) ignores it.
     """
 
     body_mass: float
@@ -257,10 +265,12 @@ class Vehicle:
     name: str | None = None
     trailers: tuple[Trailer, ...] = ()
     groups: tuple[AxleGroup, ...] = ()
+    centre_of_gravity_height: float = 0.0
     _matrices: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         _checks.positive("body_mass", self.body_mass)
+        _checks.non_negative("centre_of_gravity_height", self.centre_of_gravity_height)
         axles = tuple(self.axles)
         object.__setattr__(self, "axles", axles)
         if not axles or not all(isinstance(a, Axle) for a in axles):
@@ -628,6 +638,33 @@ class Vehicle:
             # compression of each contact spring carries its share of the weight
             self._matrices["P"] = -self.contact_stiffness * (self.contact_matrix.T @ deflection)
         return self._matrices["P"].copy()
+
+    @property
+    def longitudinal_inertia_load(self) -> np.ndarray:
+        """``r``, shape (n_dof,) [kg m]: the generalised force ``a(t) r`` of an acceleration.
+
+        A vehicle accelerating at ``a`` [m/s²] is driven (or braked) by longitudinal tyre
+        forces at road level while the inertia ``m a`` of each body acts at its centre of
+        gravity, a height ``h`` above the road: the couple ``m a h`` pitches the body nose up
+        when accelerating and nose down when braking (load moves to the front axle). Each body
+        carries its own couple (its axles brake its own mass; the hinge is taken at road level,
+        so it passes no couple), on the physical pitch coordinates, ``r = Tᵀ Σ_b m_b h_b e_θ,b``.
+        The unsprung masses' inertia acts near road level and is neglected; a body without
+        pitch (one axle) feels no couple. All heights 0 give ``r = 0``: today's behaviour.
+        """
+        return self._layout.constraint.T @ self.physical_inertia_load()
+
+    def physical_inertia_load(self) -> np.ndarray:
+        """``Σ_b m_b h_b e_θ,b`` on the physical coordinates ``p``, shape (n_physical,) [kg m]."""
+        layout = self._layout
+        couple = np.zeros(len(layout.physical_names))
+        masses = [self.body_mass] + [t.mass for t in self.trailers]
+        heights = [self.centre_of_gravity_height] + [
+            t.centre_of_gravity_height for t in self.trailers]
+        for b, (mass, height) in enumerate(zip(masses, heights, strict=True)):
+            if layout.body_pitch[b] is not None:
+                couple[layout.body_pitch[b]] = mass * height
+        return couple
 
     @property
     def total_mass(self) -> float:

@@ -234,6 +234,18 @@ def build_model(scenario: Scenario, *, hinge: str = "revolute") -> ExudynModel:
     force = _coupling_force(system, geometry, vehicle_rows, n_local=start, step=step)
     mbs.AddObject(ObjectGenericODE2(nodeNumbers=nodes_in_coupling, forceUserFunction=force))
 
+    # longitudinal inertia couples a(t) m h on the bodies' pitch (braking load transfer)
+    couples = vehicle.physical_inertia_load()
+    if np.any(couples != 0.0):
+        from exudyn.itemInterface import LoadCoordinate, MarkerNodeCoordinate
+
+        accelerations = geometry.acceleration.tolist()
+        for coordinate in np.flatnonzero(couples):
+            node, local = units.node_of_coordinate[coordinate]
+            marker = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=node, coordinate=local))
+            mbs.AddLoad(LoadCoordinate(markerNumber=marker, load=0.0, loadUserFunction=(
+                _couple(accelerations, float(couples[coordinate]), step))))
+
     # sensors: states for the response, accelerations of every physical coordinate
     state_nodes = dict.fromkeys([node for node, _ in node_of_dof] + nodes_in_coupling)
     sensors = {node: _node_sensors(exu, mbs, node, ("Coordinates", "Coordinates_t",
@@ -401,6 +413,17 @@ def _add_vehicle(mbs: Any, vehicle: Any, q0: np.ndarray, q0_t: np.ndarray,
                          acceleration_sensors={})
 
 
+def _couple(accelerations: list[float], arm: float, step: float):
+    """``loadUserFunction`` of a braking couple ``a(t) m h`` [N m], by step index like the
+    contact loads (the acceleration is piecewise constant; its breaks fall between steps)."""
+    inverse_step, last = 1.0 / step, len(accelerations) - 1
+
+    def load(mbs, t, value):  # signature fixed by Exudyn
+        return arm * accelerations[min(int(t * inverse_step + 0.5), last)]
+
+    return load
+
+
 def _coupling_force(
     system: CoupledSystem, geometry: ContactGeometry, vehicle_rows: list, *, n_local: int,
     step: float,
@@ -412,11 +435,11 @@ def _coupling_force(
     """
     entries = _wheel_entries(geometry)
     road = geometry.road.ravel().tolist()
-    road_rate = (system.speed * geometry.road_slope).ravel().tolist()
+    road_rate = (geometry.speed[:, None] * geometry.road_slope).ravel().tolist()
+    speeds = geometry.speed.tolist()
     stiffness = system.contact_stiffness.tolist()
     damping = system.contact_damping.tolist()
     loads = system.static_loads.tolist()
-    speed = float(system.speed)
     inverse_step = 1.0 / step
     n_axles = len(vehicle_rows)
     last = len(road) // n_axles - 1
@@ -429,6 +452,7 @@ def _coupling_force(
             raise RuntimeError(f"contact loads asked for at t = {t!r} s, off the integration "
                                f"grid k * {step!r} s, k = 0..{last}")
         base = index * n_axles
+        speed = speeds[index]
         f = [0.0] * n_local
         for i, row, k_c, c_c, load in axles:
             wheel = entries[base + i]
