@@ -17,11 +17,18 @@ __version__ = "0.1.0"
 # public name -> module that defines it; imported on first use so that ``import vbi`` is cheap
 _EXPORTS = {
     "Axle": "vbi.vehicle",
+    "AxleGroup": "vbi.vehicle",
+    "Trailer": "vbi.vehicle",
     "Vehicle": "vbi.vehicle",
+    "SpeedProfile": "vbi.motion",
     "Bridge": "vbi.bridge",
     "Profile": "vbi.profiles",
     "iso8608_profile": "vbi.profiles",
     "moving_average": "vbi.profiles",
+    "step_profile": "vbi.profiles",
+    "ramp_profile": "vbi.profiles",
+    "bump_profile": "vbi.profiles",
+    "sine_profile": "vbi.profiles",
     "load_vehicle": "vbi.parameters",
     "load_bridge": "vbi.parameters",
     "available_vehicles": "vbi.parameters",

@@ -8,6 +8,11 @@ Random profiles follow ISO 8608 (1995): a one-sided displacement PSD
 ``n0 = 0.1 cycle/m``, realised by random-phase superposition of cosines (Agostinacchio, Ciampa &
 Olita 2014, Eq. 8), evaluated with one inverse real FFT. The paper then applies a 0.24 m moving
 average for the tyre contact patch (after Harris et al. 2007).
+
+Deterministic inputs (VBI-2D's road options): :func:`step_profile`, :func:`ramp_profile`,
+:func:`bump_profile` (half-sine or cosine), :func:`sine_profile`; a measured profile is read by
+:func:`vbi.io.read_profile`. None of them is smoothed: apply :func:`moving_average` for the tyre
+patch explicitly.
 """
 
 from __future__ import annotations
@@ -23,11 +28,16 @@ from vbi._checks import finite_array, positive, real
 from vbi.errors import ParameterError
 
 __all__ = [
+    "BUMP_SHAPES",
     "ISO8608_CLASSES",
     "ISO8608_REFERENCE_FREQUENCY",
     "Profile",
+    "bump_profile",
     "iso8608_profile",
     "moving_average",
+    "ramp_profile",
+    "sine_profile",
+    "step_profile",
     "uniform_profile",
 ]
 
@@ -458,3 +468,133 @@ def _frequency_band(band) -> tuple[float, float]:
     if not low < high:
         raise ParameterError(f"band must be increasing (band[0] < band[1]), got {band!r}")
     return low, high
+
+
+# ---------------------------------------------------------------------- deterministic road inputs
+#: Default sample spacing [m] of the deterministic road inputs (as iso8608_profile's default).
+DEFAULT_SPACING = 0.01
+
+#: Shapes accepted by :func:`bump_profile`.
+BUMP_SHAPES = ("half-sine", "cosine")
+
+
+def _grid(length: float, spacing: float) -> np.ndarray:
+    """Uniform road coordinates 0 .. length [m] with about ``spacing`` between samples."""
+    length = positive("length", length)
+    spacing = positive("spacing", spacing)
+    n = max(int(math.ceil(length / spacing - 1e-9)), 1)
+    return np.linspace(0.0, length, n + 1)
+
+
+def _inside(name: str, value: float, length: float) -> float:
+    value = real(name, value)
+    if not 0.0 <= value <= length:
+        raise ParameterError(f"{name} = {value!r} m lies outside the profile [0, {length!r}] m")
+    return value
+
+
+def step_profile(length: float, position: float, height: float, *,
+                 spacing: float = DEFAULT_SPACING) -> Profile:
+    """A step of ``height`` [m] at road coordinate ``position`` [m] (VBI-2D's profile type 3).
+
+    ``z = 0`` before the step, ``height`` after it. Sampled every ``spacing`` [m] and read by
+    linear interpolation, the step rises over the one sample interval that contains
+    ``position``; the tyre patch (:func:`moving_average`, 0.24 m) turns it into a ramp of the
+    patch length, which is how a tyre envelops a step.
+
+    Parameters
+    ----------
+    length : float [m]
+        Profile covers ``[0, length]``.
+    position : float [m]
+        Within the profile.
+    height : float [m]
+        Positive up (a kerb), negative down (a pothole edge).
+    spacing : float [m]
+        Sample spacing (> 0).
+    """
+    x = _grid(length, spacing)
+    position = _inside("position", position, x[-1])
+    return Profile(x, np.where(x >= position, real("height", height), 0.0),
+                   name=f"step {height:g} m at {position:g} m")
+
+
+def ramp_profile(length: float, start: float, end: float, height: float, *,
+                 spacing: float = DEFAULT_SPACING) -> Profile:
+    """A ramp from 0 at ``start`` to ``height`` at ``end`` [m], level either side (VBI-2D 4).
+
+    Parameters
+    ----------
+    length : float [m]
+    start, end : float [m]
+        ``0 <= start < end <= length``.
+    height : float [m]
+        Height reached at ``end`` and kept after it.
+    spacing : float [m]
+    """
+    x = _grid(length, spacing)
+    start, end = _inside("start", start, x[-1]), _inside("end", end, x[-1])
+    if not start < end:
+        raise ParameterError(f"ramp start = {start!r} m must be before end = {end!r} m")
+    fraction = np.clip((x - start) / (end - start), 0.0, 1.0)
+    return Profile(x, real("height", height) * fraction,
+                   name=f"ramp {height:g} m over {start:g}-{end:g} m")
+
+
+def bump_profile(length: float, position: float, bump_length: float, height: float, *,
+                 shape: str = "cosine", spacing: float = DEFAULT_SPACING) -> Profile:
+    """One bump of ``height`` [m] and ``bump_length`` [m] starting at ``position`` [m].
+
+    ``shape="half-sine"``: ``z = h sin(π s / ℓ)``; ``shape="cosine"`` (a haversine, with zero
+    slope at both ends): ``z = h (1 − cos(2π s / ℓ)) / 2``, for ``0 <= s = x − position <= ℓ``,
+    0 elsewhere. A negative height is a dip.
+
+    Parameters
+    ----------
+    length : float [m]
+    position : float [m]
+        Start of the bump; the whole bump must lie within ``[0, length]``.
+    bump_length : float [m]
+        ``ℓ`` (> 0).
+    height : float [m]
+    shape : {"cosine", "half-sine"}
+    spacing : float [m]
+    """
+    if shape not in BUMP_SHAPES:
+        raise ParameterError(f"shape must be one of {', '.join(BUMP_SHAPES)}, got {shape!r}")
+    x = _grid(length, spacing)
+    bump_length = positive("bump_length", bump_length)
+    position = _inside("position", position, x[-1])
+    _inside("position + bump_length", position + bump_length, x[-1])
+    s = np.clip((x - position) / bump_length, 0.0, 1.0)  # 0 .. 1 over the bump
+    if shape == "half-sine":
+        z = np.sin(np.pi * s)
+    else:
+        z = 0.5 * (1.0 - np.cos(2.0 * np.pi * s))
+    return Profile(x, real("height", height) * z,
+                   name=f"{shape} bump {height:g} m x {bump_length:g} m at {position:g} m")
+
+
+def sine_profile(length: float, wavelength: float, amplitude: float, *, phase: float = 0.0,
+                 spacing: float = DEFAULT_SPACING) -> Profile:
+    """A sinusoidal road ``z = A sin(2π x / λ + φ)`` (VBI-2D's profile type 5).
+
+    Parameters
+    ----------
+    length : float [m]
+    wavelength : float [m]
+        ``λ`` (> 0); at least four samples per wavelength.
+    amplitude : float [m]
+        ``A``.
+    phase : float [rad]
+        ``φ``, the phase at x = 0.
+    spacing : float [m]
+    """
+    wavelength = positive("wavelength", wavelength)
+    if wavelength < 4.0 * spacing:
+        raise ParameterError(
+            f"wavelength = {wavelength!r} m needs at least 4 samples per wavelength; use a "
+            f"spacing below {wavelength / 4.0:g} m (got {spacing!r} m)")
+    x = _grid(length, spacing)
+    z = real("amplitude", amplitude) * np.sin(2.0 * np.pi * x / wavelength + real("phase", phase))
+    return Profile(x, z, name=f"sine {amplitude:g} m, wavelength {wavelength:g} m")
