@@ -36,6 +36,7 @@ from vbi import _checks
 from vbi.errors import ParameterError
 from vbi.identification import lcurve, registry
 from vbi.identification.contact import contact_displacement, linear_drift_correction
+from vbi.identification.identifiability import require_identifiable
 from vbi.identification.result import Identification
 from vbi.identification.statespace import AugmentedStateSpace, vehicle_state_space
 from vbi.response import Measurement
@@ -155,12 +156,14 @@ def identify(
     noise_variance = _parse_noise(noise_std, method, rule, len(sensors))
 
     system = vehicle_state_space(vehicle, sensors, measurement.fs)
+    indeterminate = require_identifiable(vehicle, sensors).indeterminate  # names missing sensors
     data = measurement.signals
     if initial_state == "rest":  # static equilibrium: X̂_1 = 0 with g_1 = 0 known
         start, force_known = np.zeros(system.n_state), True
     else:
         start, force_known = None, False
-    info: dict[str, Any] = {"initial_state": initial_state, "drift_correction": drift}
+    info: dict[str, Any] = {"initial_state": initial_state, "drift_correction": drift,
+                            "indeterminate_forces": indeterminate}
 
     problem = registry.Problem(system=system, data=data, vehicle=vehicle, initial_state=start,
                                initial_force_known=force_known, noise_variance=noise_variance)
