@@ -14,7 +14,9 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from vbi.bridge import Bridge
+import math
+
+from vbi.bridge import DAMAGE_KINDS, Bridge, Damage, Section, Support
 from vbi.errors import ModelNotFoundError, ParameterError
 from vbi.vehicle import Axle, Vehicle
 
@@ -51,6 +53,28 @@ _BRIDGE_RULES: dict[str, _Rule] = {
     "n_elements": ("1", lambda v: v >= 2 and float(v).is_integer(), "an integer >= 2"),
 }
 _BRIDGE_REQUIRED = ("span", "youngs_modulus", "second_moment", "mass_per_length", "damping_ratio")
+_STIFFNESS: Callable[[float], bool] = lambda v: v >= 0  # noqa: E731  (inf = rigid)
+_SUPPORT_RULES: dict[str, _Rule] = {
+    "position": ("m", _NON_NEGATIVE, ">= 0 (on the deck)"),
+    "vertical_stiffness": ("N/m", _STIFFNESS, ">= 0, inf for rigid"),
+    "rotational_stiffness": ("N m/rad", _STIFFNESS, ">= 0, inf for clamped"),
+}
+_SECTION_RULES: dict[str, _Rule] = {
+    "start": ("m", _NON_NEGATIVE, ">= 0"),
+    "end": ("m", _POSITIVE, "> 0"),
+    "second_moment": ("m^4", _POSITIVE, "> 0 (one value, or [start, end] for a linear taper)"),
+    "mass_per_length": ("kg/m", _POSITIVE, "> 0 (one value, or [start, end])"),
+}
+_FRACTION: Callable[[float], bool] = lambda v: 0 <= v < 1  # noqa: E731
+_DAMAGE_RULES: dict[str, _Rule] = {
+    "stiffness_loss": ("1", _FRACTION, "a fraction in [0, 1)"),
+    "mass_loss": ("1", _FRACTION, "a fraction in [0, 1)"),
+    "element": ("1", lambda v: v >= 0 and float(v).is_integer(), "an element index >= 0"),
+    "start": ("m", _NON_NEGATIVE, ">= 0"),
+    "end": ("m", _POSITIVE, "> 0"),
+    "support": ("1", lambda v: v >= 0 and float(v).is_integer(), "a support index >= 0"),
+}
+_BRIDGE_TABLES = ("support", "section", "damage")
 
 
 def _shipped_folder() -> Path:
@@ -112,8 +136,9 @@ def _read(name_or_path: str | Path, kind: str) -> tuple[dict[str, Any], str]:
     return table, str(table.get("name", path.stem))
 
 
-def _value(table: dict[str, Any], key: str, rule: _Rule, where: str) -> float:
-    """Return the checked SI value of ``table[key]``."""
+def _value(table: dict[str, Any], key: str, rule: _Rule, where: str, *,
+           pairs: bool = False) -> float | tuple[float, float]:
+    """Return the checked SI value of ``table[key]`` (a ``(start, end)`` pair if ``pairs``)."""
     unit, accept, accepted = rule
     entry = table[key]
     if not isinstance(entry, dict) or "value" not in entry or "unit" not in entry:
@@ -121,19 +146,26 @@ def _value(table: dict[str, Any], key: str, rule: _Rule, where: str) -> float:
             f"{where}{key} must be a table {{ value = ..., unit = \"{unit}\" }}, got {entry!r}"
         )
     value, given_unit = entry["value"], entry["unit"]
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParameterError(f"{where}{key} value must be a number, got {value!r}")
+    values = value if isinstance(value, list) and pairs else [value]
+    if len(values) != (2 if isinstance(value, list) else 1):
+        raise ParameterError(f"{where}{key} value must be one number or a [start, end] pair, "
+                             f"got {value!r}")
+    for item in values:
+        if isinstance(item, bool) or not isinstance(item, (int, float)) or math.isnan(item):
+            raise ParameterError(f"{where}{key} value must be a number, got {value!r}")
     if given_unit != unit:
         raise ParameterError(
             f"{where}{key} is given in {given_unit!r}; vbi expects SI {unit!r} (convert the value)"
         )
-    if not accept(value):
+    if not all(accept(item) for item in values):
         raise ParameterError(f"{where}{key} = {value!r} {unit}; accepted: {accepted}")
+    if isinstance(value, list):
+        return tuple(float(item) for item in values)
     return float(value)
 
 
 def _section(table: dict[str, Any], rules: dict[str, _Rule], required: tuple[str, ...],
-             where: str) -> dict[str, float]:
+             where: str, *, pairs: tuple[str, ...] = ()) -> dict[str, Any]:
     missing = [key for key in required if key not in table]
     if missing:
         raise ParameterError(f"{where}missing required key(s): {', '.join(missing)}")
@@ -142,7 +174,7 @@ def _section(table: dict[str, Any], rules: dict[str, _Rule], required: tuple[str
         raise ParameterError(
             f"{where}unknown key(s): {', '.join(unknown)}; accepted: {', '.join(rules)}"
         )
-    return {key: _value(table, key, rules[key], where) for key in table}
+    return {key: _value(table, key, rules[key], where, pairs=key in pairs) for key in table}
 
 
 def load_vehicle(name_or_path: str | Path) -> Vehicle:
@@ -192,7 +224,22 @@ def load_bridge(name_or_path: str | Path) -> Bridge:
     ----------
     name_or_path : str or Path
         A shipped name (see :func:`available_bridges`: ``"span15"``, ``"span25"``,
-        ``"span35"``, ``"lab-beam"``) or the path of a TOML file in the same format.
+        ``"span35"``, ``"lab-beam"``, ``"span2x20"``, ``"span20-30-20"``) or the path of a
+        TOML file in the same format.
+
+    Notes
+    -----
+    Besides the section values (``span``, ``youngs_modulus``, ...) a bridge file may hold
+    arrays of tables, each value again ``{ value, unit, source }``:
+
+    * ``[[support]]``: ``position`` [m], ``vertical_stiffness`` [N/m] (default ``inf``,
+      rigid), ``rotational_stiffness`` [N m/rad] (default 0); without any, the deck is simply
+      supported at both ends;
+    * ``[[section]]``: ``start``, ``end`` [m], ``second_moment`` [m^4] and optionally
+      ``mass_per_length`` [kg/m], each one value or a ``[start, end]`` pair (linear taper);
+    * ``[[damage]]``: ``kind = "element" | "zone" | "global" | "support"`` (a plain string),
+      ``stiffness_loss`` and ``mass_loss`` [1] in [0, 1), and ``element`` [1], ``start`` and
+      ``end`` [m] or ``support`` [1] as the kind needs (see :class:`vbi.bridge.Damage`).
 
     Returns
     -------
@@ -205,11 +252,69 @@ def load_bridge(name_or_path: str | Path) -> Bridge:
     """
     table, label = _read(name_or_path, "bridge")
     data = {key: value for key, value in table.items()
-            if key not in ("kind", "name", "description", "reference")}
-    values = _section(data, _BRIDGE_RULES, _BRIDGE_REQUIRED, f"bridge {label!r}: ")
+            if key not in ("kind", "name", "description", "reference", *_BRIDGE_TABLES)}
+    where = f"bridge {label!r}: "
+    values = _section(data, _BRIDGE_RULES, _BRIDGE_REQUIRED, where)
+    _finite(values, where)
     if "n_elements" in values:
         values["n_elements"] = int(values["n_elements"])
-    return Bridge(name=label, **values)
+    supports = [_section(entry, _SUPPORT_RULES, ("position",), f"{where}support[{i}].")
+                for i, entry in enumerate(_tables(table, "support", where), start=1)]
+    for i, entry in enumerate(supports, start=1):
+        _finite({"position": entry["position"]}, f"{where}support[{i}].")
+    if supports:
+        values["supports"] = tuple(Support(**entry) for entry in supports)
+    sections = []
+    for i, entry in enumerate(_tables(table, "section", where), start=1):
+        inner = f"{where}section[{i}]."
+        section = _section(entry, _SECTION_RULES, ("start", "end", "second_moment"), inner,
+                           pairs=("second_moment", "mass_per_length"))
+        _finite(section, inner)
+        sections.append(Section(**section))
+    if sections:
+        values["sections"] = tuple(sections)
+    damage = [_damage(entry, f"{where}damage[{i}].")
+              for i, entry in enumerate(_tables(table, "damage", where), start=1)]
+    if damage:
+        values["damage"] = tuple(damage)
+    try:
+        return Bridge(name=label, **values)
+    except ParameterError as exc:
+        raise ParameterError(f"{where}{exc}") from None
+
+
+def _tables(table: dict[str, Any], key: str, where: str) -> list[dict[str, Any]]:
+    """The ``[[key]]`` array of tables of a bridge file (empty if absent)."""
+    entries = table.get(key, [])
+    if not isinstance(entries, list) or not all(isinstance(e, dict) for e in entries):
+        raise ParameterError(f"{where}{key} must be an array of tables [[{key}]], got {entries!r}")
+    return entries
+
+
+def _finite(values: dict[str, Any], where: str) -> None:
+    """Refuse ``inf`` where only a support stiffness may be infinite."""
+    for key, value in values.items():
+        if not all(math.isfinite(v) for v in (value if isinstance(value, tuple) else (value,))):
+            raise ParameterError(f"{where}{key} = {value!r} must be finite")
+
+
+def _damage(entry: dict[str, Any], where: str) -> Damage:
+    """A ``[[damage]]`` table: ``kind`` (a name) and its checked values."""
+    entry = dict(entry)
+    kind = entry.pop("kind", None)
+    if kind not in DAMAGE_KINDS:
+        raise ParameterError(
+            f"{where}kind must be one of {', '.join(map(repr, DAMAGE_KINDS))}; got {kind!r}"
+        )
+    values = _section(entry, _DAMAGE_RULES, ("stiffness_loss",), where)
+    _finite(values, where)
+    for key in ("element", "support"):
+        if key in values:
+            values[key] = int(values[key])
+    try:
+        return Damage(kind, **values)
+    except ParameterError as exc:
+        raise ParameterError(f"{where}{exc}") from None
 
 
 def reference_values(name_or_path: str | Path, kind: str) -> dict[str, Any]:
