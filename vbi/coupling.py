@@ -264,4 +264,6 @@ def build_response(
         midspan_displacement=midspan,
         road_height=geometry.road,
         info=dict(info or {}),
+        bridge_velocity=w_dot,
+        bridge_acceleration=acceleration[:, n_v:],
     )

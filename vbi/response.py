@@ -131,6 +131,9 @@ class Response:
         Road profile under each wheel.
     info : dict
         Solver details: integration step, wall time, options.
+    bridge_velocity, bridge_acceleration : ndarray, shape (n_samples, n_b) or None
+        Rates and accelerations of :attr:`bridge_dofs` (the inputs of
+        :func:`vbi.load_effects.load_effects`).
     """
 
     scenario: Scenario
@@ -149,6 +152,8 @@ class Response:
     midspan_displacement: np.ndarray | None
     road_height: np.ndarray
     info: dict = field(default_factory=dict)
+    bridge_velocity: np.ndarray | None = None
+    bridge_acceleration: np.ndarray | None = None
 
     @property
     def contact_displacement(self) -> np.ndarray:

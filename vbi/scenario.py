@@ -3,7 +3,9 @@
 Timing (docs/architecture.md): at t = 0 the rear axle is at road coordinate x = 0 and every
 axle is on the road; the vehicle moves at constant ``speed`` in +x; the record ends when the
 rear axle has travelled ``distance`` (by default to the end of the bridge,
-``approach_length + span``, or to ``approach_length`` without a bridge). Samples are at
+``approach_length + span``, or to ``approach_length`` without a bridge), plus
+``free_vibration`` seconds during which the vehicle drives on along the road beyond and the
+bridge vibrates freely. Samples are at
 ``t_k = k / fs``, ``k = 0 … n_samples − 1``; the integration step is ``1 / (fs · substeps)``.
 """
 
@@ -51,6 +53,9 @@ class Scenario:
     sensors : tuple of str, optional
         Accelerometers to simulate (``"body1"``, ``"axle2"``, ...); default one body
         accelerometer above each axle (paper Eq. 5).
+    free_vibration : float [s]
+        Time the record goes on after the rear axle has travelled ``distance`` (>= 0; the
+        vehicle keeps going on the road, so the profile must cover that travel too).
     """
 
     vehicle: Vehicle
@@ -62,6 +67,7 @@ class Scenario:
     substeps: int = 1
     distance: float | None = None
     sensors: tuple[str, ...] | None = None
+    free_vibration: float = 0.0
     _cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -95,17 +101,23 @@ class Scenario:
             self.vehicle.default_sensors if self.sensors is None else self.sensors
         )
         object.__setattr__(self, "sensors", sensors)
+        object.__setattr__(
+            self, "free_vibration", _checks.non_negative("free_vibration", self.free_vibration)
+        )
         if self.n_samples < 4:
             raise ParameterError(
                 f"the crossing gives only {self.n_samples} samples (distance={self.distance} m, "
                 f"speed={self.speed} m/s, fs={self.fs} Hz); at least 4 are needed"
             )
-        path_end = self.distance + self.vehicle.axle_spacing
+        travel = self.distance + self.speed * self.free_vibration
+        path_end = travel + self.vehicle.axle_spacing
         if not self.profile.covers(0.0, path_end):
             raise ParameterError(
                 f"profile covers [{self.profile.start:g}, {self.profile.end:g}] m but the wheels "
-                f"travel over [0, {path_end:g}] m (rear axle from 0 to distance={self.distance:g} "
-                f"m, front axle {self.vehicle.axle_spacing:g} m ahead); supply a longer profile"
+                f"travel over [0, {path_end:g}] m (rear axle from 0 to {travel:g} m: "
+                f"distance={self.distance:g} m and free_vibration={self.free_vibration:g} s at "
+                f"{self.speed:g} m/s; front axle {self.vehicle.axle_spacing:g} m ahead); supply "
+                "a longer profile"
             )
 
     # ------------------------------------------------------------------ construction
@@ -125,6 +137,7 @@ class Scenario:
         sensors: tuple[str, ...] | None = None,
         tyre_patch: float | None = 0.24,
         profile_spacing: float = 0.01,
+        free_vibration: float = 0.0,
     ) -> Scenario:
         """Build a scenario from shipped names (or files) and a generated ISO 8608 profile.
 
@@ -140,18 +153,22 @@ class Scenario:
         travel = distance
         if travel is None:
             travel = approach_length + (bridge.span if bridge is not None else 0.0)
-        length = _checks.positive("distance", travel) + vehicle.axle_spacing + _PROFILE_MARGIN
+        travel = _checks.positive("distance", travel) + _checks.positive(
+            "speed", speed) * _checks.non_negative("free_vibration", free_vibration)
+        length = travel + vehicle.axle_spacing + _PROFILE_MARGIN
         profile = iso8608_profile(
             road_class, length, seed=seed, spacing=profile_spacing, tyre_patch=tyre_patch
         )
         return cls(vehicle, bridge, profile, speed=speed, approach_length=approach_length, fs=fs,
-                   substeps=substeps, distance=distance, sensors=sensors)
+                   substeps=substeps, distance=distance, sensors=sensors,
+                   free_vibration=free_vibration)
 
     # ------------------------------------------------------------------ derived timing
     @property
     def duration(self) -> float:
-        """Time for the rear axle to travel ``distance`` [s]."""
-        return self.distance / self.speed
+        """Length of the record: the rear axle's travel over ``distance``, then the free
+        vibration [s]."""
+        return self.distance / self.speed + self.free_vibration
 
     @property
     def n_samples(self) -> int:
