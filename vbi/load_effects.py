@@ -31,11 +31,14 @@ by a fraction of ``R h / 8``, small against the moment for elements of a metre o
 
 Consistency at nodes: at an interior node the two elements meeting there give the moment and
 shear of their own end; the value reported is their arithmetic mean. Because the element end
-forces include the inertia, damping and load terms, the two ends agree to round-off at a free
-node without a load on it (the assembled equation of motion at that node is their sum), so the
-mean only matters where the internal forces jump: at a support (shear, and moment under a
-rotational spring) and under a wheel on the node (shear); there it is the mean of the values
-either side. Ask for positions a little either side of a support for each side's shear.
+forces include the inertia, damping and load terms, their sum at a free node is the residual of
+the equation of motion there: the two ends agree as far as the solver satisfies it at the
+sample times (Exudyn's generalised-α to its Newton tolerance, ~1e-8 of the peak; Wilson-θ
+enforces equilibrium at t + θΔt, not at the samples, and leaves ~1e-4 of the peak moment at
+1 ms, falling at second order with the step). Otherwise the mean matters where the internal
+forces jump: at a support (shear, and moment under a rotational spring) and under a wheel on the
+node (shear); there it is the mean of the values either side. Ask for positions a little either
+side of a support for each side's shear.
 """
 
 from __future__ import annotations
