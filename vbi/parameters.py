@@ -8,13 +8,12 @@ every required key, its unit and its physical range, and names the key when one 
 
 from __future__ import annotations
 
+import math
 import sys
 from collections.abc import Callable
 from importlib import resources
 from pathlib import Path
 from typing import Any
-
-import math
 
 from vbi.bridge import DAMAGE_KINDS, Bridge, Damage, Section, Support
 from vbi.errors import ModelNotFoundError, ParameterError

@@ -4,7 +4,8 @@ The same coupled equations as :mod:`vbi.coupling` (paper Eq. 1–8; SPEC §6), b
 items instead of assembled matrices:
 
 * the beam is one ``ObjectGenericODE2`` on one ``NodeGenericODE2`` that holds the free FE DOFs
-  of :class:`~vbi.bridge.Bridge` (support deflections removed, so no constraints are needed);
+  of :class:`~vbi.bridge.Bridge` (rigidly restrained DOFs removed, so no constraints are
+  needed; support springs are part of its stiffness matrix, damage of its element matrices);
 * the body is an ``ObjectRigidBody2D`` on a ``NodeRigidBody2D`` (coordinates x, y, θ; a
   single-axle body, which has no pitch, is an ``ObjectMass1D`` moving vertically); its
   horizontal coordinate carries no force and stays at 0 (vehicle motion along the road is
