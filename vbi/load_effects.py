@@ -179,15 +179,13 @@ def internal_forces(
 
     # f_e = K_e d_e + C_e ḋ_e + M_e d̈_e (+ Σ N_e Q_j below), C_e = α M_e + β K_e
     elastic = element_dofs("displacement", d)
-    if velocity is not None:
-        elastic = elastic + beta * element_dofs("velocity", velocity)
+    rates = None if velocity is None else element_dofs("velocity", velocity)
+    if rates is not None and beta != 0.0:
+        elastic = elastic + beta * rates
     end_forces = np.einsum("kij,tkj->tki", stiffness, elastic)
-    inertial = None
-    if acceleration is not None:
-        inertial = element_dofs("acceleration", acceleration)
-    if velocity is not None and alpha != 0.0:
-        damped = alpha * element_dofs("velocity", velocity)
-        inertial = damped if inertial is None else inertial + damped
+    inertial = None if acceleration is None else element_dofs("acceleration", acceleration)
+    if rates is not None and alpha != 0.0:
+        inertial = alpha * rates if inertial is None else inertial + alpha * rates
     if inertial is not None:
         end_forces += np.einsum("kij,tkj->tki", mass, inertial)
 
@@ -216,8 +214,9 @@ def internal_forces(
             active = on_deck & (k >= 0)
             q = np.where(active, loads[:, j], 0.0)
             n_j = hermite_shape_functions(s_j, bridge.element_lengths[load_element])
-            np.add.at(end_forces, (rows[active], k[active]), n_j[active] * q[active, None])
-            np.add.at(total_load, (rows[active], k[active]), q[active])
+            # one entry per time for load j: plain fancy-index addition is safe
+            end_forces[rows[active], k[active]] += n_j[active] * q[active, None]
+            total_load[rows[active], k[active]] += q[active]
             same = active[:, None] & (load_element[:, None] == element[None, :])
             q_same = np.where(same, q[:, None], 0.0)
             sj = s_j[:, None]
@@ -232,10 +231,13 @@ def internal_forces(
     m_a, m_b, v_a, r = (a[:, local] for a in (moment_a, moment_b, shear_a, resultant))
     moment_entries = (1.0 - s) * m_a + s * m_b + point_moment + r * h * s * (1.0 - s) / 2.0
     shear_entries = v_a - point_shear - r * s
-    moment = np.zeros((n_samples, x.size))
-    shear = np.zeros((n_samples, x.size))
-    np.add.at(moment.T, index, (weight * moment_entries).T)
-    np.add.at(shear.T, index, (weight * shear_entries).T)
+    # entries 0 .. n_positions − 1 belong to positions 0 .. n_positions − 1 in order; the rest
+    # are the left elements of interior nodes (see _entries)
+    moment = weight[: x.size] * moment_entries[:, : x.size]
+    shear = weight[: x.size] * shear_entries[:, : x.size]
+    left = index[x.size:]
+    moment[:, left] += 0.5 * moment_entries[:, x.size:]
+    shear[:, left] += 0.5 * shear_entries[:, x.size:]
     return moment, shear
 
 
