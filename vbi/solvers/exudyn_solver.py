@@ -46,6 +46,7 @@ from types import ModuleType
 from typing import Any
 
 import numpy as np
+import scipy.sparse
 
 from vbi import _checks
 from vbi.coupling import ContactGeometry, CoupledSystem, build_response, contact_geometry
@@ -135,6 +136,18 @@ def _node_sensors(exu: ModuleType, mbs: Any, node: int, types: tuple[str, ...]) 
                                  outputVariableType=getattr(exu.OutputVariableType, name)))
         for name in types
     ]
+
+
+def _sparse(exu: ModuleType, matrix: np.ndarray) -> Any:
+    """A banded FE matrix as an Exudyn sparse ``MatrixContainer`` (triplets).
+
+    With sparse beam matrices and Exudyn's sparse linear solver a step costs O(n) in the beam's
+    DOFs instead of O(n²) (dense): 2.5x faster on the 118-DOF three-span bridge
+    (benchmarks/bench_bridges.py), no slower on span25.
+    """
+    container = exu.MatrixContainer()
+    container.SetWithSparseMatrix(scipy.sparse.csr_matrix(matrix), useDenseMatrix=False)
+    return container
 
 
 def _wheel_entries(geometry: ContactGeometry) -> list:
@@ -241,8 +254,9 @@ def build_model(scenario: Scenario) -> ExudynModel:
             referenceCoordinates=[0.0] * n_b, initialCoordinates=list(u0[n_v:]),
             initialCoordinates_t=list(v0[n_v:]), numberOfODE2Coordinates=n_b))
         mbs.AddObject(ObjectGenericODE2(
-            nodeNumbers=[beam_node], massMatrix=bridge.mass_matrix,
-            stiffnessMatrix=bridge.stiffness_matrix, dampingMatrix=bridge.damping_matrix))
+            nodeNumbers=[beam_node], massMatrix=_sparse(exu, bridge.mass_matrix),
+            stiffnessMatrix=_sparse(exu, bridge.stiffness_matrix),
+            dampingMatrix=_sparse(exu, bridge.damping_matrix)))
         nodes_in_coupling.append(beam_node)
         node_sizes[beam_node] = n_b
 
@@ -374,7 +388,7 @@ def _settings(exu: ModuleType, model: ExudynModel, integrator: str, spectral_rad
     settings.solution.sensors.writePeriod = 0.5 * model.step  # store every step
     settings.show.statistics = False
     settings.show.computationTime = False
-    settings.linearSolver.solverType = exu.LinearSolverType.EXUdense
+    settings.linearSolver.solverType = exu.LinearSolverType.EigenSparse  # see _sparse
     return settings
 
 
