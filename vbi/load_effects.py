@@ -208,6 +208,9 @@ def internal_forces(
         slot = np.full(bridge.n_elements, -1)
         slot[used] = np.arange(used.size)
         rows = np.arange(n_samples)
+        by_element = np.argsort(element, kind="stable")  # entries grouped by element
+        first = np.searchsorted(element[by_element], np.arange(bridge.n_elements))
+        count = np.bincount(element, minlength=bridge.n_elements)
         for j in range(where.shape[1]):  # a few axles: the loop is over loads, not time
             load_element, s_j, on_deck = bridge.locate(where[:, j])
             k = slot[load_element]
@@ -217,11 +220,17 @@ def internal_forces(
             # one entry per time for load j: plain fancy-index addition is safe
             end_forces[rows[active], k[active]] += n_j[active] * q[active, None]
             total_load[rows[active], k[active]] += q[active]
-            same = active[:, None] & (load_element[:, None] == element[None, :])
-            q_same = np.where(same, q[:, None], 0.0)
-            sj = s_j[:, None]
-            point_moment += q_same * h * np.minimum(s, sj) * (1.0 - np.maximum(s, sj))
-            point_shear += np.where(sj <= s, q_same, 0.0)
+            # the (time, entry) pairs where load j is in the entry's element, without a
+            # (n_samples, n_entries) mask: each time gives the entries of one element
+            times = rows[active]
+            per_time = count[load_element[times]]
+            t_pair = np.repeat(times, per_time)
+            offset = np.arange(t_pair.size) - np.repeat(np.cumsum(per_time) - per_time, per_time)
+            e_pair = by_element[np.repeat(first[load_element[times]], per_time) + offset]
+            s_e, s_load, q_pair = s[e_pair], s_j[t_pair], q[t_pair]
+            point_moment[t_pair, e_pair] += q_pair * h[e_pair] * np.minimum(s_e, s_load) * (
+                1.0 - np.maximum(s_e, s_load))
+            point_shear[t_pair, e_pair] += np.where(s_load <= s_e, q_pair, 0.0)
 
     moment_a = -end_forces[:, :, 1]  # M(x_a) = −(nodal moment on the element at a)
     moment_b = end_forces[:, :, 3]
