@@ -18,7 +18,7 @@ import time
 
 import numpy as np
 
-from vbi import Scenario, load_effects, simulate
+from vbi import Scenario, compute_load_effects, simulate
 
 
 def timed(function, *args, **kwargs) -> tuple[float, float, object]:
@@ -44,7 +44,7 @@ def main(argv: list[str] | None = None) -> int:
                 entry = best.setdefault((name, solver), [np.inf, np.inf])
                 entry[0], entry[1] = min(entry[0], wall), min(entry[1], cpu)
                 if solver == "wilson":
-                    wall, cpu, _ = timed(load_effects, response, "mesh")
+                    wall, cpu, _ = timed(compute_load_effects, response, "mesh")
                     entry = best.setdefault((name, "load effects"), [np.inf, np.inf])
                     entry[0], entry[1] = min(entry[0], wall), min(entry[1], cpu)
     print(f"machine: {platform.processor() or platform.machine()}, numpy {np.__version__}, "

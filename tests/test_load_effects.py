@@ -20,7 +20,7 @@ import vbi
 from vbi.bridge import Bridge, Damage, Support
 from vbi.errors import ParameterError
 from vbi.integrators import wilson_theta
-from vbi.load_effects import internal_forces, load_effects, static_dofs
+from vbi.load_effects import compute_load_effects, internal_forces, static_dofs
 
 pycba = pytest.importorskip("pycba")
 
@@ -156,11 +156,12 @@ def test_static_moments_under_axle_sets_match_pycba(name, vehicle):
         assert worst_moment <= 1e-9 and worst_shear <= 1e-9
 
 
-def test_haunched_girder_converges_to_the_force_method_and_pycba():
+def haunched_girder_errors() -> tuple[list[float], float]:
     """A haunched two-span girder (J growing linearly to 2.5 J over 6 m each side of the pier),
-    loaded by 100 kN in each span: the pier moment against the force method (compatibility of
-    the slopes over the pier, Σ ∫ (M0 + X m1) m1 / EI dx = 0, integrated by scipy's quad to
-    1e-13) and against pycba's non-prismatic members (flexibility integration)."""
+    loaded by 100 kN in each span: relative errors of the pier moment of vbi (10, 20, 80
+    elements) and of pycba's non-prismatic members (flexibility integration) against the force
+    method (compatibility of the slopes over the pier, Σ ∫ (M0 + X m1) m1 / EI dx = 0,
+    integrated by scipy's quad to 1e-13)."""
     span, j0, e, force = 20.0, 1.3901, 3.5e10, 1e5
     ej, haunch = e * j0, 2.5 * e * j0
     sections = (vbi.Section(14.0, 20.0, (j0, 2.5 * j0)), vbi.Section(20.0, 26.0, (2.5 * j0, j0)))
@@ -192,12 +193,6 @@ def test_haunched_girder_converges_to_the_force_method_and_pycba():
                                    sections=sections)
         moment, _ = vbi_static(bridge, np.array(loads_at), [force, force], np.array([20.0]))
         errors.append(abs(moment[0] / exact - 1.0))
-    # the Hermite cubic is not the exact deflection of a tapered element, so the error falls
-    # with the mesh, not monotonically (it changes sign): measured 5.3e-5, 1.3e-6, 2.8e-8 for
-    # 10, 20, 80 elements. The issue's 0.1 % is met from 20 elements on; over the eightfold
-    # refinement the error falls faster than third order.
-    assert errors[1] <= 1e-3
-    assert errors[2] < errors[0] / 8.0**3
 
     from pycba.section import SectionEI
 
@@ -211,8 +206,19 @@ def test_haunched_girder_converges_to_the_force_method_and_pycba():
                                   [[1, 2, force, loads_at[0]], [2, 2, force, loads_at[1] - span]])
     analysis.analyze()
     pier = analysis.beam_results.vRes[0].M[-2]  # last non-padding point of member 1: x = 20 m
+    return errors, abs(pier / exact - 1.0)
+
+
+def test_haunched_girder_converges_to_the_force_method_and_pycba():
+    errors, pycba_error = haunched_girder_errors()
+    # the Hermite cubic is not the exact deflection of a tapered element, so the error falls
+    # with the mesh, not monotonically (it changes sign): measured 5.3e-5, 1.3e-6, 2.8e-8 for
+    # 10, 20, 80 elements. The issue's 0.1 % is met from 20 elements on; over the eightfold
+    # refinement the error falls faster than third order.
+    assert errors[1] <= 1e-3
+    assert errors[2] < errors[0] / 8.0**3
     # pycba integrates the flexibility on its own grid: measured 3.2e-4 from the exact value
-    assert abs(pier / exact - 1.0) <= 1e-3
+    assert pycba_error <= 1e-3
 
 
 # ------------------------------------------------------------------ moving constant force
@@ -248,9 +254,11 @@ def test_simply_supported_midspan_moment_matches_closed_form():
                                                        * np.sin(omega * t)) - np.sin(forcing * t))
     series = (2.0 * force * span / (n * np.pi) ** 2 * np.sin(n * np.pi / 2) * dynamic).sum(axis=0)
     expected = force * np.minimum(speed * time, span - speed * time) / 2.0 + series
-    # budget: 40 elements keep the consistent-mass modes that carry the dynamic moment within
-    # 0.1 %; Wilson-θ at T1/1000 adds ~1e-5; the series tail beyond n = 1999 is < 1e-6.
-    # Measured 0.04 % of the peak; the issue asks 0.5 %.
+    # budget: the series tail beyond n = 1999 is < 1e-6; 40 elements carry the modes of the
+    # moment (80 or 160 change the figure by < 1e-5); what is left is Wilson-θ's error on the
+    # higher modes that the moment (unlike the deflection) carries, largest as the force leaves
+    # the span: measured 0.33 % of the peak at Δt = T1/1000 and 0.12 % at T1/4000. The issue
+    # asks 0.5 %.
     assert np.abs(moment[:, 0] - expected).max() <= 5e-3 * np.abs(expected).max()
 
 
@@ -278,16 +286,16 @@ def continuous_modes(span: float, n_each: int):
     return modes
 
 
-def test_moving_force_on_two_spans_matches_modal_series():
-    """Frýba-type moving constant force on the continuous 2 x 20 m beam: the deflection at the
-    middle of each span and the moment in the first span against Σ φ_n(x) q_n(t), with
+def two_span_moving_force() -> tuple[np.ndarray, np.ndarray]:
+    """Frýba-type moving constant force on the continuous 2 x 20 m beam: the FE deflection at
+    the middle of each span and the modal series Σ φ_n(x) q_n(t), with
     q̈_n + ω_n² q_n = −P φ_n(vt) / m_n from rest, m_n = ∫ µ φ_n² dx (the load interpolated
     linearly between samples and each step solved exactly: independent of vbi's integrators)."""
     bridge = Bridge.continuous((20.0, 20.0), 3.5e10, 1.3901, 18358.0, 0.0, n_elements=40)
     force, span, ej, mu = 1e5, 20.0, bridge.flexural_rigidity, bridge.mass_per_length
     speed = 30.0
     at = np.array([10.0, 30.0])
-    time, deflection, moment = moving_force_fe(bridge, force, speed, 2e-4, at)
+    time, deflection, _ = moving_force_fe(bridge, force, speed, 2e-4, at)
     modes = continuous_modes(span, 12)
     nodes, weights = np.polynomial.legendre.leggauss(400)
     xq = span * (nodes + 1.0)  # Gauss points on [0, 2L]
@@ -311,7 +319,11 @@ def test_moving_force_on_two_spans_matches_modal_series():
             dt - s_ / omegas) / (k * dt)
         q_dot = -q[i] * omegas * s_ + q_dot * c + p[i] * s_ / omegas + dp * (1 - c) / (k * dt)
     shapes = np.array([shape(at) for _, shape in modes])  # (n_modes, 2)
-    expected = q @ shapes
+    return deflection, q @ shapes
+
+
+def test_moving_force_on_two_spans_matches_modal_series():
+    deflection, expected = two_span_moving_force()
     # 24 modes (to 1.1 kHz) leave a deflection tail below 1e-5 (it falls as n⁻⁴); the linear
     # load interpolation errs by O((vΔt)² φ'') ~ 1e-7; what is left is Wilson-θ's error at
     # 0.2 ms (T1/780; it is 0.1 % at 0.4 ms) and the FE modes of 20 elements per span (80
@@ -331,7 +343,7 @@ def two_span_crossing():
 
 def test_mesh_effects_consistent_at_nodes_and_with_positions(two_span_crossing):
     scenario, response = two_span_crossing
-    mesh = load_effects(response, "mesh")
+    mesh = compute_load_effects(response, "mesh")
     bridge = scenario.bridge
     assert_allclose(mesh.positions, bridge.node_positions)
     # the deflection at the nodes is the w DOF itself (zero at the rigid supports)
@@ -348,9 +360,9 @@ def test_mesh_effects_consistent_at_nodes_and_with_positions(two_span_crossing):
         return [np.abs(getattr(effects, name)[:, 0] - getattr(effects, name)[:, 1]).max()
                 / np.abs(getattr(mesh, name)).max() for name in ("moment", "shear")]
 
-    sides = load_effects(response, x)
+    sides = compute_load_effects(response, x)
     coarse = jumps(sides)
-    fine = jumps(load_effects(vbi.simulate(dataclasses.replace(scenario, substeps=2),
+    fine = jumps(compute_load_effects(vbi.simulate(dataclasses.replace(scenario, substeps=2),
                                            solver="wilson"), x))
     # measured 9.9e-5 (moment) and 7.0e-4 (shear) of the peak at 1 ms, 2.3e-5 and 1.8e-4 at
     # 0.5 ms (Exudyn, which satisfies the equation at the samples: 2e-8)
@@ -361,20 +373,20 @@ def test_mesh_effects_consistent_at_nodes_and_with_positions(two_span_crossing):
     peak = np.abs(mesh.moment).max()
     assert_allclose(mesh.moment[:, node], sides.moment.mean(axis=1), rtol=0, atol=1e-6 * peak)
     # a subset of positions gives the subset of the mesh
-    some = load_effects(response, bridge.node_positions[[3, 20, 31]])
+    some = compute_load_effects(response, bridge.node_positions[[3, 20, 31]])
     assert_allclose(some.moment, mesh.moment[:, [3, 20, 31]], rtol=1e-12, atol=1e-9 * peak)
 
 
 def test_static_part_dynamic_amplification_and_envelope(two_span_crossing):
     scenario, response = two_span_crossing
-    effects = load_effects(response, np.array([0.0, 8.0, 20.0, 31.0]))
+    effects = compute_load_effects(response, np.array([0.0, 8.0, 20.0, 31.0]))
     # the static part: pycba under the static axle loads at the wheel positions at one time
     k = int(np.argmin(np.abs(response.axle_positions[:, 0] - (scenario.bridge_start + 12.3))))
     wheels = response.axle_positions[k] - scenario.bridge_start
     _, moment, _ = pycba_static(scenario.bridge, wheels, scenario.vehicle.static_axle_loads)
     x, _, _ = pycba_static(scenario.bridge, wheels, scenario.vehicle.static_axle_loads)
     grid = x[np.argmin(np.abs(x - 8.0))]
-    static_here = load_effects(response, np.array([grid])).static_moment[k, 0]
+    static_here = compute_load_effects(response, np.array([grid])).static_moment[k, 0]
     assert_allclose(static_here, moment[np.argmin(np.abs(x - 8.0))],
                     rtol=1e-9)  # exact statics (see above)
     daf = effects.dynamic_amplification("moment")
@@ -426,16 +438,16 @@ def test_free_vibration_decays_at_the_damping_ratio():
 def test_positions_off_the_deck_are_refused(two_span_crossing, positions, match):
     _, response = two_span_crossing
     with pytest.raises(ParameterError, match=match):
-        load_effects(response, positions)
+        compute_load_effects(response, positions)
 
 
 def test_load_effects_need_a_bridge_and_known_effects(two_span_crossing):
     _, response = two_span_crossing
     with pytest.raises(ParameterError, match="effect must be one of"):
-        load_effects(response, np.array([10.0])).dynamic_amplification("acceleration")
+        compute_load_effects(response, np.array([10.0])).dynamic_amplification("acceleration")
     road = vbi.Scenario.from_names("halfcar", None, distance=10.0)
     with pytest.raises(ParameterError, match="no bridge"):
-        load_effects(vbi.simulate(road, solver="wilson"), np.array([1.0]))
+        compute_load_effects(vbi.simulate(road, solver="wilson"), np.array([1.0]))
 
 
 # ------------------------------------------------------------------ Exudyn against Wilson-θ
@@ -452,7 +464,7 @@ def test_exudyn_agrees_with_wilson_on_new_bridges(bridge):
     wilson = vbi.simulate(scenario, solver="wilson")
     exudyn = vbi.simulate(scenario, solver="exudyn")
     at = np.array([6.0, 10.0, 20.0 if scenario.bridge.span == 40.0 else 12.5])
-    a, b = load_effects(wilson, at), load_effects(exudyn, at)
+    a, b = compute_load_effects(wilson, at), compute_load_effects(exudyn, at)
     # both integrators are second order; at 0.5 ms their difference on span15-35 is below
     # 0.05 % of the peak (tests/test_exudyn.py: 0.19 % at 1 ms, order 2): the issue's 0.2 %
     for name in ("displacement", "moment", "shear"):

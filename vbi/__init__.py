@@ -22,7 +22,7 @@ _EXPORTS = {
     "Support": "vbi.bridge",
     "Section": "vbi.bridge",
     "Damage": "vbi.bridge",
-    "load_effects": "vbi.load_effects",
+    "compute_load_effects": "vbi.load_effects",
     "LoadEffects": "vbi.load_effects",
     "Envelope": "vbi.load_effects",
     "internal_forces": "vbi.load_effects",

@@ -57,8 +57,8 @@ if TYPE_CHECKING:
     from vbi.response import Response
 
 __all__ = [
-    "EFFECTS", "Envelope", "LoadEffects", "deck_positions", "internal_forces", "load_effects",
-    "static_dofs",
+    "EFFECTS", "Envelope", "LoadEffects", "compute_load_effects", "deck_positions",
+    "internal_forces", "static_dofs",
 ]
 
 #: The load effects computed, in the order of :class:`LoadEffects`' arrays.
@@ -364,7 +364,7 @@ class LoadEffects:
                         self.time[top], self.time[bottom])
 
 
-def load_effects(response: Response, positions: object = "mesh") -> LoadEffects:
+def compute_load_effects(response: Response, positions: object = "mesh") -> LoadEffects:
     """Displacement, moment, shear and acceleration of the deck during a crossing.
 
     Parameters

@@ -133,7 +133,7 @@ class Response:
         Solver details: integration step, wall time, options.
     bridge_velocity, bridge_acceleration : ndarray, shape (n_samples, n_b) or None
         Rates and accelerations of :attr:`bridge_dofs` (the inputs of
-        :func:`vbi.load_effects.load_effects`).
+        :func:`vbi.load_effects.compute_load_effects`).
     """
 
     scenario: Scenario
