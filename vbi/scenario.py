@@ -4,9 +4,10 @@ Timing (docs/architecture.md): at t = 0 the rear axle is at road coordinate x = 
 axle is on the road; the vehicle moves in +x at ``speed``, constant unless an ``acceleration``
 or a ``speed_profile`` is given (:mod:`vbi.motion`); the record ends when the
 rear axle has travelled ``distance`` (by default to the end of the bridge,
-``approach_length + span``, or to ``approach_length`` without a bridge). Samples are at
-``t_k = k / fs``, ``k = 0 … n_samples − 1``; the integration step is ``1 / (fs · substeps)``,
-at most 1 ms by default.
+``approach_length + span``, or to ``approach_length`` without a bridge), plus
+``free_vibration`` seconds during which the vehicle drives on along the road beyond and the
+bridge vibrates freely. Samples are at ``t_k = k / fs``, ``k = 0 … n_samples − 1``; the
+integration step is ``1 / (fs · substeps)``, at most 1 ms by default.
 """
 
 from __future__ import annotations
@@ -74,6 +75,9 @@ class Scenario:
         (the first at travel 0 with speed ``speed``), constant speed after the last; excludes
         ``acceleration``. A braking load transfer acts through the vehicle's centre-of-gravity
         heights (:meth:`vbi.vehicle.Vehicle.longitudinal_inertia_load`).
+    free_vibration : float [s]
+        Time the record goes on after the rear axle has travelled ``distance`` (>= 0; the
+        vehicle keeps going on the road, so the profile must cover that travel too).
     """
 
     vehicle: Vehicle
@@ -90,6 +94,7 @@ class Scenario:
     #: The speed law built from speed, acceleration and speed_profile (derived, not a field
     #: a caller sets).
     _speed_law: SpeedProfile | None = field(default=None, init=False, repr=False, compare=False)
+    free_vibration: float = 0.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.vehicle, Vehicle):
@@ -126,17 +131,23 @@ class Scenario:
             self.vehicle.default_sensors if self.sensors is None else self.sensors
         )
         object.__setattr__(self, "sensors", sensors)
+        object.__setattr__(
+            self, "free_vibration", _checks.non_negative("free_vibration", self.free_vibration)
+        )
         if self.n_samples < 4:
             raise ParameterError(
                 f"the crossing gives only {self.n_samples} samples (distance={self.distance} m, "
                 f"speed={self.speed} m/s, fs={self.fs} Hz); at least 4 are needed"
             )
-        path_end = self.distance + self.vehicle.axle_spacing
+        travel = float(self.motion.position(self.duration))
+        path_end = travel + self.vehicle.axle_spacing
         if not self.profile.covers(0.0, path_end):
             raise ParameterError(
                 f"profile covers [{self.profile.start:g}, {self.profile.end:g}] m but the wheels "
-                f"travel over [0, {path_end:g}] m (rear axle from 0 to distance={self.distance:g} "
-                f"m, front axle {self.vehicle.axle_spacing:g} m ahead); supply a longer profile"
+                f"travel over [0, {path_end:g}] m (rear axle from 0 to {travel:g} m: "
+                f"distance={self.distance:g} m, then free_vibration={self.free_vibration:g} s; "
+                f"front axle {self.vehicle.axle_spacing:g} m ahead); supply "
+                "a longer profile"
             )
 
     def _build_motion(self) -> SpeedProfile:
@@ -183,6 +194,7 @@ class Scenario:
         profile_spacing: float = 0.01,
         acceleration: float = 0.0,
         speed_profile: tuple[tuple[float, float], ...] | None = None,
+        free_vibration: float = 0.0,
     ) -> Scenario:
         """Build a scenario from shipped names (or files) and a generated ISO 8608 profile.
 
@@ -198,19 +210,27 @@ class Scenario:
         travel = distance
         if travel is None:
             travel = approach_length + (bridge.span if bridge is not None else 0.0)
-        length = _checks.positive("distance", travel) + vehicle.axle_spacing + _PROFILE_MARGIN
+        travel = _checks.positive("distance", travel)
+        free_vibration = _checks.non_negative("free_vibration", free_vibration)
+        if free_vibration > 0.0:  # the road the vehicle drives on during the free vibration
+            law = (SpeedProfile((0.0,), (speed,), acceleration) if speed_profile is None
+                   else SpeedProfile(*zip(*speed_profile, strict=True)))
+            travel = float(law.position(law.time_at(travel) + free_vibration))
+        length = travel + vehicle.axle_spacing + _PROFILE_MARGIN
         profile = iso8608_profile(
             road_class, length, seed=seed, spacing=profile_spacing, tyre_patch=tyre_patch
         )
         return cls(vehicle, bridge, profile, speed=speed, approach_length=approach_length, fs=fs,
                    substeps=substeps, distance=distance, sensors=sensors,
-                   acceleration=acceleration, speed_profile=speed_profile)
+                   acceleration=acceleration, speed_profile=speed_profile,
+                   free_vibration=free_vibration)
 
     # ------------------------------------------------------------------ derived timing
     @property
     def duration(self) -> float:
-        """Time for the rear axle to travel ``distance`` [s]."""
-        return self.motion.time_at(self.distance)
+        """Length of the record: the rear axle's travel over ``distance``, then the free
+        vibration [s]."""
+        return self.motion.time_at(self.distance) + self.free_vibration
 
     @property
     def n_samples(self) -> int:
