@@ -385,3 +385,142 @@ def test_progress_is_drawn_on_a_terminal_only():
     with off.stage("write"):
         pass
     assert off.stream.getvalue() == "" and not off.live
+
+
+# ----------------------------------------------------------------------------- issue 15
+def _with_value(source: Path, target: Path, row: int, value: str) -> Path:
+    """A copy of the CSV ``source`` with the body1 field of data row ``row`` set to ``value``."""
+    lines = source.read_text().splitlines()
+    first = next(i for i, line in enumerate(lines) if line.startswith("time"))
+    fields = lines[first + row].split(",")
+    fields[1] = value
+    lines[first + row] = ",".join(fields)
+    target.write_text("\n".join(lines) + "\n")
+    return target
+
+
+@pytest.mark.parametrize("value", ["1e300", "1e30", "-600"])
+def test_values_beyond_50_g_exit_2_naming_the_sample(run_folder, tmp_path, capsys, value):
+    # Issue 15: 1e300 exited 1 (internal error) and a 1e30 spike gave IRI 1.1e28 m/km, exit 0.
+    record = _with_value(run_folder / "measurement.csv", tmp_path / "bad.csv", 100, value)
+    assert_main_input_error(["identify", str(record), "--vehicle", "halfcar", "--speed", "22",
+                             "--out", str(tmp_path / "out")], capsys,
+                            "body1 sample 100 (t = 0.099 s)", "beyond ±50 g", "--remove-spikes")
+
+
+def test_a_spike_is_reported_and_removed_only_on_request(run_folder, tmp_path, capsys):
+    record = _with_value(run_folder / "measurement.csv", tmp_path / "spike.csv", 300, "50")
+    common = ["identify", str(record), "--vehicle", "halfcar", "--speed", "22", "--quiet"]
+    assert cli.main([*common, "--out", str(tmp_path / "kept")]) == 0
+    kept = json.loads((tmp_path / "kept" / "summary.json").read_text())
+    assert any("spike (kept" in note and "t = 0.299 s" in note for note in kept["record_notes"])
+    assert cli.main([*common, "--remove-spikes", "--out", str(tmp_path / "removed")]) == 0
+    assert cli.main(["identify", str(run_folder / "measurement.csv"), "--vehicle", "halfcar",
+                     "--speed", "22", "--quiet", "--out", str(tmp_path / "clean")]) == 0
+    removed, clean = (json.loads((tmp_path / name / "summary.json").read_text())
+                      for name in ("removed", "clean"))
+    assert any("spike removed" in note for note in removed["record_notes"])
+    # The spike replaced by the mean of its neighbours differs from the clean sample by about
+    # the noise (10 % of the signal rms) on one sample of 1137: the IRI moves by far less than
+    # 1 %; the kept 50 m/s² spike (about 100 times the signal) moves it visibly.
+    for axle in (0, 1):
+        assert_allclose(removed["axles"][axle]["iri"], clean["axles"][axle]["iri"], rtol=1e-2)
+        assert abs(kept["axles"][axle]["iri"] / clean["axles"][axle]["iri"] - 1.0) > 1e-2
+
+
+@pytest.mark.parametrize("value", ["-1000", "-10.5", "80.5", "1e9"])
+def test_snr_outside_minus_10_to_80_db_is_refused(tmp_path, capsys, value):
+    # Issue 15: --snr-db -1000 ran, and printed a force RMSE of 1.2e53 %.
+    assert_main_input_error(["run", *SHORT, "--snr-db", value, "--out", str(tmp_path / "o")],
+                            capsys, "--snr-db", "[-10, 80] dB")
+    (tmp_path / "s.toml").write_text(f"snr_db = {value}\n")
+    assert_main_input_error(["run", "--scenario", str(tmp_path / "s.toml"), "--out",
+                             str(tmp_path / "o")], capsys, "snr_db", "[-10, 80] dB")
+
+
+@pytest.mark.parametrize("value", ["0.05", "61", "80"])
+def test_speeds_outside_0_1_to_60_m_s_are_refused(run_folder, tmp_path, capsys, value):
+    assert_main_input_error(["run", *SHORT, "--speed", value, "--out", str(tmp_path / "o")],
+                            capsys, "--speed", "[0.1, 60] m/s")
+    assert_main_input_error(["identify", str(run_folder / "measurement.csv"), "--vehicle",
+                             "halfcar", "--speed", value, "--out", str(tmp_path / "o")],
+                            capsys, "--speed", "[0.1, 60] m/s")
+
+
+def test_negative_seeds_are_refused_by_the_command_line_and_the_scenario_file(tmp_path, capsys):
+    assert_main_input_error(["run", *SHORT, "--seed", "-1", "--out", str(tmp_path / "o")],
+                            capsys, "--seed", "integer >= 0")
+    (tmp_path / "s.toml").write_text("seed = -1\n")
+    assert_main_input_error(["run", "--scenario", str(tmp_path / "s.toml"), "--out",
+                             str(tmp_path / "o")], capsys, "seed", "integer >= 0")
+
+
+def test_study_refuses_a_bad_scheduler_and_an_output_file_before_any_work(monkeypatch,
+                                                                          tmp_path, capsys):
+    import vbi.study
+
+    def run_study(*args, **kwargs):
+        raise AssertionError("the study must not start")
+
+    monkeypatch.setattr(vbi.study, "run_study", run_study)
+    assert_main_input_error(["study", "table4", "--scheduler", "notanaddress", "--out",
+                             str(tmp_path / "o")], capsys, "scheduler", "tcp://HOST:PORT")
+    (tmp_path / "file").write_text("")
+    assert_main_input_error(["study", "table4", "--out", str(tmp_path / "file")], capsys,
+                            "exists and is not a folder")
+
+
+def test_study_help_lists_the_studies(capsys):
+    from vbi.study import STUDIES
+
+    with pytest.raises(SystemExit):
+        cli.main(["study", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert all(name in text for name in STUDIES)
+
+
+def test_identify_a_folder_says_it_is_a_folder(tmp_path, capsys):
+    (tmp_path / "records").mkdir()
+    assert_main_input_error(["identify", str(tmp_path / "records"), "--vehicle", "halfcar",
+                             "--speed", "22", "--out", str(tmp_path / "o")], capsys,
+                            "is a folder, not a file")
+
+
+@pytest.mark.parametrize("option", [["--fs", "1e6"], ["--approach", "1e5"]])
+def test_runs_too_large_for_memory_are_refused_with_the_estimate(tmp_path, capsys, option):
+    # Issue 15: a MemoryError after allocating. The estimate (vbi.cli.run.memory_estimate) is
+    # tens of GB here, against the documented 4 GB limit; nothing is written.
+    assert_main_input_error(["run", *option, "--out", str(tmp_path / "o")], capsys,
+                            "GB of memory", "integration steps", "up to 4 GB")
+    assert not (tmp_path / "o").exists()
+
+
+def test_memory_estimate_grows_with_the_integration_steps():
+    from vbi.cli import run as run_command
+
+    args = run_command.run_settings(cli.build_parser().parse_args(["run"]))
+    base, steps = run_command.memory_estimate(args)
+    double, twice = run_command.memory_estimate(
+        run_command.RunSettings(**{**vars(args), "fs": 2 * args.fs}))
+    # The default run: 125 m at 22 m/s is 5.682 s: 5682 steps at 1000 Hz, 11364 at 2000 Hz.
+    assert (steps, twice) == (5682, 11364)
+    assert 1.9 * base < double < 2.0 * base  # linear in the steps, plus the profile
+
+
+def test_runtime_warnings_reach_the_user_without_internal_paths(tmp_path):
+    # Issue 15: numpy's RuntimeWarnings printed vbi's and numpy's file paths.
+    code = "\n".join([
+        "import numpy as np, vbi.crossing",
+        "from vbi import cli",
+        "def broken(*args, **kwargs):",
+        "    np.multiply(np.array([1e308]), 10.0)",
+        "    raise RuntimeError('stop')",
+        "vbi.crossing.simulate = broken",
+        f"raise SystemExit(cli.main(['run', *{SHORT!r}, '--out', 'o']))",
+    ])
+    result = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True,
+                            text=True, timeout=300, check=False)
+    assert result.returncode == 1
+    warning = result.stderr.splitlines()[0]
+    assert warning.startswith("WARNING: numerical problem") and "overflow" in warning
+    assert ".py" not in result.stderr and "site-packages" not in result.stderr

@@ -131,8 +131,22 @@ def test_npz_round_trip_and_errors(tmp_path):
     with pytest.raises(ParameterError, match="missing array 'signals'"):
         io.read_accelerations(path)
     (tmp_path / "junk.npz").write_bytes(b"not a zip archive")
-    with pytest.raises(ParameterError, match="not a readable NPZ"):
+    with pytest.raises(ParameterError, match="not an NPZ archive") as error:
         io.read_accelerations(tmp_path / "junk.npz")
+    # numpy's message advises allow_pickle, which would run code from the file (issue 15).
+    assert "pickle" not in str(error.value)
+    np.savez(tmp_path / "objects.npz", signals=np.array([{}, None], dtype=object))
+    with pytest.raises(ParameterError, match="Python objects") as error:
+        io.read_accelerations(tmp_path / "objects.npz")
+    assert "allow_pickle" not in str(error.value)
+
+
+def test_a_folder_is_named_a_folder_whatever_its_name(tmp_path):
+    (tmp_path / "records").mkdir()
+    with pytest.raises(ParameterError, match="'.*records' is a folder, not a file"):
+        io.read_accelerations(tmp_path / "records")
+    with pytest.raises(ParameterError, match="is a folder"):
+        io.read_profile(tmp_path / "records")
 
 
 # ----------------------------------------------------------------------------- profiles

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from numpy.testing import assert_allclose
+from numpy.testing import assert_allclose, assert_array_equal
 
 from vbi.errors import ParameterError
 from vbi.metrics import iri, iri_segments
@@ -159,7 +159,7 @@ def test_non_uniform_profile_is_resampled_at_median_spacing():
         (lambda p: iri_segments(p, 0.0), ParameterError, "segment_length must be > 0"),
         (lambda p: iri_segments(p, -5.0), ParameterError, "segment_length must be > 0"),
         (lambda p: iri_segments(p, 30.0), ParameterError, "segment list would be empty"),
-        (lambda p: iri(p.z), TypeError, r"wrap arrays as Profile\(x, z\)"),
+        (lambda p: iri(p.z), TypeError, r"vbi.Profile\(x, z\)"),
         (lambda p: golden_car_matrices(0.0), ParameterError, "spacing must be > 0"),
     ],
 )
@@ -167,3 +167,13 @@ def test_iri_rejects_bad_input(call, error, match):
     profile = iso8608_profile("A", 20.0, seed=0, spacing=0.05, band=(0.01, 5.0))
     with pytest.raises(error, match=match):
         call(profile)
+
+
+def test_iri_accepts_the_arrays_a_user_tries_first():
+    # Issue 15: vbi.iri(x, z) raised a TypeError. The arrays are the same profile, so the
+    # values are identical (same code path after the wrapping).
+    profile = iso8608_profile("B", 40.0, seed=2, spacing=0.05, band=(0.01, 5.0))
+    assert iri(profile.x, profile.z) == iri(profile)
+    assert iri((profile.x, profile.z)) == iri(profile)
+    assert_array_equal(iri_segments((profile.x, profile.z), 10.0).values,
+                       iri_segments(profile, 10.0).values)

@@ -65,6 +65,7 @@ def _edited(tmp_path: Path, name: str, old: str, new: str) -> Path:
         ("suspension_stiffness = { value = 0.4e6", "suspension_stiffness = { value = -0.4e6", r"axle\[1\]\.suspension_stiffness"),
         ("pitch_inertia", "pitch_inertial", "missing required key.*pitch_inertia"),
         ("suspension_damping = { value = 10.0e3", "suspension_damping = { value = \"ten\"", "must be a number"),
+        ('description = "', 'wheels = 4\ndescription = "', "unknown top-level key.*wheels"),
     ],
 )
 def test_bad_vehicle_files_name_the_key(tmp_path, old, new, match):

@@ -279,3 +279,14 @@ def test_remove_chord_takes_out_exactly_a_line():
     assert_allclose(profile.z, remove_chord(x, tilted, x[0], x[-1]))
     with pytest.raises(ParameterError, match="x_a < x_b"):
         remove_chord(x, tilted, 5.0, 5.0)
+
+
+@pytest.mark.parametrize("seed", [-1, [3, -2]])
+def test_negative_seeds_are_refused_by_name(seed):
+    # Issue 15: numpy's own "expected non-negative integer" named neither the argument nor vbi.
+    with pytest.raises(ParameterError, match="seed must be an integer >= 0"):
+        iso8608_profile("A", 10.0, seed=seed)
+    with pytest.raises(ParameterError, match="seed must be an integer >= 0"):
+        vbi.Scenario.from_names(seed=seed)
+    with pytest.raises(TypeError, match="seed must be an integer"):
+        iso8608_profile("A", 10.0, seed="7")

@@ -7,6 +7,11 @@ import csv
 import importlib.util
 import io as text_io
 import logging
+import os
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -214,6 +219,73 @@ def test_open_executor_rejects_bad_options():
             pass
     with open_executor(workers=1) as executor:
         assert isinstance(executor, SerialExecutor)
+
+
+@pytest.mark.parametrize("address", ["notanaddress", "tcp://host", "http://host:8786", "", 8786])
+def test_a_scheduler_that_is_not_an_address_is_refused_before_connecting(address):
+    # Issue 15: "notanaddress" reached distributed, whose ValueError made the CLI exit 1.
+    with pytest.raises(ParameterError, match="address of a Dask scheduler, as tcp://HOST:PORT"):
+        with open_executor(scheduler=address):
+            pass
+
+
+@pytest.mark.parametrize("address", ["tcp://127.0.0.1:8786", "localhost:8786", "tls://[::1]:1",
+                                     "inproc://10.0.0.1/1234/1"])
+def test_scheduler_addresses_of_every_form_are_accepted(address):
+    from vbi.study.executor import scheduler_address
+
+    assert scheduler_address(address) == address
+
+
+_ORPHAN_SCRIPT = """
+import multiprocessing, sys, time
+from vbi.study.executor import open_executor
+if __name__ == "__main__":
+    with open_executor(workers=2) as pool:
+        futures = [pool.submit(time.sleep, 120) for _ in range(2)]
+        time.sleep(1.0)  # the workers have started their 120 s cases
+        print(" ".join(str(p.pid) for p in multiprocessing.active_children()), flush=True)
+        time.sleep(120)
+"""
+
+
+def _alive(pid: int) -> bool:
+    """True if process ``pid`` exists and is not a zombie (Linux /proc, else os.kill)."""
+    status = Path(f"/proc/{pid}/status")
+    if Path("/proc/self").exists():
+        try:
+            state = next(line for line in status.read_text().splitlines()
+                         if line.startswith("State:"))
+        except (FileNotFoundError, ProcessLookupError, StopIteration):
+            return False
+        return "Z" not in state.split()[1]
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="SIGKILL is POSIX")
+def test_pool_workers_exit_when_their_parent_is_killed(tmp_path):
+    # Issue 15: SIGKILL (or SIGTERM) to the study's process left its pool workers running
+    # for ever. Each worker polls its parent (vbi.study.executor.PARENT_POLL = 0.5 s).
+    with subprocess.Popen([sys.executable, "-c", _ORPHAN_SCRIPT], stdout=subprocess.PIPE,
+                          text=True, cwd=tmp_path) as parent:
+        try:
+            line = parent.stdout.readline()
+            workers = [int(pid) for pid in line.split()]
+            assert workers and all(_alive(pid) for pid in workers), line
+        finally:
+            parent.kill()
+            parent.wait(timeout=30)
+    deadline = time.monotonic() + 20.0  # 0.5 s polling; generous for a loaded 2-core machine
+    while time.monotonic() < deadline and any(_alive(pid) for pid in workers):
+        time.sleep(0.2)
+    left = [pid for pid in workers if _alive(pid)]
+    for pid in left:  # do not leave them behind if the test fails
+        os.kill(pid, signal.SIGKILL)
+    assert not left, f"workers {left} outlived their parent"
 
 
 def test_compute_rejects_other_objects():

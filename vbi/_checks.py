@@ -65,6 +65,29 @@ def positive_int(name: str, value: Any) -> int:
     return int(value)
 
 
+def random_seed(name: str, value: Any) -> Any:
+    """Return ``value`` if ``numpy.random.default_rng`` accepts it as a seed, or raise.
+
+    Accepted: None (fresh entropy), an integer >= 0, a ``numpy.random.Generator`` or
+    ``SeedSequence``, or a sequence of integers >= 0.
+    """
+    if value is None or isinstance(value, (np.random.Generator, np.random.SeedSequence,
+                                           np.random.BitGenerator)):
+        return value
+    parts = value if isinstance(value, (list, tuple)) else [value]
+    for part in parts:
+        if isinstance(part, bool) or not isinstance(part, (int, np.integer)):
+            raise ParameterTypeError(
+                f"{name} must be an integer >= 0, a numpy Generator or None, got {value!r} "
+                f"({type(value).__name__})"
+            )
+        if part < 0:
+            raise ParameterError(
+                f"{name} must be an integer >= 0 (numpy seeds cannot be negative), got {value!r}"
+            )
+    return value
+
+
 def finite_array(name: str, value: Any, *, ndim: int | None = None) -> np.ndarray:
     """Return ``value`` as a float array with only finite entries, or raise naming ``name``."""
     try:

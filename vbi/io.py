@@ -91,6 +91,10 @@ class AccelerationRecord:
 
 # ---------------------------------------------------------------------------------- reading
 def _suffix(path: Path) -> str:
+    if path.is_dir():
+        raise ParameterError(
+            f"{str(path)!r} is a folder, not a file: give the record's file (.csv, .txt or .npz)"
+        )
     suffix = path.suffix.lower()
     if suffix not in (".csv", ".txt", ".npz"):
         raise ParameterError(
@@ -307,13 +311,24 @@ def _time_column(header: Sequence[str], time_column: str | None, source: str) ->
 
 
 def _npz(path: Path) -> dict[str, np.ndarray]:
+    if not path.exists():
+        raise ParameterError(f"{str(path)!r}: no such file")
+    # numpy's own message for a file that is not a zip advises allow_pickle, which would run
+    # code from the file: check the format first and never pass that advice on.
+    if not zipfile.is_zipfile(path):
+        raise ParameterError(
+            f"{str(path)!r} is not an NPZ archive (not a zip file; numpy.savez writes one)"
+        )
     try:
         with np.load(path, allow_pickle=False) as archive:
             return {name: archive[name] for name in archive.files}
-    except FileNotFoundError as exc:
-        raise ParameterError(f"{str(path)!r}: no such file") from exc
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+    except (OSError, zipfile.BadZipFile, EOFError) as exc:
         raise ParameterError(f"{str(path)!r} is not a readable NPZ archive: {exc}") from exc
+    except ValueError as exc:  # an array of Python objects: only loadable by unpickling
+        raise ParameterError(
+            f"{str(path)!r} holds an array of Python objects; vbi reads numeric and text "
+            f"arrays only (save them with numpy.savez from numpy arrays)"
+        ) from exc
 
 
 def _npz_array(arrays: Mapping[str, np.ndarray], name: str, source: str, ndim: int,

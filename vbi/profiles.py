@@ -19,7 +19,7 @@ from types import MappingProxyType
 import numpy as np
 import scipy.fft
 
-from vbi._checks import finite_array, positive, real
+from vbi._checks import finite_array, positive, random_seed, real
 from vbi.errors import ParameterError
 
 __all__ = [
@@ -454,7 +454,7 @@ def iso8608_profile(
         )
     if tyre_patch is not None:
         tyre_patch = positive("tyre_patch", tyre_patch)
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(random_seed("seed", seed))
 
     count = int(math.ceil(length / spacing * (1.0 - 1e-12))) + 1
     pad = 0 if tyre_patch is None else int(math.ceil(0.5 * tyre_patch / spacing))

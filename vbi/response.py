@@ -196,7 +196,7 @@ class Response:
             signals = clean.copy()
         else:
             snr_db = _checks.real("snr_db", snr_db)
-            rng = np.random.default_rng(seed)
+            rng = np.random.default_rng(_checks.random_seed("seed", seed))
             noise_std = np.sqrt(np.mean(clean**2, axis=0) / 10.0 ** (snr_db / 10.0))
             signals = clean + rng.standard_normal(clean.shape) * noise_std
         return Measurement(

@@ -16,8 +16,10 @@ import logging
 import sys
 import time
 import traceback
+import warnings
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
+from typing import Any
 
 import vbi
 from vbi import io
@@ -77,15 +79,30 @@ def _logging_to_stderr(args: argparse.Namespace) -> Iterator[None]:
         log.handlers[:] = [handler]
         log.setLevel(level)
         log.propagate = False
-    logging.captureWarnings(True)
+    saved_show = warnings.showwarning
+    warnings.showwarning = _show_warning
     try:
         yield
     finally:
-        logging.captureWarnings(False)
+        warnings.showwarning = saved_show
         for log, (handlers, old_level, propagate) in zip(loggers, saved, strict=True):
             log.handlers[:] = handlers
             log.setLevel(old_level)
             log.propagate = propagate
+
+
+def _show_warning(message: Warning | str, category: type[Warning], filename: str, lineno: int,
+                  file: Any = None, line: str | None = None) -> None:
+    """Log a Python warning in the user's terms: no file path or source line of vbi's or
+    numpy's internals. A RuntimeWarning (overflow, division by zero, invalid value in a
+    numpy operation) means that the computation met extreme or degenerate numbers."""
+    log = logging.getLogger("py.warnings")
+    if issubclass(category, RuntimeWarning):
+        log.warning("numerical problem in the computation (%s): the input may hold extreme "
+                    "values (a spike, a unit slip) or too few samples; check the record and "
+                    "treat the results with suspicion", message)
+    else:
+        log.warning("%s", message)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

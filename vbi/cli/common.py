@@ -22,11 +22,18 @@ class InputError(Exception):
     """A usage or input problem found by the command line itself (exit status 2)."""
 
 
+def check_folder(out: Path) -> None:
+    """Refuse an output folder that is an existing file or that cannot be written."""
+    if out.exists() and not out.is_dir():
+        raise InputError(f"output folder {str(out)!r} exists and is not a folder")
+    if out.is_dir() and not os.access(out, os.W_OK | os.X_OK):
+        raise InputError(f"output folder {str(out)!r} is not writable")
+
+
 def planned(out: Path, names: Sequence[str], force: bool) -> dict[str, Path]:
     """Output paths by name, after checking that none exists (unless ``force``) and creating
     the folder (so that an unusable folder stops the command before its work)."""
-    if out.exists() and not out.is_dir():
-        raise InputError(f"output folder {str(out)!r} exists and is not a folder")
+    check_folder(out)
     out.mkdir(parents=True, exist_ok=True)
     if not os.access(out, os.W_OK | os.X_OK):
         raise InputError(f"output folder {str(out)!r} is not writable")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import logging
 import os
 from pathlib import Path
 from typing import Any
@@ -26,10 +27,13 @@ from vbi.cli.options import (
     column_mapping,
     positive,
     real,
+    speed,
     text_option,
 )
 from vbi.cli.progress import Stages
 from vbi.cli.report import lam_text, print_profiles
+
+logger = logging.getLogger("vbi.cli")
 
 
 def add_parser(commands: argparse._SubParsersAction) -> None:
@@ -45,8 +49,8 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
                        help="accelerations [m/s²]: .csv (or .txt) with a header, or .npz")
     ident.add_argument("--vehicle", type=text_option, required=True, metavar="NAME_OR_PATH",
                        help="shipped vehicle name or TOML file of the measuring vehicle")
-    ident.add_argument("--speed", type=positive, required=True, metavar="V",
-                       help="constant vehicle speed [m/s]")
+    ident.add_argument("--speed", type=speed, required=True, metavar="V",
+                       help="constant vehicle speed [m/s], 0.1 to 60")
     ident.add_argument("--fs", type=positive, metavar="F",
                        help="sampling frequency [Hz]; needed if the file has no time column")
     ident.add_argument("--time-column", type=text_option, metavar="NAME",
@@ -62,6 +66,13 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
                             "(default: 0)")
     ident.add_argument("--segment-length", type=positive, default=SEGMENT_LENGTH, metavar="L",
                        help=f"length of the IRI segments [m] (default: {SEGMENT_LENGTH:g})")
+    ident.add_argument("--remove-spikes", action="store_true",
+                       help="replace single-sample spikes (more than 20 robust σ off their "
+                            "neighbours) by the mean of their neighbours; without it they are "
+                            "only reported")
+    ident.add_argument("--keep-gravity", action="store_true",
+                       help="do not remove gravity from channels whose mean is near ±9.81 "
+                            "m/s² (the default removes their mean, with a warning)")
     add_identification_options(ident, defaults=True)
     add_outputs(ident, "vbi-identify")
     ident.set_defaults(handler=command_identify)
@@ -84,8 +95,10 @@ def command_identify(args: argparse.Namespace, stages: Stages) -> dict[str, Any]
         record = io.read_accelerations(args.file, fs=args.fs, columns=columns or None,
                                        time_column=args.time_column, delimiter=delimiter)
         sensors = vehicle.check_sensors(record.sensors)
+        signals, notes = checked_signals(record, vehicle, args)
+        check_spatial_step(args.speed, record.fs, args.segment_length, notes)
         measurement = vbi.Measurement.from_start(
-            record.signals, fs=record.fs, speed=args.speed, sensors=sensors,
+            signals, fs=record.fs, speed=args.speed, sensors=sensors,
             axle_offsets=vehicle.axle_offsets, start=args.start)
     with stages.stage("identify", f"{measurement.n_samples} samples"):
         identification = identify(measurement, vehicle, args, args.lam, args.method)
@@ -136,10 +149,63 @@ def command_identify(args: argparse.Namespace, stages: Stages) -> dict[str, Any]
         "n_samples": measurement.n_samples, "start": args.start,
         "lam": identification.lam, "lam_rule": identification.lam_rule,
         "lcurve_fallback": lcurve_fallback(identification),
-        "method": args.method, "segment_length": args.segment_length,
+        "method": args.method, "segment_length": args.segment_length, "record_notes": notes,
         "axles": [{**axle, "segments": segments_json(axle["segments"])} for axle in axles],
         "times": dict(stages.times), "vbi_version": vbi.__version__,
     }
+
+
+#: Finest spatial step of a profile for the IRI [m]: ASTM E1926 asks for about 0.3 m or finer.
+IRI_STEP = 0.3
+#: Fewest samples per IRI segment.
+SAMPLES_PER_SEGMENT = 10
+
+
+def checked_signals(record, vehicle, args: argparse.Namespace) -> tuple[Any, list[str]]:
+    """The record's accelerations after the checks of :mod:`vbi.records`, and what was done.
+
+    Spikes are reported (and removed with ``--remove-spikes``); values beyond ±50 g, and a
+    sampling rate below 4 × the vehicle's highest natural frequency, stop the command; gravity
+    is removed unless ``--keep-gravity``. Each repair is logged as a warning and returned.
+    """
+    from vbi import records
+
+    notes = []
+    spikes = records.find_spikes(record.signals, record.sensors, record.fs)
+    signals = record.signals
+    if spikes and args.remove_spikes:
+        signals = records.remove_spikes(signals, record.sensors, spikes)
+        notes += [f"spike removed: {spike}" for spike in spikes]
+    records.check_acceleration_range(signals, record.sensors, record.fs,
+                                     () if args.remove_spikes else spikes)
+    if spikes and not args.remove_spikes:
+        notes += [f"spike (kept; --remove-spikes removes it): {spike}" for spike in spikes]
+    if not args.keep_gravity:
+        signals, removed = records.remove_gravity(signals, record.sensors)
+        notes += [f"gravity removed from {name}: its mean {mean:.4g} m/s² (--keep-gravity keeps "
+                  "it)" for name, mean in removed.items()]
+    records.check_sampling_rate(record.fs, float(vehicle.natural_frequencies().max()),
+                                f"vehicle {vehicle.name!r}")
+    for note in notes:
+        logger.warning("%s: %s", record.source, note)
+    return signals, notes
+
+
+def check_spatial_step(speed: float, fs: float, segment_length: float,
+                       notes: list[str]) -> None:
+    """Warn (and note) when the record's spatial step ``speed / fs`` is too coarse for the IRI
+    (:data:`IRI_STEP`) or for the segment length (:data:`SAMPLES_PER_SEGMENT` per segment)."""
+    step = speed / fs
+    if step > IRI_STEP:
+        notes.append(f"spatial step {step:.3g} m (speed / fs) is coarser than the {IRI_STEP:g} m "
+                     "that ASTM E1926 asks for the IRI: the IRI is unreliable; sample faster")
+    if segment_length < SAMPLES_PER_SEGMENT * step:
+        notes.append(f"segment length {segment_length:g} m holds fewer than "
+                     f"{SAMPLES_PER_SEGMENT} samples of {step:.3g} m: choose a longer "
+                     "--segment-length")
+    for note in notes[-2:]:
+        if note.startswith(("spatial step", "segment length")):
+            logger.warning("%s", note)
 
 
 def print_identify(summary: dict[str, Any], total: float, out: Path) -> None:

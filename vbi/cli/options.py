@@ -36,7 +36,18 @@ def _converter(check: Callable[[float], bool], accepted: str) -> Callable[[Any],
     return convert
 
 
+#: Plausible vehicle speeds [m/s]: below 0.1 m/s a record is a standstill, above 60 m/s
+#: (216 km/h) no road vehicle measures a road; outside, a unit slip (km/h, mm/s) is likelier.
+SPEED_RANGE = (0.1, 60.0)
+#: Accepted signal-to-noise ratios [dB]: below -10 dB the noise is 3 times the signal and no
+#: identification is meaningful, above 80 dB it is below the rounding of a 16-bit logger.
+SNR_RANGE = (-10.0, 80.0)
+
 positive = _converter(lambda value: value > 0.0, "a number > 0")
+speed = _converter(lambda value: SPEED_RANGE[0] <= value <= SPEED_RANGE[1],
+                   f"a speed in [{SPEED_RANGE[0]:g}, {SPEED_RANGE[1]:g}] m/s")
+snr_db = _converter(lambda value: SNR_RANGE[0] <= value <= SNR_RANGE[1],
+                    f"a signal-to-noise ratio in [{SNR_RANGE[0]:g}, {SNR_RANGE[1]:g}] dB")
 non_negative = _converter(lambda value: value >= 0.0, "a number >= 0")
 real = _converter(lambda value: True, "a finite number")
 

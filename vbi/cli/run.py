@@ -26,12 +26,14 @@ from vbi.cli.options import (
     non_negative_integer,
     positive,
     positive_integer,
-    real,
+    snr_db,
+    speed,
     text_option,
 )
 from vbi.cli.progress import Stages
 from vbi.cli.report import fmt, lam_text, table
 from vbi.crossing import CrossingResult
+from vbi.scenario import default_substeps
 from vbi.solvers import DEFAULT_SOLVER
 
 if sys.version_info >= (3, 11):
@@ -80,8 +82,8 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     run.add_argument("--noise-seed", type=non_negative_integer, metavar="N",
                      help="seed of the accelerometer noise (default: an independent stream "
                           "derived from --seed, vbi.crossing.noise_seed)")
-    run.add_argument("--speed", type=positive, metavar="V",
-                     help="vehicle speed [m/s] (default: 22)")
+    run.add_argument("--speed", type=speed, metavar="V",
+                     help="vehicle speed [m/s], 0.1 to 60 (default: 22)")
     run.add_argument("--fs", type=positive, metavar="F",
                      help="sampling frequency [Hz] (default: 1000)")
     run.add_argument("--approach", type=non_negative, metavar="L",
@@ -90,8 +92,9 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     run.add_argument("--substeps", type=positive_integer, metavar="N",
                      help="integration steps per sample (default: the fewest that keep the "
                           "step <= 1 ms: 1 at 1000 Hz, 10 at 100 Hz)")
-    run.add_argument("--snr-db", type=real, metavar="DB",
-                     help="signal-to-noise ratio of the accelerometer noise [dB] (default: 20)")
+    run.add_argument("--snr-db", type=snr_db, metavar="DB",
+                     help="signal-to-noise ratio of the accelerometer noise [dB], -10 to 80 "
+                          "(default: 20)")
     run.add_argument("--solver", choices=tuple(vbi.SOLVERS),
                      help="forward solver: wilson (Wilson-θ reference) or exudyn (multibody "
                           f"engine) (default: {DEFAULT_SOLVER})")
@@ -123,8 +126,8 @@ class RunSettings:
 
 _FILE_CONVERTERS: dict[str, Callable[[Any], Any]] = {
     "vehicle": text_option, "bridge": text_option, "road_class": text_option,
-    "speed": positive, "seed": non_negative_integer, "noise_seed": non_negative_integer,
-    "snr_db": real, "solver": text_option, "fs": positive,
+    "speed": speed, "seed": non_negative_integer, "noise_seed": non_negative_integer,
+    "snr_db": snr_db, "solver": text_option, "fs": positive,
     "approach": non_negative, "substeps": positive_integer, "lam": lam_option,
     "method": text_option,
 }
@@ -190,11 +193,48 @@ def crossing(settings: RunSettings):
         snr_db=settings.snr_db, identification=options)
 
 
+#: Largest memory a ``vbi run`` may need [bytes] (4 GB); larger runs are refused before
+#: anything is allocated, with the estimate (:func:`memory_estimate`).
+MEMORY_LIMIT = 4e9
+#: Peak bytes per integration step, per DOF of the coupled system and per (axle + 1):
+#: measured on the default run (half-car on span25, 44 DOFs, 2 axles: 16.5 kB per step, peak
+#: resident memory over 5682 and 37501 steps), i.e. about 16 arrays of that size (states,
+#: their rates, contact geometry at t and t + θΔt, coupling terms, loads).
+_BYTES_PER_STEP_DOF_AXLE = 16 * 8
+
+
+def memory_estimate(settings: RunSettings) -> tuple[float, int]:
+    """Estimated peak memory of a run [bytes] and its number of integration steps.
+
+    ``n_steps × n_dof × (n_axles + 1) × 128`` bytes (:data:`_BYTES_PER_STEP_DOF_AXLE`), with
+    ``n_steps = (distance / speed) fs × substeps`` and ``n_dof`` the vehicle's DOFs plus the
+    bridge's free DOFs; the record, the identification and the profile (8 bytes per 1 cm)
+    are small beside it.
+    """
+    vehicle = vbi.load_vehicle(settings.vehicle)
+    bridge = None if settings.bridge is None else vbi.load_bridge(settings.bridge)
+    distance = settings.approach + (0.0 if bridge is None else bridge.span)
+    substeps = settings.substeps or default_substeps(settings.fs)
+    n_steps = int(distance / settings.speed * settings.fs * substeps) + 1
+    n_dof = vehicle.n_dof + (0 if bridge is None else bridge.n_free)
+    per_step = _BYTES_PER_STEP_DOF_AXLE * n_dof * (vehicle.n_axles + 1)
+    profile = 8.0 * 8.0 * (distance + vehicle.axle_spacing) / 0.01
+    return n_steps * per_step + profile, n_steps
+
+
 def command_run(args: argparse.Namespace, stages: Stages) -> dict[str, Any]:
     """``vbi run``: simulate, measure, identify and score one crossing."""
     from vbi.crossing import WRITTEN_FILES
 
     settings = run_settings(args)
+    needed, n_steps = memory_estimate(settings)
+    if needed > MEMORY_LIMIT:
+        raise InputError(
+            f"this run would need about {needed / 1e9:.3g} GB of memory ({n_steps} integration "
+            f"steps: {settings.approach:g} m approach at {settings.speed:g} m/s, fs = "
+            f"{settings.fs:g} Hz); vbi run accepts up to {MEMORY_LIMIT / 1e9:g} GB: lower --fs "
+            "or --approach"
+        )
     paths = planned(args.out, ("summary.json", *WRITTEN_FILES, *_RUN_FIGURES), args.force)
     with stages.stage("scenario"):
         chain = crossing(settings)

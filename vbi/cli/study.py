@@ -6,6 +6,7 @@ import argparse
 import functools
 import time
 
+from vbi.cli.common import check_folder
 from vbi.cli.options import add_outputs, add_verbosity, positive_integer, text_option
 from vbi.cli.progress import ProgressBar, Stages
 
@@ -15,12 +16,16 @@ STUDY_OUTPUT = "study-output"
 
 def add_parser(commands: argparse._SubParsersAction) -> None:
     """Add the ``study`` subcommand to ``commands``."""
+    from vbi.study.runner import STUDIES  # the names for --help (0.2 s of imports)
+
+    names = ", ".join(STUDIES)
     study = commands.add_parser(
-        "study", help="run one of the paper's studies (see docs/cli.md for the names)",
-        description="Run a study of the paper (vbi.study.run_study) and write its report.")
+        "study", help=f"run one of the paper's studies: {names} or all",
+        description="Run a study of the paper (vbi.study.run_study) and write its report. "
+                    f"Studies: {names}; 'all' runs every one.")
     add_verbosity(study)
     study.add_argument("name", type=text_option, metavar="NAME",
-                       help="study name (a key of vbi.study.STUDIES, or 'all')")
+                       help=f"study name: one of {names}, or 'all'")
     study.add_argument("--quick", action="store_true",
                        help="a small version of the study (minutes, not hours)")
     study.add_argument("--workers", type=positive_integer, metavar="N",
@@ -33,8 +38,13 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
 
 def command_study(args: argparse.Namespace, stages: Stages) -> None:
     """``vbi study NAME``: run ``vbi.study.run_study``."""
-    from vbi.study import run_study  # imported here: the other commands do not need it
+    from vbi.study import run_study
+    from vbi.study.executor import scheduler_address
 
+    # Everything that can be refused is refused before the study starts its work.
+    check_folder(args.out)
+    if args.scheduler is not None:
+        scheduler_address(args.scheduler)
     # The study draws its own progress bar; a live stage line would overwrite it.
     progress = functools.partial(_bar, stream=stages.stream) if stages.live else None
     started = time.perf_counter()

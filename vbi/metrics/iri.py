@@ -10,20 +10,22 @@ transition matrix is the matrix exponential ``ST = exp(A dx/v)`` and its input m
 ``PR = A⁻¹ (ST - I) B`` (input held constant over each step), as in Sayers' program.
 
 Non-uniform profiles are resampled to a uniform grid at their median spacing (linear
-interpolation, logged). Arrays are not accepted: wrap them as ``Profile(x, z)``.
+interpolation, logged). Arrays are accepted as ``iri(x, z)`` or a pair ``(x, z)`` and wrapped
+as ``Profile(x, z)``.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.linalg
 import scipy.signal
 
 from vbi._checks import positive
-from vbi.errors import ParameterError
+from vbi.errors import ParameterError, ParameterTypeError
 from vbi.profiles import Profile, uniform_profile
 
 __all__ = ["IRISegments", "iri", "iri_segments", "golden_car_matrices"]
@@ -140,14 +142,32 @@ def _rectified_slopes(profile: Profile) -> tuple[np.ndarray, np.ndarray]:
     return rectified, where
 
 
-def iri(profile: Profile, *, segment_length: float | None = None) -> float:
+def _as_profile(profile: Any, z: Any = None) -> Profile:
+    """``profile`` as a :class:`Profile`: one already, ``(x, z)`` arrays, or a pair of them."""
+    if z is not None:
+        return Profile(profile, z)
+    if isinstance(profile, Profile):
+        return profile
+    if isinstance(profile, tuple) and len(profile) == 2:
+        return Profile(*profile)
+    raise ParameterTypeError(
+        f"profile must be a vbi.Profile, or the arrays x [m] and z [m] (iri(x, z), "
+        f"iri_segments((x, z), L)), got {type(profile).__name__}; e.g. vbi.Profile(x, z)"
+    )
+
+
+def iri(profile: Profile | Any, z: Any = None, *,
+        segment_length: float | None = None) -> float:
     """Overall International Roughness Index [m/km] of a profile.
 
     Parameters
     ----------
-    profile : Profile
-        At least 11.25 m long (11 m initialisation plus the smoothing base). Non-uniform
-        profiles are resampled at their median spacing.
+    profile : Profile, or array_like, shape (n,) [m]
+        The profile, at least 11.25 m long (11 m initialisation plus the smoothing base); or
+        its distances ``x`` (strictly increasing) with the heights as ``z``, or a pair
+        ``(x, z)``. Non-uniform profiles are resampled at their median spacing.
+    z : array_like, shape (n,), optional [m]
+        Heights, when ``profile`` is the distances.
     segment_length : float, optional [m]
         If given, the IRI over the whole segments of :func:`iri_segments` only (the mean of
         their values; a trailing remainder shorter than one segment is left out). By default
@@ -157,14 +177,17 @@ def iri(profile: Profile, *, segment_length: float | None = None) -> float:
     -------
     float [m/km]
     """
+    profile = _as_profile(profile, z)
     if segment_length is not None:
         return float(np.mean(iri_segments(profile, segment_length).values))
     rectified, _ = _rectified_slopes(profile)
     return 1000.0 * float(np.mean(rectified))
 
 
-def iri_segments(profile: Profile, segment_length: float) -> IRISegments:
+def iri_segments(profile: Profile | tuple[Any, Any], segment_length: float) -> IRISegments:
     """IRI [m/km] of consecutive segments of ``segment_length`` [m] from the profile's start.
+
+    ``profile`` is a :class:`Profile` or a pair of arrays ``(x, z)`` [m].
 
     One continuous golden-car run over the whole profile (initialised once, over the first
     11 m, as ProVAL does): each step's rectified slope is booked to the segment holding the
@@ -177,7 +200,7 @@ def iri_segments(profile: Profile, segment_length: float) -> IRISegments:
         If ``segment_length <= 0``, or the profile holds no whole segment (empty segment list).
     """
     segment_length = positive("segment_length", segment_length)
-    profile = uniform_profile(profile)
+    profile = uniform_profile(_as_profile(profile))
     count = int(math.floor(profile.length / segment_length * (1.0 + 1e-12)))
     if count < 1:
         raise ParameterError(

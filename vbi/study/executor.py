@@ -21,15 +21,17 @@ import contextlib
 import logging
 import multiprocessing
 import os
+import re
 import threading
+import time
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, Protocol
 
 from vbi._checks import positive_int
-from vbi.errors import MissingDependencyError, ParameterTypeError
+from vbi.errors import MissingDependencyError, ParameterError, ParameterTypeError
 from vbi.study.cache import CaseResult, ResultCache
 
-__all__ = ["SerialExecutor", "open_executor", "run_cases"]
+__all__ = ["SerialExecutor", "open_executor", "run_cases", "scheduler_address"]
 
 logger = logging.getLogger(__name__)
 
@@ -71,6 +73,7 @@ def open_executor(workers: int | None = None, scheduler: str | None = None
         Address of a Dask distributed scheduler (``"tcp://host:8786"``).
     """
     if scheduler is not None:
+        scheduler = scheduler_address(scheduler)
         if workers is not None:
             raise ParameterTypeError(
                 f"give workers or scheduler, not both (got workers={workers!r}, "
@@ -97,8 +100,58 @@ def open_executor(workers: int | None = None, scheduler: str | None = None
         parent = logging.getLogger("vbi").getEffectiveLevel()
         level = parent if parent <= logging.INFO else logging.ERROR
         with cf.ProcessPoolExecutor(max_workers=count, mp_context=context,
-                                    initializer=_worker_logging, initargs=(level,)) as pool:
+                                    initializer=_worker_start,
+                                    initargs=(level, os.getpid())) as pool:
             yield pool
+
+
+#: Scheme of a Dask scheduler address (``distributed.comm``'s transports).
+_ADDRESS = re.compile(r"^(?:(?:tcp|tls|ws|wss|ucx)://)?\[?[\w.\-:]+?\]?:\d{1,5}$|^inproc://\S+$")
+
+
+def scheduler_address(address: Any) -> str:
+    """``address`` if it has the form of a Dask scheduler address, else ParameterError.
+
+    Accepted: ``[tcp|tls|ws|wss|ucx://]host:port`` (``host`` a name, IPv4 or ``[IPv6]``) and
+    ``inproc://...``. Whether a scheduler answers there is found out on connecting.
+    """
+    if not isinstance(address, str) or not _ADDRESS.match(address.strip()):
+        raise ParameterError(
+            f"scheduler must be the address of a Dask scheduler, as tcp://HOST:PORT (e.g. "
+            f"tcp://127.0.0.1:8786, printed by dask-scheduler), got {address!r}"
+        )
+    return address.strip()
+
+
+#: How often a worker checks that the process that started it is alive [s].
+PARENT_POLL = 0.5
+
+
+def _worker_start(level: int, parent: int) -> None:
+    """Set up a worker process: its logging (:func:`_worker_logging`) and its end with its
+    parent (:func:`_exit_with_parent`)."""
+    _worker_logging(level)
+    _exit_with_parent(parent)
+
+
+def _exit_with_parent(parent: int) -> None:
+    """End this process as soon as the process ``parent`` (its creator) is gone.
+
+    A pool's workers wait for work from their parent; if the parent is killed (SIGKILL, a
+    crash) nobody tells them to stop and a worker in the middle of a long case would run on
+    for ever. A daemon thread polls the parent id every :data:`PARENT_POLL` seconds: when the
+    parent dies the worker is re-parented, ``os.getppid()`` changes and the thread ends the
+    process with ``os._exit`` (no clean-up is owed to a dead parent). (Linux's
+    ``prctl(PR_SET_PDEATHSIG)`` is not used: it fires when the *thread* that started the
+    worker ends, which in a pool need not be the end of the parent.)
+    """
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(PARENT_POLL)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="vbi-parent-watch", daemon=True).start()
 
 
 def _worker_logging(level: int) -> None:
