@@ -524,3 +524,118 @@ def test_runtime_warnings_reach_the_user_without_internal_paths(tmp_path):
     warning = result.stderr.splitlines()[0]
     assert warning.startswith("WARNING: numerical problem") and "overflow" in warning
     assert ".py" not in result.stderr and "site-packages" not in result.stderr
+
+
+def _columns_of(path: Path) -> tuple[list[str], list[str], list[list[float]]]:
+    """Comment lines, header and rows of a CSV written by vbi."""
+    lines = path.read_text().splitlines()
+    comments = [line for line in lines if line.startswith("#")]
+    data = [line for line in lines if not line.startswith("#")]
+    return comments, data[0].split(","), [[float(v) for v in line.split(",")] for line in data[1:]]
+
+
+def _write_table(path: Path, header: list[str], rows) -> Path:
+    path.write_text(",".join(header) + "\n" + "".join(
+        ",".join(f"{v:.12g}" if isinstance(v, float) else str(v) for v in row) + "\n"
+        for row in rows))
+    return path
+
+
+def test_identify_removes_gravity_with_a_note_unless_kept(run_folder, tmp_path):
+    _, header, rows = _columns_of(run_folder / "measurement.csv")
+    g = 9.80665
+    _write_table(tmp_path / "g.csv", header, [[t, a + g, b + g] for t, a, b in rows])
+    common = ["identify", str(tmp_path / "g.csv"), "--vehicle", "halfcar", "--speed", "22",
+              "--quiet"]
+    assert cli.main([*common, "--out", str(tmp_path / "removed")]) == 0
+    # What removal does, independently: the record without gravity and with each channel's
+    # mean removed (gravity and the sensor offset go together, docs/cli.md).
+    signals = np.array([row[1:] for row in rows])
+    centred = signals - signals.mean(axis=0)
+    _write_table(tmp_path / "centred.csv", header,
+                 [[row[0], *values] for row, values in zip(rows, centred.tolist(), strict=True)])
+    assert cli.main(["identify", str(tmp_path / "centred.csv"), "--vehicle", "halfcar",
+                     "--speed", "22", "--quiet", "--out", str(tmp_path / "centred")]) == 0
+    removed, centred = (json.loads((tmp_path / name / "summary.json").read_text())
+                        for name in ("removed", "centred"))
+    assert [note.split(":")[0] for note in removed["record_notes"]] == [
+        "gravity removed from body1", "gravity removed from body2"]
+    # Same input to ~1e-11 (12-digit CSV fields of values near 9.81): the same IRI to 1e-6.
+    for axle in (0, 1):
+        assert_allclose(removed["axles"][axle]["iri"], centred["axles"][axle]["iri"], rtol=1e-6)
+    assert cli.main([*common, "--keep-gravity", "--out", str(tmp_path / "kept")]) == 0
+    kept = json.loads((tmp_path / "kept" / "summary.json").read_text())
+    assert kept["record_notes"] == []
+
+
+def test_identify_reads_a_time_column_in_ms(run_folder, tmp_path):
+    _, header, rows = _columns_of(run_folder / "measurement.csv")
+    _write_table(tmp_path / "ms.csv", header, [[round(1000.0 * t, 6), a, b] for t, a, b in rows])
+    assert cli.main(["identify", str(tmp_path / "ms.csv"), "--vehicle", "halfcar", "--speed",
+                     "22", "--quiet", "--out", str(tmp_path / "o")]) == 0
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert_allclose(summary["fs"], 1000.0, rtol=1e-9)  # never read as a 1 Hz record
+    assert "read in ms" in summary["record_notes"][0]
+
+
+def test_identify_refuses_a_sampling_rate_too_low_for_the_vehicle(run_folder, tmp_path, capsys):
+    # 30 Hz < 4 × 10.21 Hz (the half-car's highest frequency).
+    assert_main_input_error(["identify", str(run_folder / "measurement.csv"), "--vehicle",
+                             "halfcar", "--speed", "22", "--time-unit", "s", "--fs", "30",
+                             "--out", str(tmp_path / "o")], capsys, "drop one of them")
+    _, header, rows = _columns_of(run_folder / "measurement.csv")
+    _write_table(tmp_path / "slow.csv", header[1:], [row[1:] for row in rows[::40]])
+    assert_main_input_error(["identify", str(tmp_path / "slow.csv"), "--vehicle", "halfcar",
+                             "--speed", "22", "--fs", "25", "--out", str(tmp_path / "o")],
+                            capsys, "below 4 × the highest natural frequency", "10.2 Hz")
+
+
+def test_identify_warns_about_a_spatial_step_too_coarse_for_the_iri(run_folder, tmp_path):
+    _, header, rows = _columns_of(run_folder / "measurement.csv")
+    _write_table(tmp_path / "coarse.csv", header[1:], [row[1:] for row in rows[::20]])
+    # 50 Hz at 20 m/s: 0.4 m steps, coarser than the 0.3 m of ASTM E1926.
+    assert cli.main(["identify", str(tmp_path / "coarse.csv"), "--vehicle", "halfcar",
+                     "--speed", "20", "--fs", "50", "--quiet", "--out", str(tmp_path / "o")]) == 0
+    notes = json.loads((tmp_path / "o" / "summary.json").read_text())["record_notes"]
+    assert any("spatial step 0.4 m" in note and "ASTM E1926" in note for note in notes)
+
+
+def test_a_failing_command_leaves_no_new_file_in_out(run_folder, tmp_path, capsys, monkeypatch):
+    # Issue 15: a 5-sample record left six files, so the next run needed --force.
+    (tmp_path / "five.csv").write_text("time,body1,body2\n" + "".join(
+        f"{k / 1000},{0.1 * k},{-0.1 * k}\n" for k in range(5)))
+    out = tmp_path / "out"
+    assert cli.main(["identify", str(tmp_path / "five.csv"), "--vehicle", "halfcar", "--speed",
+                     "22", "--out", str(out)]) == 2
+    assert not out.exists()
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no staging left
+    # A failure in the middle of the write stage: the files of an earlier run stay as they
+    # were, and none of the new ones appears, --force or not.
+    assert cli.main(["profile", str(run_folder.parent / "vbi-output" / "results.npz"),
+                     "--quiet", "--out", str(out)]) == 2  # no x, z arrays: nothing written
+    assert not out.exists()
+    import vbi.cli.identify as identify_command
+
+    assert cli.main(["identify", str(run_folder / "measurement.csv"), "--vehicle", "halfcar",
+                     "--speed", "22", "--quiet", "--out", str(out)]) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("disk full")
+
+    monkeypatch.setattr(identify_command, "lcurve_figure", broken)
+    assert cli.main(["identify", str(run_folder / "measurement.csv"), "--vehicle", "halfcar",
+                     "--speed", "21", "--quiet", "--force", "--out", str(out)]) == 1
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+    capsys.readouterr()
+
+
+def test_profile_files_in_millimetres_are_refused(tmp_path, capsys):
+    profile = vbi.iso8608_profile("C", 120.0, seed=5)
+    vbi_io.write_csv(tmp_path / "mm.csv", {"x": profile.x, "z": 1000.0 * profile.z})
+    assert_main_input_error(["profile", str(tmp_path / "mm.csv"), "--out", str(tmp_path / "o")],
+                            capsys, "look like millimetres")
+    vbi_io.write_csv(tmp_path / "xmm.csv", {"x": 1000.0 * profile.x[::25], "z": profile.z[::25]})
+    assert_main_input_error(["profile", str(tmp_path / "xmm.csv"), "--out",
+                             str(tmp_path / "o")], capsys, "distances are 250 apart")

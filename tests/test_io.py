@@ -35,6 +35,46 @@ def test_csv_with_time_column_gives_signals_sensors_and_fs(tmp_path):
     assert_allclose(record.fs, 500.0, rtol=1e-12)
 
 
+def test_columns_not_mapped_to_a_sensor_may_hold_anything(tmp_path):
+    # docs/cli.md promised it; issue 15 found text and NaN there refused.
+    path = _write(tmp_path / "a.csv", "time,note,body1,stamp,gps_fix\n"
+                  "0,start,1,2026-12-16T10:00:00.000,nan\n"
+                  "0.001,,2,2026-12-16T10:00:00.001,\n"
+                  "0.002,\"a, b\",3,2026-12-16T10:00:00.002,3D\n")
+    record = io.read_accelerations(path)
+    assert record.sensors == ("body1",)
+    assert_array_equal(record.signals[:, 0], [1, 2, 3])
+    with pytest.raises(ParameterError, match="line 2, column 'note': 'start' is not a number"):
+        io.read_accelerations(path, columns={"body1": "note"})
+
+
+def test_a_time_column_in_ms_or_us_is_converted_with_a_note(tmp_path, caplog):
+    path = _write(tmp_path / "a.csv", "time,body1\n" + "".join(f"{k},{k}\n" for k in range(6)))
+    record = io.read_accelerations(path)  # steps of 1: ms, not a 1 Hz record
+    assert_allclose(record.fs, 1000.0, rtol=1e-12)
+    assert "read in ms" in record.notes[0] and "read in ms" in caplog.text
+    assert io.read_accelerations(path, time_unit="s").fs == 1.0  # explicit: as given
+    micro = _write(tmp_path / "b.csv", "time_us,body1\n0,1\n1000,2\n2000,3\n")
+    assert_allclose(io.read_accelerations(micro, time_column="time_us").fs, 1000.0, rtol=1e-12)
+
+
+def test_gaps_in_the_time_column_or_the_values_are_filled_only_on_request(tmp_path):
+    rows = [f"{k / 1000},{k}" for k in range(10) if k not in (4, 5)]
+    path = _write(tmp_path / "a.csv", "time,body1\n" + "\n".join(rows) + "\n")
+    with pytest.raises(ParameterError, match=r"2 missing sample\(s\) from t = 0.004 s"):
+        io.read_accelerations(path)
+    record = io.read_accelerations(path, fill_gaps=0.002)
+    assert_allclose(record.signals[:, 0], np.arange(10.0), atol=1e-12)  # linear: exact
+    assert "gap filled by linear interpolation" in record.notes[0]
+    with pytest.raises(ParameterError, match="longer than --fill-gaps"):
+        io.read_accelerations(path, fill_gaps=0.001)
+    holes = _write(tmp_path / "b.csv", "time,body1,body2\n0,0,0\n0.1,,1\n0.2,2,NaN\n0.3,3,3\n")
+    with pytest.raises(ParameterError, match="line 3, column 'body1': '' is not a number"):
+        io.read_accelerations(holes, time_unit="s")
+    filled = io.read_accelerations(holes, time_unit="s", fill_gaps=0.2)
+    assert_allclose(filled.signals, [[0, 0], [1, 1], [2, 2], [3, 3]], atol=1e-12)
+
+
 def test_csv_without_time_needs_fs(tmp_path):
     path = _write(tmp_path / "a.csv", "\nbody1,body2\n1,2\n# a note\n3,4\n\n\n")
     record = io.read_accelerations(path, fs=200.0)
@@ -278,15 +318,27 @@ _NUMBERS = st.one_of(st.floats(-1e6, 1e6).map(repr), st.integers(-99, 99).map(st
                     st.sampled_from(["nan", "inf", "", "x", " 1 ", "1e-3"]))
 
 
+#: Columns of logger files that are not sensors: speed [m/s], odometer [m], GPS, timestamps.
+_OTHER_COLUMNS = ["other", "speed", "distance", "lat", "lon", "timestamp", "note"]
+_TEXT = st.one_of(_NUMBERS, st.sampled_from(["2026-12-16T10:00:00.001", "fix", "N/A", "",
+                                            "47.3769", "8.5417", "12.5 km/h"]))
+
+
 @st.composite
 def _tables(draw):
-    """Rectangular tables, mostly numeric, so that many of them are valid records."""
-    width = draw(st.integers(1, 4))
-    header = draw(st.lists(st.sampled_from(["time", "body1", "body2", "axle1", "axle2", "other"]),
+    """Rectangular tables, mostly numeric, so that many of them are valid records; columns
+    that are not sensors hold anything a logger writes."""
+    width = draw(st.integers(1, 5))
+    header = draw(st.lists(st.sampled_from(["time", "body1", "body2", "axle1", "axle2",
+                                            *_OTHER_COLUMNS]),
                            min_size=width, max_size=width))
     rows = draw(st.lists(st.lists(_NUMBERS, min_size=width, max_size=width), max_size=8))
+    for column, name in enumerate(header):
+        if name in _OTHER_COLUMNS:
+            for row in rows:
+                row[column] = draw(_TEXT)
     if "time" in header and draw(st.booleans()):  # a uniform time column, often valid
-        step = draw(st.sampled_from([1e-3, 0.01, 0.5]))
+        step = draw(st.sampled_from([1e-3, 0.01, 0.5, 1.0, 1000.0]))  # s, ms, µs
         column = header.index("time")
         for k, row in enumerate(rows):
             row[column] = repr(k * step)
@@ -311,6 +363,26 @@ def test_fuzz_rectangular_csv_gives_a_clean_record_or_parameter_error(tmp_path, 
     while lines and not lines[-1].strip():
         lines.pop()
     assert record.signals.shape[0] == len(lines)
+
+
+@_FUZZ
+@given(table=_tables(), fill_gaps=st.sampled_from([0.001, 0.05, 10.0]),
+       unit=st.sampled_from([None, "s", "ms"]))
+def test_fuzz_gap_filling_gives_a_clean_record_or_parameter_error(tmp_path, table, fill_gaps,
+                                                                 unit):
+    header, rows = table
+    if "time" in header and rows and len(rows) > 3:  # drop a row: a gap in the time column
+        rows = rows[:2] + rows[3:]
+    text = ",".join(header) + "\n" + "".join(",".join(row) + "\n" for row in rows)
+    path = tmp_path / "fuzz.csv"
+    path.write_text(text, encoding="utf-8")
+    try:
+        record = io.read_accelerations(path, fs=None if "time" in header else 100.0,
+                                       fill_gaps=fill_gaps, time_unit=unit)
+    except ParameterError:
+        return
+    _check_clean(record)
+    assert record.signals.shape[0] >= len([row for row in rows if any(f.strip() for f in row)])
 
 
 @_FUZZ

@@ -5,10 +5,13 @@ Input formats (documented for users in ``docs/cli.md``):
 * **Accelerations, CSV**: a header row naming the columns, then one row per sample. One column
   per sensor, named as :meth:`vbi.vehicle.Vehicle.check_sensors` does (``body1``, ``body2``,
   ``axle1``, ...; case-insensitive) or mapped from any header name with ``columns``
-  (``{"body1": "acc_front"}``); the sampling is given by a ``time`` column [s] (uniform,
-  strictly increasing) or by ``fs`` [Hz]. Accelerations in m/s², y up. Lines starting with
-  ``#`` are skipped anywhere, blank lines before the header and after the last row (a blank
-  line between data rows is an error); other columns are ignored (logged).
+  (``{"body1": "acc_front"}``); the sampling is given by a ``time`` column (strictly
+  increasing; in s, or ms / µs read from its name or spacing, :func:`vbi.records.
+  time_in_seconds`; gaps filled only on request, :func:`vbi.records.regular_samples`) or by
+  ``fs`` [Hz]. Accelerations in m/s², y up. Lines starting with ``#`` are skipped anywhere,
+  blank lines before the header and after the last row (a blank line between data rows is an
+  error); other columns are ignored whatever they hold (logged): only the time and sensor
+  columns are read as numbers.
 * **Accelerations, NPZ**: ``signals`` (n_samples, n_sensors) [m/s²] and ``sensors``
   (n_sensors,) names, plus ``fs`` [Hz] (scalar) or ``time`` (n_samples,) [s].
 * **Profile, CSV**: columns ``x`` [m] (strictly increasing) and ``z`` [m] (other names with
@@ -40,6 +43,7 @@ from typing import IO, Any
 
 import numpy as np
 
+from vbi import records
 from vbi.errors import ParameterError, ParameterTypeError
 from vbi.profiles import Profile
 from vbi.vehicle import SENSOR_PATTERN
@@ -59,10 +63,8 @@ __all__ = [
 
 logger = logging.getLogger(__name__)
 
-#: Sensor names accepted as column headers: a body or an axle accelerometer, axles from 1.
-#: A time column is uniform when every interval is within this fraction of the mean interval
-#: (CSV writers round times to a few digits, e.g. 0.001 s written as "0.001").
-_TIME_RTOL = 1e-3
+#: A given fs must agree with the time column's to this fraction.
+_TIME_RTOL = records.TIME_RTOL
 #: Largest CSV field the reader accepts [characters] (a guard against binary files).
 _FIELD_LIMIT = 10_000
 
@@ -81,12 +83,15 @@ class AccelerationRecord:
         Sampling frequency, > 0.
     source : str
         The file it came from.
+    notes : tuple of str
+        What the reader did to the file's values (a time unit converted, gaps filled).
     """
 
     signals: np.ndarray
     sensors: tuple[str, ...]
     fs: float
     source: str
+    notes: tuple[str, ...] = ()
 
 
 # ---------------------------------------------------------------------------------- reading
@@ -118,8 +123,10 @@ def _read_text(path: Path) -> str:
         ) from exc
 
 
-def _csv_table(path: Path, delimiter: str) -> tuple[list[str], np.ndarray, list[int]]:
-    """Header names, values (n_rows, n_columns) and the line number of each row of a CSV."""
+def _csv_table(path: Path, delimiter: str) -> tuple[list[str], list[list[str]], list[int]]:
+    """Header names, the fields of each data row (as text) and the line number of each row of
+    a CSV. Only the structure is checked here; :func:`_csv_numbers` reads the columns that
+    are used, so that other columns may hold anything (timestamps, notes, NaN)."""
     if not isinstance(delimiter, str) or len(delimiter) != 1 or delimiter in "\r\n\"#":
         raise ParameterError(
             f"delimiter must be one character other than a quote, '#' or a line break, "
@@ -176,15 +183,32 @@ def _csv_table(path: Path, delimiter: str) -> tuple[list[str], np.ndarray, list[
         )
     if len(rows) < 2:
         raise ParameterError(f"{str(path)!r} has a header but no data rows")
-    values = np.empty((len(rows) - 1, len(header)))
     numbers = [number for number, _ in lines[1:]]
-    for r, (row, number) in enumerate(zip(rows[1:], numbers, strict=True)):
+    for row, number in zip(rows[1:], numbers, strict=True):
         if len(row) != len(header):
             raise ParameterError(
                 f"{str(path)!r} line {number}: {len(row)} field(s), but the header has "
                 f"{len(header)} ({', '.join(header)}); rows must all have the same length"
             )
-        for c, field in enumerate(row):
+    return header, rows[1:], numbers
+
+
+#: Fields read as a missing value (NaN) in a sensor column when gaps may be filled.
+_MISSING = ("", "nan", "na", "n/a", "null")
+
+
+def _csv_numbers(path: Path, header: Sequence[str], rows: Sequence[Sequence[str]],
+                 numbers: Sequence[int], columns: Sequence[int],
+                 missing: Sequence[int] = ()) -> np.ndarray:
+    """Values of the ``columns`` (header indices), shape (n_rows, len(columns)): finite
+    numbers, except that in the ``missing`` columns an empty or NaN field reads as NaN."""
+    values = np.empty((len(rows), len(columns)))
+    for r, (row, number) in enumerate(zip(rows, numbers, strict=True)):
+        for k, c in enumerate(columns):
+            field = row[c]
+            if c in missing and field.strip().lower() in _MISSING:
+                values[r, k] = math.nan
+                continue
             try:
                 value = float(field)
             except ValueError:
@@ -195,62 +219,56 @@ def _csv_table(path: Path, delimiter: str) -> tuple[list[str], np.ndarray, list[
             if not math.isfinite(value):
                 raise ParameterError(
                     f"{str(path)!r} line {number}, column {header[c]!r}: {field.strip()!r} is "
-                    "not finite (NaN or infinite values are not accepted; remove or fill the row)"
+                    "not finite (NaN or infinite values are not accepted; remove or fill the "
+                    "row, or fill short gaps with --fill-gaps)"
                 )
-            values[r, c] = value
-    return header, values, numbers
+            values[r, k] = value
+    return values
 
 
-def _fs_from_time(time: np.ndarray, source: str) -> float:
-    """Sampling frequency [Hz] of a uniform, strictly increasing time column [s]."""
-    if time.size < 2:
-        raise ParameterError(f"{source}: a time column needs at least 2 samples")
-    with np.errstate(over="ignore", invalid="ignore"):
-        steps = np.diff(time)
-        mean = float(time[-1] - time[0]) / (time.size - 1)
-    if not (steps > 0.0).all():
-        i = int(np.argmax(steps <= 0.0))
-        raise ParameterError(
-            f"{source}: time must increase strictly, but sample {i + 1} is "
-            f"{float(time[i])!r} s and sample {i + 2} is {float(time[i + 1])!r} s"
-        )
-    if not (np.isfinite(steps).all() and math.isfinite(mean) and math.isfinite(1.0 / mean)):
-        raise ParameterError(
-            f"{source}: time steps from {float(steps.min())!r} to {float(steps.max())!r} s are "
-            "out of range"
-        )
-    worst = int(np.argmax(np.abs(steps - mean)))
-    if abs(steps[worst] - mean) > _TIME_RTOL * mean:
-        raise ParameterError(
-            f"{source}: time is not uniformly sampled: the step after sample {worst + 1} is "
-            f"{float(steps[worst])!r} s, the mean step {mean!r} s (accepted: within "
-            f"{_TIME_RTOL:g} of the mean); resample the record"
-        )
-    return 1.0 / mean
+def _fs_value(fs: Any) -> float | None:
+    """``fs`` [Hz] checked: None or a finite number > 0."""
+    if fs is None:
+        return None
+    if isinstance(fs, bool) or not isinstance(fs, (int, float, np.number)):
+        raise ParameterError(f"fs must be a number [Hz], got {fs!r}")
+    fs = float(fs)
+    if not (math.isfinite(fs) and fs > 0.0):
+        raise ParameterError(f"fs must be a finite number > 0 [Hz], got {fs!r}")
+    return fs
 
 
-def _sampling(fs: float | None, time: np.ndarray | None, source: str) -> float:
-    """Sampling frequency from ``fs`` or a time column; both must agree if both are given."""
-    if fs is not None:
-        if isinstance(fs, bool) or not isinstance(fs, (int, float, np.number)):
-            raise ParameterError(f"fs must be a number [Hz], got {fs!r}")
-        fs = float(fs)
-        if not (math.isfinite(fs) and fs > 0.0):
-            raise ParameterError(f"fs must be a finite number > 0 [Hz], got {fs!r}")
+def _timed(signals: np.ndarray, time: np.ndarray | None, fs: float | None, *, name: str,
+           unit: str | None, fill_gaps: float | None, source: str
+           ) -> tuple[np.ndarray, float, list[str]]:
+    """Signals on a regular grid, the sampling frequency [Hz] and notes, from a time column
+    (any unit, :func:`vbi.records.time_in_seconds`; gaps, :func:`vbi.records.regular_samples`)
+    or from ``fs``; both must agree to 0.1 % if both are given."""
+    fs = _fs_value(fs)
+    if fill_gaps is not None and not (isinstance(fill_gaps, (int, float)) and fill_gaps > 0.0
+                                      and math.isfinite(fill_gaps)):
+        raise ParameterError(f"fill_gaps must be a duration > 0 [s], got {fill_gaps!r}")
+    notes = []
     if time is None:
         if fs is None:
             raise ParameterError(
                 f"{source}: no time column and no sampling frequency: add a 'time' column [s] "
                 "or give fs (--fs) [Hz]"
             )
-        return fs
-    from_time = _fs_from_time(time, source)
+        if not np.isnan(signals).any():
+            return signals, fs, notes
+        time = np.arange(signals.shape[0]) / fs
+    else:
+        time, note = records.time_in_seconds(time, unit, name, source)
+        if note:
+            notes.append(note)
+    signals, from_time, filled = records.regular_samples(time, signals, source, fill_gaps)
     if fs is not None and abs(from_time - fs) > _TIME_RTOL * fs:
         raise ParameterError(
             f"{source}: the time column gives fs = {from_time:.6g} Hz but fs = {fs:g} Hz was "
             "given; drop one of them"
         )
-    return from_time if fs is None else fs
+    return signals, (from_time if fs is None else fs), notes + filled
 
 
 def _sensor_columns(header: Sequence[str], columns: Mapping[str, str] | None,
@@ -364,6 +382,8 @@ def read_accelerations(
     columns: Mapping[str, str] | None = None,
     time_column: str | None = None,
     delimiter: str = ",",
+    time_unit: str | None = None,
+    fill_gaps: float | None = None,
 ) -> AccelerationRecord:
     """Read vehicle accelerations from a CSV or NPZ file (formats in the module docstring).
 
@@ -381,6 +401,13 @@ def read_accelerations(
         CSV only: name of the time column [s]; default a column named ``time`` if there is one.
     delimiter : str, default ","
         CSV only: the field separator.
+    time_unit : {"s", "ms", "us"}, optional
+        Unit of the time column; default from its name (``t [ms]``) or its spacing
+        (:func:`vbi.records.time_in_seconds`; a conversion is noted and logged).
+    fill_gaps : float, optional [s]
+        Fill gaps (missing time steps, empty or NaN sensor fields) up to this duration by
+        linear interpolation (:func:`vbi.records.regular_samples`); by default a gap is an
+        error, and so is a longer one.
 
     Returns
     -------
@@ -425,18 +452,31 @@ def read_accelerations(
             fs = float(stored) if fs is None else fs
         if signals.shape[0] < 2:
             raise ParameterError(f"{source}: 'signals' needs at least 2 samples")
-        rate = _sampling(fs, time, source)
-        return AccelerationRecord(signals, sensors, rate, str(path))
+        signals, rate, notes = _timed(signals, time, fs, name="time", unit=time_unit,
+                                      fill_gaps=fill_gaps, source=source)
+        return _record(signals, sensors, rate, path, notes)
 
-    header, values, _ = _csv_table(path, delimiter)
+    header, rows, numbers = _csv_table(path, delimiter)
     time_name = _time_column(header, time_column, source)
     chosen = _sensor_columns(header, columns, time_name, source)
-    if values.shape[0] < 2:
-        raise ParameterError(f"{source} holds {values.shape[0]} data row(s); at least 2 needed")
-    time = values[:, header.index(time_name)] if time_name is not None else None
-    rate = _sampling(fs, time, source)
-    signals = values[:, [i for _, i in chosen]]
-    return AccelerationRecord(signals, tuple(name for name, _ in chosen), rate, str(path))
+    if len(rows) < 2:
+        raise ParameterError(f"{source} holds {len(rows)} data row(s); at least 2 needed")
+    sensor_index = [i for _, i in chosen]
+    signals = _csv_numbers(path, header, rows, numbers, sensor_index,
+                           missing=sensor_index if fill_gaps is not None else ())
+    time = None
+    if time_name is not None:
+        time = _csv_numbers(path, header, rows, numbers, [header.index(time_name)])[:, 0]
+    signals, rate, notes = _timed(signals, time, fs, name=time_name or "", unit=time_unit,
+                                  fill_gaps=fill_gaps, source=source)
+    return _record(signals, tuple(name for name, _ in chosen), rate, path, notes)
+
+
+def _record(signals: np.ndarray, sensors: tuple[str, ...], fs: float, path: Path,
+            notes: Sequence[str]) -> AccelerationRecord:
+    for note in notes:
+        logger.warning("%r: %s", str(path), note)
+    return AccelerationRecord(signals, sensors, fs, str(path), tuple(notes))
 
 
 def read_profile(
@@ -479,15 +519,15 @@ def read_profile(
                 f"{source}: {x_column!r} has {x.size} samples but {z_column!r} has {z.size}"
             )
     else:
-        header, values, numbers = _csv_table(path, delimiter)
+        header, rows, numbers = _csv_table(path, delimiter)
         for name in (x_column, z_column):
             if name not in header:
                 raise ParameterError(
                     f"{source}: no column {name!r}; the columns are {', '.join(header)} "
                     "(choose others with --x-column / --z-column)"
                 )
-        x = values[:, header.index(x_column)]
-        z = values[:, header.index(z_column)]
+        x, z = _csv_numbers(path, header, rows, numbers,
+                            [header.index(x_column), header.index(z_column)]).T
         steps = np.diff(x)
         if steps.size and not (steps > 0.0).all():
             i = int(np.argmax(steps <= 0.0))

@@ -11,6 +11,8 @@ Shapes as in docs/architecture.md: ``signals`` is (n_samples, n_sensors) [m/s²]
 
 from __future__ import annotations
 
+import math
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -20,9 +22,13 @@ from vbi.errors import ParameterError
 
 __all__ = [
     "ACCELERATION_LIMIT",
+    "TIME_UNITS",
+    "regular_samples",
+    "time_in_seconds",
     "STANDARD_GRAVITY",
     "Spike",
     "check_acceleration_range",
+    "check_profile_units",
     "check_sampling_rate",
     "find_spikes",
     "remove_gravity",
@@ -193,3 +199,185 @@ def check_sampling_rate(fs: float, highest_frequency: float, what: str) -> None:
             "record cannot resolve the vehicle's motion; sample faster (or check --fs and the "
             "time column's unit)"
         )
+
+
+# ------------------------------------------------------------------------------ time base
+#: Units of a time column, to seconds.
+TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6}
+#: Sampling frequencies [Hz] that a vehicle accelerometer logger plausibly uses: a time
+#: column whose step in seconds gives less than the lower one is tried as ms and µs.
+PLAUSIBLE_FS = (20.0, 20000.0)
+#: A time step is regular when it is within this fraction of a whole number of nominal steps
+#: (CSV writers round times to a few digits, e.g. 0.001 s written as "0.001").
+TIME_RTOL = 1e-3
+#: Unit words in a time column's name, e.g. ``t [ms]``, ``time_us``, ``Time (s)``.
+_UNIT_IN_NAME = {
+    "ms": re.compile(r"(\[ms\]|\(ms\)|(^|[_\s])ms$|msec|millisec)", re.IGNORECASE),
+    "us": re.compile(r"(\[(us|µs|μs)\]|\((us|µs|μs)\)|(^|[_\s])(us|µs|μs)$|usec|microsec)",
+                     re.IGNORECASE),
+    "s": re.compile(r"(\[s\]|\(s\)|(^|[_\s])s$|(^|[_\s])sec(onds?)?$)", re.IGNORECASE),
+}
+
+
+def time_in_seconds(time: np.ndarray, unit: str | None, name: str, source: str
+                    ) -> tuple[np.ndarray, str | None]:
+    """A strictly increasing time column [``unit``] in seconds, and a note if it was converted.
+
+    ``unit`` is ``"s"``, ``"ms"``, ``"us"`` or None. With None it is read from the column's
+    name (``t [ms]``, ``time_us``, ...) or, failing that, from the spacing: a median step that
+    in seconds gives a sampling frequency below :data:`PLAUSIBLE_FS` is read as ms or µs when
+    exactly one of them gives a plausible frequency (ms: 1 → 1000 Hz; µs: 1000 → 1000 Hz),
+    and refused otherwise. A record is never read as sampled at 1 Hz by accident.
+
+    Raises
+    ------
+    ParameterError
+        Time not strictly increasing, not finite, or of an undecidable unit.
+    """
+    steps = np.diff(time)
+    if time.size < 2:
+        raise ParameterError(f"{source}: a time column needs at least 2 samples")
+    if not (steps > 0.0).all():
+        i = int(np.argmax(~(steps > 0.0)))
+        raise ParameterError(
+            f"{source}: time must increase strictly, but sample {i + 1} is "
+            f"{float(time[i])!r} and sample {i + 2} is {float(time[i + 1])!r}"
+        )
+    if unit is not None:
+        if unit not in TIME_UNITS:
+            raise ParameterError(f"time unit must be one of {', '.join(TIME_UNITS)}, got "
+                                 f"{unit!r}")
+        return time * TIME_UNITS[unit], None
+    for candidate, pattern in _UNIT_IN_NAME.items():
+        if pattern.search(name):
+            converted = time * TIME_UNITS[candidate]
+            note = None if candidate == "s" else (
+                f"time column {name!r} read in {candidate} (from its name)")
+            return converted, note
+    step = float(np.median(steps))
+    if not math.isfinite(1.0 / step) or 1.0 / step >= PLAUSIBLE_FS[0]:
+        return time, None
+    plausible = [candidate for candidate in ("ms", "us")
+                 if PLAUSIBLE_FS[0] <= 1.0 / (step * TIME_UNITS[candidate]) <= PLAUSIBLE_FS[1]]
+    if len(plausible) == 1:
+        unit = plausible[0]
+        return time * TIME_UNITS[unit], (
+            f"time column {name!r} has steps of {step:g}: read in {unit} "
+            f"({1.0 / (step * TIME_UNITS[unit]):g} Hz), not in s ({1.0 / step:.3g} Hz); give "
+            "--time-unit s if it is in seconds")
+    raise ParameterError(
+        f"{source}: time column {name!r} has steps of {step:g}: in seconds that is "
+        f"{1.0 / step:.3g} Hz, too slow for an acceleration record"
+        + (f", and in ms or µs both are plausible ({1.0 / (step * 1e-3):g} or "
+           f"{1.0 / (step * 1e-6):g} Hz)" if plausible else "")
+        + "; give its unit with --time-unit s, ms or us"
+    )
+
+
+def regular_samples(time: np.ndarray, signals: np.ndarray, source: str,
+                    fill_gaps: float | None = None
+                    ) -> tuple[np.ndarray, float, list[str]]:
+    """Accelerations on a regular time grid, the sampling frequency, and what was filled.
+
+    The nominal step is the median step of ``time`` [s]. Every step must be a whole number
+    ``m`` of nominal steps (to :data:`TIME_RTOL`); ``m > 1`` is a gap of ``m − 1`` missing
+    samples, and NaN values in ``signals`` are missing samples too. A gap is filled by linear
+    interpolation between the samples on either side when ``fill_gaps`` [s] is given and the
+    gap (the time without samples, ``missing × step``) is not longer; a longer gap, or any gap
+    without ``fill_gaps``, stops with a message giving its time. Missing values at the start
+    or end cannot be interpolated and are refused.
+
+    Returns
+    -------
+    signals : ndarray, shape (n_regular, n_sensors) [m/s²]
+    fs : float [Hz]
+        ``(n_regular − 1) / (time[-1] − time[0])``.
+    notes : list of str
+        One per filled gap.
+    """
+    steps = np.diff(time)
+    nominal = float(np.median(steps))
+    with np.errstate(over="ignore", invalid="ignore"):
+        ratio = steps / nominal
+    whole = np.rint(ratio)
+    if not (np.isfinite(ratio).all() and math.isfinite(1.0 / nominal)):
+        raise ParameterError(f"{source}: time steps from {float(steps.min())!r} to "
+                             f"{float(steps.max())!r} s are out of range")
+    irregular = np.abs(ratio - whole) > TIME_RTOL * np.maximum(whole, 1.0)
+    if irregular.any():
+        i = int(np.argmax(irregular))
+        raise ParameterError(
+            f"{source}: time is not uniformly sampled: the step after sample {i + 1} is "
+            f"{float(steps[i])!r} s, the median step {nominal!r} s (accepted: whole multiples "
+            f"of it within {TIME_RTOL:g}); resample the record"
+        )
+    index = np.concatenate([[0], np.cumsum(whole.astype(np.int64))])
+    regular = np.full((int(index[-1]) + 1, signals.shape[1]), math.nan)
+    regular[index] = signals
+    fs = float(index[-1]) / float(time[-1] - time[0])
+    missing = np.isnan(regular).any(axis=1)
+    notes: list[str] = []
+    if not missing.any():
+        return regular, fs, notes
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], missing.view(np.int8), [0]])))
+    for first, end in zip(edges[::2], edges[1::2], strict=True):
+        count, at = int(end - first), float(time[0]) + first / fs
+        gap = count / fs
+        where = (f"{count} missing sample(s) from t = {at:.6g} s ({gap:.3g} s without data, "
+                 f"after sample {first})")
+        if first == 0 or end == regular.shape[0]:
+            raise ParameterError(f"{source}: {where} at the record's "
+                                 f"{'start' if first == 0 else 'end'}: remove those rows")
+        if fill_gaps is None:
+            raise ParameterError(
+                f"{source}: {where}; fill gaps up to a duration by linear interpolation with "
+                "--fill-gaps SECONDS, or split the record there")
+        if gap > fill_gaps:
+            raise ParameterError(
+                f"{source}: {where} is longer than --fill-gaps {fill_gaps:g} s: split the "
+                "record there and identify each part on its own")
+        notes.append(f"gap filled by linear interpolation: {where}")
+    grid = np.arange(regular.shape[0])
+    for k in range(regular.shape[1]):
+        bad = np.isnan(regular[:, k])
+        if bad.any():
+            regular[bad, k] = np.interp(grid[bad], grid[~bad], regular[~bad, k])
+    return regular, fs, notes
+
+
+# ------------------------------------------------------------------------------ profiles
+#: Largest plausible spacing of a profile file [m] (a profile for the IRI needs <= 0.3 m).
+PROFILE_SPACING_LIMIT = 1.0
+#: Largest plausible height range over :data:`PROFILE_WINDOW` after detrending [m].
+PROFILE_HEIGHT_LIMIT = 1.0
+PROFILE_WINDOW = 100.0
+
+
+def check_profile_units(x: np.ndarray, z: np.ndarray, source: str) -> None:
+    """Refuse a profile whose distances or heights look like millimetres.
+
+    A median spacing above :data:`PROFILE_SPACING_LIMIT` (1 m), or a height range above
+    :data:`PROFILE_HEIGHT_LIMIT` (1 m) in any :data:`PROFILE_WINDOW` (100 m) stretch after
+    removing its least-squares line, is not a road profile in metres.
+    """
+    spacing = float(np.median(np.diff(x)))
+    if spacing > PROFILE_SPACING_LIMIT:
+        raise ParameterError(
+            f"{source}: the distances are {spacing:g} apart: more than "
+            f"{PROFILE_SPACING_LIMIT:g} m, so they look like millimetres (a profile for the IRI "
+            "needs 0.3 m or finer); vbi expects x in m"
+        )
+    start = float(x[0])
+    while start < x[-1]:
+        inside = (x >= start) & (x <= start + PROFILE_WINDOW)
+        if inside.sum() >= 2:
+            xs, zs = x[inside], z[inside]
+            line = np.polyval(np.polyfit(xs - xs[0], zs, 1), xs - xs[0])
+            spread = float(np.ptp(zs - line))
+            if spread > PROFILE_HEIGHT_LIMIT:
+                raise ParameterError(
+                    f"{source}: the heights vary by {spread:.4g} over {xs[0]:g}-{xs[-1]:g} m "
+                    f"after removing the linear trend: more than {PROFILE_HEIGHT_LIMIT:g} m per "
+                    f"{PROFILE_WINDOW:g} m, so they look like millimetres; vbi expects z in m"
+                )
+        start += PROFILE_WINDOW

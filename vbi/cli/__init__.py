@@ -5,8 +5,10 @@ model, output that exists without ``--force``), reported as one line on stderr w
 traceback; 1 for an internal failure (the message, and ``--verbose`` for the traceback).
 
 Every command writes its outputs into ``--out`` (a folder); all output paths are checked before
-any work starts, so an existing file stops the command at once unless ``--force`` is given, and
-each file is written atomically (:mod:`vbi.io`). Options are documented in ``docs/cli.md``.
+any work starts, so an existing file stops the command at once unless ``--force`` is given.
+``vbi run``, ``identify`` and ``profile`` write every output into a staging folder beside
+``--out`` and move them in together when the command succeeds (:class:`~vbi.cli.common.
+Outputs`): a failed command leaves no new file. Options are documented in ``docs/cli.md``.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ from typing import Any
 import vbi
 from vbi import io
 from vbi.cli import identify, profile, run, study
-from vbi.cli.common import EXIT_INPUT, EXIT_INTERNAL, InputError
+from vbi.cli.common import EXIT_INPUT, EXIT_INTERNAL, InputError, Outputs
 from vbi.cli.options import Parser
 from vbi.cli.progress import Stages
 from vbi.errors import (
@@ -119,15 +121,20 @@ def _dispatch(args: argparse.Namespace) -> int:
     stages = Stages(enabled=not args.quiet)
     started = time.perf_counter()
     prog = f"vbi {args.command}"
+    args.outputs = Outputs(args.out, args.force)
     try:
-        summary = args.handler(args, stages)
-        if summary is not None:
-            total = time.perf_counter() - started
-            summary["times"]["total"] = total
-            summary["units"] = SUMMARY_UNITS
-            io.write_json(args.out / "summary.json", summary, force=args.force)
-            if not args.quiet:
-                _PRINTERS[args.command](summary, total, args.out)
+        try:
+            summary = args.handler(args, stages)
+            if summary is not None:
+                total = time.perf_counter() - started
+                summary["times"]["total"] = total
+                summary["units"] = SUMMARY_UNITS
+                io.write_json(args.outputs.path("summary.json"), summary, force=args.force)
+            args.outputs.commit()  # every output at once, or (on any error) none
+        finally:
+            args.outputs.discard()
+        if summary is not None and not args.quiet:
+            _PRINTERS[args.command](summary, total, args.out)
         return 0
     # The exception type alone decides: vbi's deliberate refusals of bad input (errors.py)
     # exit 2; anything else, a TypeError from inside a library included, is internal (1).

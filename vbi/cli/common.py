@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import os
+import shutil
+import tempfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -30,16 +32,74 @@ def check_folder(out: Path) -> None:
         raise InputError(f"output folder {str(out)!r} is not writable")
 
 
-def planned(out: Path, names: Sequence[str], force: bool) -> dict[str, Path]:
-    """Output paths by name, after checking that none exists (unless ``force``) and creating
-    the folder (so that an unusable folder stops the command before its work)."""
-    check_folder(out)
-    out.mkdir(parents=True, exist_ok=True)
-    if not os.access(out, os.W_OK | os.X_OK):
-        raise InputError(f"output folder {str(out)!r} is not writable")
-    paths = {name: out / name for name in names}
-    io.check_new(list(paths.values()), force=force)
-    return paths
+class Outputs:
+    """All the files of one command: written to a staging folder, moved into ``out`` together.
+
+    :meth:`plan` checks the names against ``out`` (an existing file stops the command unless
+    ``force``) and creates a hidden staging folder beside ``out``, in its parent, where the
+    command writes everything. :meth:`commit` moves the files into ``out`` (a rename of the
+    whole folder when ``out`` does not exist yet, else one ``os.replace`` per file, all on one
+    file system); :meth:`discard` removes the staging folder. A command that fails therefore
+    leaves nothing in ``out``: no half-written file and no subset of its outputs.
+
+    Parameters
+    ----------
+    out : Path
+        The output folder (``--out``).
+    force : bool
+        Replace existing files (``--force``).
+    """
+
+    def __init__(self, out: Path, force: bool) -> None:
+        self.out = Path(out)
+        self.force = force
+        self.staging: Path | None = None
+        self.names: list[str] = []
+
+    def plan(self, names: Sequence[str]) -> dict[str, Path]:
+        """Paths in the staging folder by name, after checking ``out`` for each name."""
+        check_folder(self.out)
+        io.check_new([self.out / name for name in names], force=self.force)
+        if self.staging is None:
+            parent = self.out.parent
+            parent.mkdir(parents=True, exist_ok=True)
+            if not os.access(parent, os.W_OK | os.X_OK):
+                raise InputError(f"folder {str(parent)!r} (of --out) is not writable")
+            self.staging = Path(tempfile.mkdtemp(prefix=f".{self.out.name}.",
+                                                 suffix=".partial", dir=parent))
+            self.staging.chmod(0o777 & ~_umask())  # mkdtemp makes it private (0700)
+        self.names += [name for name in names if name not in self.names]
+        return {name: self.staging / name for name in names}
+
+    def path(self, name: str) -> Path:
+        """The staging path of one more output ``name``."""
+        return self.plan([name])[name]
+
+    def commit(self) -> None:
+        """Move every written file into ``out`` (nothing happens if nothing was planned)."""
+        if self.staging is None:
+            return
+        written = [name for name in self.names if (self.staging / name).exists()]
+        io.check_new([self.out / name for name in written], force=self.force)
+        if not self.out.exists():
+            os.rename(self.staging, self.out)
+        else:
+            for name in written:
+                os.replace(self.staging / name, self.out / name)
+            shutil.rmtree(self.staging, ignore_errors=True)
+        self.staging = None
+
+    def discard(self) -> None:
+        """Remove the staging folder and whatever was written into it."""
+        if self.staging is not None:
+            shutil.rmtree(self.staging, ignore_errors=True)
+            self.staging = None
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 def metric(function: Callable[..., Any], *args: Any, **kwargs: Any) -> tuple[Any, str | None]:

@@ -14,7 +14,6 @@ from vbi.cli.common import (
     InputError,
     identify,
     lcurve_fallback,
-    planned,
     profile_summary,
     segments_json,
 )
@@ -61,6 +60,14 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
                             "COLUMN; repeat for each sensor (default: columns named body1, ...)")
     ident.add_argument("--delimiter", type=text_option, default=",", metavar="CHAR",
                        help="CSV field separator (default: ','; '\\t' for a tab)")
+    ident.add_argument("--time-unit", choices=("s", "ms", "us"),
+                       help="unit of the time column (default: from its name, e.g. 't [ms]', "
+                            "or from its spacing: steps that would mean less than 20 Hz in "
+                            "seconds are read as ms or us, with a warning)")
+    ident.add_argument("--fill-gaps", type=positive, metavar="SECONDS",
+                       help="fill gaps in the record (missing time steps, empty or NaN sensor "
+                            "fields) up to SECONDS [s] by linear interpolation; without it a "
+                            "gap stops the command, and a longer gap always does")
     ident.add_argument("--start", type=real, default=0.0, metavar="X0",
                        help="road coordinate of the rear axle at the first sample [m] "
                             "(default: 0)")
@@ -84,7 +91,7 @@ def command_identify(args: argparse.Namespace, stages: Stages) -> dict[str, Any]
     names = ["summary.json", "forces.csv", "iri_segments.csv", "results.npz", "forces.png",
              "profiles.png", "lcurve.png"]
     names += [f"profile_axle{i + 1}.csv" for i in range(vehicle.n_axles)]
-    paths = planned(args.out, names, args.force)
+    paths = args.outputs.plan(names)
     delimiter = "\t" if args.delimiter == "\\t" else args.delimiter
     mapped = [sensor for sensor, _ in args.columns or ()]
     repeated = sorted({sensor for sensor in mapped if mapped.count(sensor) > 1})
@@ -93,7 +100,8 @@ def command_identify(args: argparse.Namespace, stages: Stages) -> dict[str, Any]
     columns = dict(args.columns or ())
     with stages.stage("read", str(args.file)):
         record = io.read_accelerations(args.file, fs=args.fs, columns=columns or None,
-                                       time_column=args.time_column, delimiter=delimiter)
+                                       time_column=args.time_column, delimiter=delimiter,
+                                       time_unit=args.time_unit, fill_gaps=args.fill_gaps)
         sensors = vehicle.check_sensors(record.sensors)
         signals, notes = checked_signals(record, vehicle, args)
         check_spatial_step(args.speed, record.fs, args.segment_length, notes)
@@ -170,7 +178,7 @@ def checked_signals(record, vehicle, args: argparse.Namespace) -> tuple[Any, lis
     """
     from vbi import records
 
-    notes = []
+    notes = list(record.notes)  # time unit, gaps (logged by the reader)
     spikes = records.find_spikes(record.signals, record.sensors, record.fs)
     signals = record.signals
     if spikes and args.remove_spikes:
@@ -186,7 +194,7 @@ def checked_signals(record, vehicle, args: argparse.Namespace) -> tuple[Any, lis
                   "it)" for name, mean in removed.items()]
     records.check_sampling_rate(record.fs, float(vehicle.natural_frequencies().max()),
                                 f"vehicle {vehicle.name!r}")
-    for note in notes:
+    for note in notes[len(record.notes):]:
         logger.warning("%s: %s", record.source, note)
     return signals, notes
 

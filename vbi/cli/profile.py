@@ -8,8 +8,8 @@ from pathlib import Path
 from typing import Any
 
 import vbi
-from vbi import io
-from vbi.cli.common import metric, planned, profile_summary, segments_json
+from vbi import io, records
+from vbi.cli.common import metric, profile_summary, segments_json
 from vbi.cli.figures import pyplot, save
 from vbi.cli.options import SEGMENT_LENGTH, add_outputs, add_verbosity, positive, text_option
 from vbi.cli.progress import Stages
@@ -41,12 +41,12 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
 
 def command_profile(args: argparse.Namespace, stages: Stages) -> dict[str, Any]:
     """``vbi profile FILE``: IRI, PSD and ISO class of a profile."""
-    paths = planned(args.out, ("summary.json", "iri_segments.csv", "psd.csv", "profile.png"),
-                    args.force)
+    paths = args.outputs.plan(("summary.json", "iri_segments.csv", "psd.csv", "profile.png"))
     delimiter = "\t" if args.delimiter == "\\t" else args.delimiter
     with stages.stage("read", str(args.file)):
         profile = io.read_profile(args.file, x_column=args.x_column, z_column=args.z_column,
                                   delimiter=delimiter)
+        records.check_profile_units(profile.x, profile.z, repr(str(args.file)))
     with stages.stage("metrics"):
         result = profile_summary(profile, args.segment_length)
         spectrum, why_psd = metric(vbi.psd, profile)

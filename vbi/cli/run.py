@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 import vbi
-from vbi.cli.common import InputError, lcurve_fallback, planned
+from vbi.cli.common import InputError, lcurve_fallback
 from vbi.cli.figures import force_figure, lcurve_figure, profile_psd_figure, pyplot, save
 from vbi.cli.options import (
     DEFAULT_LAM,
@@ -235,7 +235,7 @@ def command_run(args: argparse.Namespace, stages: Stages) -> dict[str, Any]:
             f"{settings.fs:g} Hz); vbi run accepts up to {MEMORY_LIMIT / 1e9:g} GB: lower --fs "
             "or --approach"
         )
-    paths = planned(args.out, ("summary.json", *WRITTEN_FILES, *_RUN_FIGURES), args.force)
+    paths = args.outputs.plan(("summary.json", *WRITTEN_FILES, *_RUN_FIGURES))
     with stages.stage("scenario"):
         chain = crossing(settings)
     scenario = chain.scenario
@@ -257,7 +257,7 @@ def command_run(args: argparse.Namespace, stages: Stages) -> dict[str, Any]:
                       "iri_note": scores.notes[i] or None,
                       "iri_range": None if np.isnan(span).any() else [float(v) for v in span]})
     with stages.stage("write", str(args.out)):
-        result.write(args.out, force=args.force)
+        result.write(paths["summary.json"].parent, force=args.force)
         _write_run_figures(paths, result, args.force)
     summary = {
         "command": "run",
