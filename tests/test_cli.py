@@ -399,3 +399,257 @@ def test_progress_is_drawn_on_a_terminal_only():
     with off.stage("write"):
         pass
     assert off.stream.getvalue() == "" and not off.live
+
+
+# ----------------------------------------------------------------------------- issue 15
+def _with_value(source: Path, target: Path, row: int, value: str) -> Path:
+    """A copy of the CSV ``source`` with the body1 field of data row ``row`` set to ``value``."""
+    lines = source.read_text().splitlines()
+    first = next(i for i, line in enumerate(lines) if line.startswith("time"))
+    fields = lines[first + row].split(",")
+    fields[1] = value
+    lines[first + row] = ",".join(fields)
+    target.write_text("\n".join(lines) + "\n")
+    return target
+
+
+@pytest.mark.parametrize("value", ["1e300", "1e30", "-600"])
+def test_values_beyond_50_g_exit_2_naming_the_sample(run_folder, tmp_path, capsys, value):
+    # Issue 15: 1e300 exited 1 (internal error) and a 1e30 spike gave IRI 1.1e28 m/km, exit 0.
+    record = _with_value(run_folder / "measurement.csv", tmp_path / "bad.csv", 100, value)
+    assert_main_input_error(["identify", str(record), "--vehicle", "halfcar", "--speed", "22",
+                             "--out", str(tmp_path / "out")], capsys,
+                            "body1 sample 100 (t = 0.099 s)", "beyond ±50 g", "--remove-spikes")
+
+
+def test_a_spike_is_reported_and_removed_only_on_request(run_folder, tmp_path, capsys):
+    record = _with_value(run_folder / "measurement.csv", tmp_path / "spike.csv", 300, "50")
+    common = ["identify", str(record), "--vehicle", "halfcar", "--speed", "22", "--quiet"]
+    assert cli.main([*common, "--out", str(tmp_path / "kept")]) == 0
+    kept = json.loads((tmp_path / "kept" / "summary.json").read_text())
+    assert any("spike (kept" in note and "t = 0.299 s" in note for note in kept["record_notes"])
+    assert cli.main([*common, "--remove-spikes", "--out", str(tmp_path / "removed")]) == 0
+    assert cli.main(["identify", str(run_folder / "measurement.csv"), "--vehicle", "halfcar",
+                     "--speed", "22", "--quiet", "--out", str(tmp_path / "clean")]) == 0
+    removed, clean = (json.loads((tmp_path / name / "summary.json").read_text())
+                      for name in ("removed", "clean"))
+    assert any("spike removed" in note for note in removed["record_notes"])
+    # The spike replaced by the mean of its neighbours differs from the clean sample by about
+    # the noise (10 % of the signal rms) on one sample of 1137: the IRI moves by far less than
+    # 1 %; the kept 50 m/s² spike (about 100 times the signal) moves it visibly.
+    for axle in (0, 1):
+        assert_allclose(removed["axles"][axle]["iri"], clean["axles"][axle]["iri"], rtol=1e-2)
+        assert abs(kept["axles"][axle]["iri"] / clean["axles"][axle]["iri"] - 1.0) > 1e-2
+
+
+@pytest.mark.parametrize("value", ["-1000", "-10.5", "80.5", "1e9"])
+def test_snr_outside_minus_10_to_80_db_is_refused(tmp_path, capsys, value):
+    # Issue 15: --snr-db -1000 ran, and printed a force RMSE of 1.2e53 %.
+    assert_main_input_error(["run", *SHORT, "--snr-db", value, "--out", str(tmp_path / "o")],
+                            capsys, "--snr-db", "[-10, 80] dB")
+    (tmp_path / "s.toml").write_text(f"snr_db = {value}\n")
+    assert_main_input_error(["run", "--scenario", str(tmp_path / "s.toml"), "--out",
+                             str(tmp_path / "o")], capsys, "snr_db", "[-10, 80] dB")
+
+
+@pytest.mark.parametrize("value", ["0.05", "61", "80"])
+def test_speeds_outside_0_1_to_60_m_s_are_refused(run_folder, tmp_path, capsys, value):
+    assert_main_input_error(["run", *SHORT, "--speed", value, "--out", str(tmp_path / "o")],
+                            capsys, "--speed", "[0.1, 60] m/s")
+    assert_main_input_error(["identify", str(run_folder / "measurement.csv"), "--vehicle",
+                             "halfcar", "--speed", value, "--out", str(tmp_path / "o")],
+                            capsys, "--speed", "[0.1, 60] m/s")
+
+
+def test_negative_seeds_are_refused_by_the_command_line_and_the_scenario_file(tmp_path, capsys):
+    assert_main_input_error(["run", *SHORT, "--seed", "-1", "--out", str(tmp_path / "o")],
+                            capsys, "--seed", "integer >= 0")
+    (tmp_path / "s.toml").write_text("seed = -1\n")
+    assert_main_input_error(["run", "--scenario", str(tmp_path / "s.toml"), "--out",
+                             str(tmp_path / "o")], capsys, "seed", "integer >= 0")
+
+
+def test_study_refuses_a_bad_scheduler_and_an_output_file_before_any_work(monkeypatch,
+                                                                          tmp_path, capsys):
+    import vbi.study
+
+    def run_study(*args, **kwargs):
+        raise AssertionError("the study must not start")
+
+    monkeypatch.setattr(vbi.study, "run_study", run_study)
+    assert_main_input_error(["study", "table4", "--scheduler", "notanaddress", "--out",
+                             str(tmp_path / "o")], capsys, "scheduler", "tcp://HOST:PORT")
+    (tmp_path / "file").write_text("")
+    assert_main_input_error(["study", "table4", "--out", str(tmp_path / "file")], capsys,
+                            "exists and is not a folder")
+
+
+def test_study_help_lists_the_studies(capsys):
+    from vbi.study import STUDIES
+
+    with pytest.raises(SystemExit):
+        cli.main(["study", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert all(name in text for name in STUDIES)
+
+
+def test_identify_a_folder_says_it_is_a_folder(tmp_path, capsys):
+    (tmp_path / "records").mkdir()
+    assert_main_input_error(["identify", str(tmp_path / "records"), "--vehicle", "halfcar",
+                             "--speed", "22", "--out", str(tmp_path / "o")], capsys,
+                            "is a folder, not a file")
+
+
+@pytest.mark.parametrize("option", [["--fs", "1e6"], ["--approach", "1e5"]])
+def test_runs_too_large_for_memory_are_refused_with_the_estimate(tmp_path, capsys, option):
+    # Issue 15: a MemoryError after allocating. The estimate (vbi.cli.run.memory_estimate) is
+    # tens of GB here, against the documented 4 GB limit; nothing is written.
+    assert_main_input_error(["run", *option, "--out", str(tmp_path / "o")], capsys,
+                            "GB of memory", "integration steps", "up to 4 GB")
+    assert not (tmp_path / "o").exists()
+
+
+def test_memory_estimate_grows_with_the_integration_steps():
+    from vbi.cli import run as run_command
+
+    args = run_command.run_settings(cli.build_parser().parse_args(["run"]))
+    base, steps = run_command.memory_estimate(args)
+    double, twice = run_command.memory_estimate(
+        run_command.RunSettings(**{**vars(args), "fs": 2 * args.fs}))
+    # The default run: 125 m at 22 m/s is 5.682 s: 5682 steps at 1000 Hz, 11364 at 2000 Hz.
+    assert (steps, twice) == (5682, 11364)
+    assert 1.9 * base < double < 2.0 * base  # linear in the steps, plus the profile
+
+
+def test_runtime_warnings_reach_the_user_without_internal_paths(tmp_path):
+    # Issue 15: numpy's RuntimeWarnings printed vbi's and numpy's file paths.
+    code = "\n".join([
+        "import numpy as np, vbi.crossing",
+        "from vbi import cli",
+        "def broken(*args, **kwargs):",
+        "    np.multiply(np.array([1e308]), 10.0)",
+        "    raise RuntimeError('stop')",
+        "vbi.crossing.simulate = broken",
+        f"raise SystemExit(cli.main(['run', *{SHORT!r}, '--out', 'o']))",
+    ])
+    result = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True,
+                            text=True, timeout=300, check=False)
+    assert result.returncode == 1
+    warning = result.stderr.splitlines()[0]
+    assert warning.startswith("WARNING: numerical problem") and "overflow" in warning
+    assert ".py" not in result.stderr and "site-packages" not in result.stderr
+
+
+def _columns_of(path: Path) -> tuple[list[str], list[str], list[list[float]]]:
+    """Comment lines, header and rows of a CSV written by vbi."""
+    lines = path.read_text().splitlines()
+    comments = [line for line in lines if line.startswith("#")]
+    data = [line for line in lines if not line.startswith("#")]
+    return comments, data[0].split(","), [[float(v) for v in line.split(",")] for line in data[1:]]
+
+
+def _write_table(path: Path, header: list[str], rows) -> Path:
+    path.write_text(",".join(header) + "\n" + "".join(
+        ",".join(f"{v:.12g}" if isinstance(v, float) else str(v) for v in row) + "\n"
+        for row in rows))
+    return path
+
+
+def test_identify_removes_gravity_with_a_note_unless_kept(run_folder, tmp_path):
+    _, header, rows = _columns_of(run_folder / "measurement.csv")
+    g = 9.80665
+    _write_table(tmp_path / "g.csv", header, [[t, a + g, b + g] for t, a, b in rows])
+    common = ["identify", str(tmp_path / "g.csv"), "--vehicle", "halfcar", "--speed", "22",
+              "--quiet"]
+    assert cli.main([*common, "--out", str(tmp_path / "removed")]) == 0
+    # What removal does, independently: the record without gravity and with each channel's
+    # mean removed (gravity and the sensor offset go together, docs/cli.md).
+    signals = np.array([row[1:] for row in rows])
+    centred = signals - signals.mean(axis=0)
+    _write_table(tmp_path / "centred.csv", header,
+                 [[row[0], *values] for row, values in zip(rows, centred.tolist(), strict=True)])
+    assert cli.main(["identify", str(tmp_path / "centred.csv"), "--vehicle", "halfcar",
+                     "--speed", "22", "--quiet", "--out", str(tmp_path / "centred")]) == 0
+    removed, centred = (json.loads((tmp_path / name / "summary.json").read_text())
+                        for name in ("removed", "centred"))
+    assert [note.split(":")[0] for note in removed["record_notes"]] == [
+        "gravity removed from body1", "gravity removed from body2"]
+    # Same input to ~1e-11 (12-digit CSV fields of values near 9.81): the same IRI to 1e-6.
+    for axle in (0, 1):
+        assert_allclose(removed["axles"][axle]["iri"], centred["axles"][axle]["iri"], rtol=1e-6)
+    assert cli.main([*common, "--keep-gravity", "--out", str(tmp_path / "kept")]) == 0
+    kept = json.loads((tmp_path / "kept" / "summary.json").read_text())
+    assert kept["record_notes"] == []
+
+
+def test_identify_reads_a_time_column_in_ms(run_folder, tmp_path):
+    _, header, rows = _columns_of(run_folder / "measurement.csv")
+    _write_table(tmp_path / "ms.csv", header, [[round(1000.0 * t, 6), a, b] for t, a, b in rows])
+    assert cli.main(["identify", str(tmp_path / "ms.csv"), "--vehicle", "halfcar", "--speed",
+                     "22", "--quiet", "--out", str(tmp_path / "o")]) == 0
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert_allclose(summary["fs"], 1000.0, rtol=1e-9)  # never read as a 1 Hz record
+    assert "read in ms" in summary["record_notes"][0]
+
+
+def test_identify_refuses_a_sampling_rate_too_low_for_the_vehicle(run_folder, tmp_path, capsys):
+    # 30 Hz < 4 × 10.21 Hz (the half-car's highest frequency).
+    assert_main_input_error(["identify", str(run_folder / "measurement.csv"), "--vehicle",
+                             "halfcar", "--speed", "22", "--time-unit", "s", "--fs", "30",
+                             "--out", str(tmp_path / "o")], capsys, "drop one of them")
+    _, header, rows = _columns_of(run_folder / "measurement.csv")
+    _write_table(tmp_path / "slow.csv", header[1:], [row[1:] for row in rows[::40]])
+    assert_main_input_error(["identify", str(tmp_path / "slow.csv"), "--vehicle", "halfcar",
+                             "--speed", "22", "--fs", "25", "--out", str(tmp_path / "o")],
+                            capsys, "below 4 × the highest natural frequency", "10.2 Hz")
+
+
+def test_identify_warns_about_a_spatial_step_too_coarse_for_the_iri(run_folder, tmp_path):
+    _, header, rows = _columns_of(run_folder / "measurement.csv")
+    _write_table(tmp_path / "coarse.csv", header[1:], [row[1:] for row in rows[::20]])
+    # 50 Hz at 20 m/s: 0.4 m steps, coarser than the 0.3 m of ASTM E1926.
+    assert cli.main(["identify", str(tmp_path / "coarse.csv"), "--vehicle", "halfcar",
+                     "--speed", "20", "--fs", "50", "--quiet", "--out", str(tmp_path / "o")]) == 0
+    notes = json.loads((tmp_path / "o" / "summary.json").read_text())["record_notes"]
+    assert any("spatial step 0.4 m" in note and "ASTM E1926" in note for note in notes)
+
+
+def test_a_failing_command_leaves_no_new_file_in_out(run_folder, tmp_path, capsys, monkeypatch):
+    # Issue 15: a 5-sample record left six files, so the next run needed --force.
+    (tmp_path / "five.csv").write_text("time,body1,body2\n" + "".join(
+        f"{k / 1000},{0.1 * k},{-0.1 * k}\n" for k in range(5)))
+    out = tmp_path / "out"
+    assert cli.main(["identify", str(tmp_path / "five.csv"), "--vehicle", "halfcar", "--speed",
+                     "22", "--out", str(out)]) == 2
+    assert not out.exists()
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no staging left
+    # A failure in the middle of the write stage: the files of an earlier run stay as they
+    # were, and none of the new ones appears, --force or not.
+    assert cli.main(["profile", str(run_folder.parent / "vbi-output" / "results.npz"),
+                     "--quiet", "--out", str(out)]) == 2  # no x, z arrays: nothing written
+    assert not out.exists()
+    import vbi.cli.identify as identify_command
+
+    assert cli.main(["identify", str(run_folder / "measurement.csv"), "--vehicle", "halfcar",
+                     "--speed", "22", "--quiet", "--out", str(out)]) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("disk full")
+
+    monkeypatch.setattr(identify_command, "lcurve_figure", broken)
+    assert cli.main(["identify", str(run_folder / "measurement.csv"), "--vehicle", "halfcar",
+                     "--speed", "21", "--quiet", "--force", "--out", str(out)]) == 1
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+    capsys.readouterr()
+
+
+def test_profile_files_in_millimetres_are_refused(tmp_path, capsys):
+    profile = vbi.iso8608_profile("C", 120.0, seed=5)
+    vbi_io.write_csv(tmp_path / "mm.csv", {"x": profile.x, "z": 1000.0 * profile.z})
+    assert_main_input_error(["profile", str(tmp_path / "mm.csv"), "--out", str(tmp_path / "o")],
+                            capsys, "look like millimetres")
+    vbi_io.write_csv(tmp_path / "xmm.csv", {"x": 1000.0 * profile.x[::25], "z": profile.z[::25]})
+    assert_main_input_error(["profile", str(tmp_path / "xmm.csv"), "--out",
+                             str(tmp_path / "o")], capsys, "distances are 250 apart")

@@ -105,7 +105,7 @@ def read_tracks(
         raise ParameterError(
             f"{source}: unknown file type {path.suffix!r}; accepted: .csv (or .txt), .erd, .npz"
         )
-    header, values, numbers = io._csv_table(path, delimiter)
+    header, rows, numbers = io._csv_table(path, delimiter)
     columns = [_split_unit(column) for column in header]
     bases = [name for name, _ in columns]
     if x_column not in bases:
@@ -123,6 +123,11 @@ def read_tracks(
                 f"{source}: no column {name!r}; the columns are {', '.join(header)} "
                 "(choose others with --z-column)"
             )
+    # Only the columns used are read as numbers: others may hold anything (notes, dates).
+    used = sorted({ix, *(bases.index(name) for name in wanted)})
+    read = io._csv_numbers(path, header, rows, numbers, used)
+    values = np.full((len(rows), len(header)), np.nan)
+    values[:, used] = read
     x = values[:, ix] * _factor(columns[ix][1], x_units, header[ix], "x_units", source)
     steps = np.diff(x)
     if steps.size and not (steps > 0.0).all():

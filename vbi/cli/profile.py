@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 import vbi
-from vbi import io
+from vbi import io, records
 from vbi.cli.common import metric
 from vbi.cli.figures import pyplot, save
 from vbi.cli.options import (
@@ -172,6 +172,8 @@ def analyse(args: argparse.Namespace, stages: Stages) -> dict[str, Any]:
                "x_units": args.x_units, "delimiter": delimiter}
     with stages.stage("read", str(args.file)):
         raw = check_tracks(read_tracks(args.file, **reading))
+        for track in raw:  # heights or spacings that look like millimetres are refused
+            records.check_profile_units(track.x, track.z, repr(str(args.file)))
         reference = None
         if args.compare is not None:
             reference = check_tracks(read_tracks(args.compare, **reading))
@@ -231,7 +233,7 @@ def analyse(args: argparse.Namespace, stages: Stages) -> dict[str, Any]:
 
 def command_profile(args: argparse.Namespace, stages: Stages) -> dict[str, Any]:
     """``vbi profile FILE``: ride statistics, PSD and ISO class of profile tracks."""
-    from vbi.cli.common import InputError, planned
+    from vbi.cli.common import InputError
     from vbi.metrics.iri import IRI_BASE_LENGTH
 
     bases = tuple(args.base_length) if args.base_length else BASE_LENGTHS
@@ -248,7 +250,7 @@ def command_profile(args: argparse.Namespace, stages: Stages) -> dict[str, Any]:
         names.append("localized_roughness.csv")
     if args.report:
         names.append("report.html")
-    paths = planned(args.out, names, args.force)
+    paths = args.outputs.plan(names)
     result = analyse(args, stages)
     with stages.stage("write", str(args.out)):
         _write_tables(paths, result, args)
