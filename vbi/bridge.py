@@ -64,7 +64,8 @@ _GAUSS_WEIGHTS = 0.5 * _GAUSS_WEIGHTS
 _MERGE = 1e-9
 
 #: Smallest accepted eigenvalue of the diagonally scaled stiffness matrix; below it the beam
-#: has a zero-energy (rigid-body) mode. A sound 400-element beam is near 1e-10, round-off 1e-16.
+#: has a zero-energy (rigid-body) mode. Sound beams of 400 elements measured 1.6e-10 (simply
+#: supported) and 2e-11 (cantilever), a spring of 1e-6 of 48EJ/L³ 4e-11; mechanisms ~1e-16.
 _MECHANISM = 1e-13
 
 
