@@ -653,3 +653,28 @@ def test_profile_files_in_millimetres_are_refused(tmp_path, capsys):
     vbi_io.write_csv(tmp_path / "xmm.csv", {"x": 1000.0 * profile.x[::25], "z": profile.z[::25]})
     assert_main_input_error(["profile", str(tmp_path / "xmm.csv"), "--out",
                              str(tmp_path / "o")], capsys, "distances are 250 apart")
+
+
+def test_run_reports_the_bridge_load_effects_at_each_span_middle(tmp_path):
+    # vbi run on the two-span bridge: the bridge table comes from the load effects of the
+    # crossing (validated against pycba and closed forms in tests/test_load_effects.py); here
+    # the summary must be those numbers, at the middle of each span by default.
+    out = tmp_path / "out"
+    assert cli.main(["run", "--bridge", "span2x20", "--approach", "5", "--quiet",
+                     "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    bridge = summary["bridge"]
+    assert bridge["positions"] == [10.0, 30.0]
+    assert (out / "moment_envelope.png").stat().st_size > 0
+    result = vbi.Crossing.from_names("halfcar", "span2x20", approach_length=5.0).run()
+    effects = result.load_effects([10.0, 30.0])
+    for k, row in enumerate(bridge["effects"]):
+        assert_allclose(row["moment_max"], effects.moment[:, k].max(), rtol=1e-12)
+        assert_allclose(row["daf_moment"], effects.dynamic_amplification("moment")[k],
+                        rtol=1e-12)
+        # A crossing at 22 m/s amplifies the static mid-span moment, by less than 1.5 (VBI
+        # DAFs of 1.0-1.3 are typical for smooth roads and short spans).
+        assert 1.0 <= row["daf_moment"] < 1.5
+    assert cli.main(["run", "--bridge", "none", "--approach", "25", "--quiet",
+                     "--out", str(tmp_path / "road")]) == 0
+    assert json.loads((tmp_path / "road" / "summary.json").read_text())["bridge"] is None

@@ -413,6 +413,16 @@ class CrossingResult:
         return Scores(rmse, profile_rmse, profile_percent, iri_true, iri_found, iri_error,
                       ranges, tuple(notes))
 
+    def load_effects(self, positions: Any = "mesh") -> Any:
+        """Displacement, moment, shear and acceleration of the deck during the crossing, with
+        their static parts (:func:`vbi.load_effects.compute_load_effects`).
+
+        ``positions``: bridge coordinates [m] (0 at the left end of the deck), or ``"mesh"``.
+        """
+        from vbi.load_effects import compute_load_effects
+
+        return compute_load_effects(self.response, positions)
+
     # ------------------------------------------------------------------ output
     def to_arrays(self) -> dict[str, np.ndarray]:
         """Every array of the crossing under the names of :data:`ARRAY_NAMES`."""

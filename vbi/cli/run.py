@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 import vbi
+from vbi.cli.bridge_report import bridge_summary, moment_envelope_figure, print_bridge
 from vbi.cli.common import InputError, lcurve_fallback
 from vbi.cli.figures import force_figure, lcurve_figure, profile_psd_figure, pyplot, save
 from vbi.cli.options import (
@@ -26,6 +27,7 @@ from vbi.cli.options import (
     non_negative_integer,
     positive,
     positive_integer,
+    real,
     snr_db,
     speed,
     text_option,
@@ -98,6 +100,10 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     run.add_argument("--solver", choices=tuple(vbi.SOLVERS),
                      help="forward solver: wilson (Wilson-θ reference) or exudyn (multibody "
                           f"engine) (default: {DEFAULT_SOLVER})")
+    run.add_argument("--effects-at", type=real, nargs="+", metavar="X",
+                     help="bridge coordinates [m] (0 at the left end of the deck) at which the "
+                          "load-effect maxima and DAF are reported (default: the middle of "
+                          "each span)")
     add_identification_options(run, defaults=False)
     add_outputs(run, "vbi-output")
     run.set_defaults(handler=command_run)
@@ -180,7 +186,8 @@ def run_settings(args: argparse.Namespace) -> RunSettings:
     return RunSettings(**values, initial_state=args.initial_state, drift_correction=drift)
 
 
-_RUN_FIGURES = ("accelerations.png", "forces.png", "profiles.png", "lcurve.png")
+_RUN_FIGURES = ("accelerations.png", "forces.png", "profiles.png", "lcurve.png",
+                "moment_envelope.png")
 
 
 def crossing(settings: RunSettings):
@@ -260,6 +267,8 @@ def command_run(args: argparse.Namespace, stages: Stages) -> dict[str, Any]:
                       "iri_error_percent": _number(scores.iri_error_percent[i]),
                       "iri_note": scores.notes[i] or None,
                       "iri_range": None if np.isnan(span).any() else [float(v) for v in span]})
+    with stages.stage("bridge"):
+        bridge = bridge_summary(result, args.effects_at)
     with stages.stage("write", str(args.out)):
         result.write(paths["summary.json"].parent, force=args.force)
         _write_run_figures(paths, result, args.force)
@@ -273,6 +282,7 @@ def command_run(args: argparse.Namespace, stages: Stages) -> dict[str, Any]:
         "lam": identification.lam, "lam_rule": identification.lam_rule,
         "lcurve_fallback": lcurve_fallback(identification),
         "axles": axles,
+        "bridge": bridge,
         "times": dict(stages.times),
         "vbi_version": vbi.__version__,
     }
@@ -310,6 +320,8 @@ def _write_run_figures(paths, result: CrossingResult, force: bool) -> None:
     if pairs:
         profile_psd_figure(plt, pairs, paths["profiles.png"], force)
     lcurve_figure(plt, identification, paths["lcurve.png"], force)
+    if result.crossing.scenario.bridge is not None:
+        moment_envelope_figure(plt, result, paths["moment_envelope.png"], force)
 
 
 def print_run(summary: dict[str, Any], total: float, out: Path) -> None:
@@ -334,6 +346,7 @@ def print_run(summary: dict[str, Any], total: float, out: Path) -> None:
     for axle in summary["axles"]:
         if axle["iri_note"]:
             print(f"axle {axle['axle']}: IRI n/a: {axle['iri_note']}")
+    print_bridge(summary.get("bridge"))
     times = ", ".join(f"{name} {seconds:.2f}" for name, seconds in summary["times"].items()
                       if name != "total")
     print(f"times [s]: {times}; total {total:.2f}")
