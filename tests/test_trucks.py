@@ -288,8 +288,13 @@ TRUCK_AGREEMENT = {
 
 
 @pytest.mark.exudyn
-@pytest.mark.parametrize("road_class", ["A", "C"])
-@pytest.mark.parametrize("vehicle", list(TRUCK_AGREEMENT))
+@pytest.mark.parametrize(("vehicle", "road_class"), [
+    ("truck3", "A"), ("truck3", "C"), ("truck5", "A"), ("truck5-tridem", "A"),
+    # class C of the articulated trucks: same physics, a few seconds each (CI keeps class C of
+    # truck5 in test_motion.py's varying-speed case)
+    pytest.param("truck5", "C", marks=pytest.mark.slow),
+    pytest.param("truck5-tridem", "C", marks=pytest.mark.slow),
+])
 def test_exudyn_agrees_with_wilson_at_second_order_for_trucks(vehicle, road_class):
     pytest.importorskip("exudyn")
     scenario = _short_crossing(vehicle, road_class, seed=3 if road_class == "A" else 4)
@@ -469,7 +474,8 @@ def test_indeterminate_load_sharing_is_what_accelerations_cannot_see():
 
 
 @pytest.mark.parametrize(("vehicle", "layout", "bound"), [
-    # Bounds in % of the peak dynamic force, on the determinate part, class A, 20 dB, L-curve.
+    # Bounds in % of the peak dynamic force, on the determinate part, class A, 20 dB, L-curve
+    # (the smoother and the likelihood rule on truck5: the slow test below).
     # The half-car achieves 5.7 / 5.8 % with its two body accelerometers on this road (5.2 /
     # 5.3 % in `vbi run`; paper Table 4: 6.18 / 8.32 %). With a body accelerometer above each
     # axle *and* an axle accelerometer on each, every force is seen directly and through the
@@ -482,14 +488,18 @@ def test_indeterminate_load_sharing_is_what_accelerations_cannot_see():
     # half-car's figure for truck3, 13 % for truck5 (its 12 Hz trailer hop modes are the least
     # damped, 1 kN s/m suspensions).
     ("truck3", "axle", 12.0),
-    ("truck5", "axle", 13.0),
+    pytest.param("truck5", "axle", 13.0, marks=pytest.mark.slow),
 ])
 def test_trucks_identified_from_axle_accelerometers(vehicle, layout, bound):
     axles = _AXLES[vehicle]
     bodies = tuple(name.replace("axle", "body") for name in axles)
     sensors = axles if layout == "axle" else bodies + axles
+    # truck5: a shorter record (rear axle to 22 m, 1001 samples; measured 2.3-4.5 % with
+    # body + axle sensors, 3.9-8.7 % with axle sensors) keeps the test at a few seconds
+    shorter = {"approach_length": 5.0, "distance": 22.0} if vehicle == "truck5" else {
+        "approach_length": 20.0}
     scenario = Scenario.from_names(vehicle, "span25", road_class="A", seed=1, sensors=sensors,
-                                   approach_length=20.0)
+                                   **shorter)
     response = simulate(scenario, "wilson")
     identified = identify(response.measure(snr_db=20, seed=2), scenario.vehicle)
     basis = identified.info["indeterminate_forces"]
@@ -499,6 +509,7 @@ def test_trucks_identified_from_axle_accelerometers(vehicle, layout, bound):
     assert np.all(rmse < bound), rmse
 
 
+@pytest.mark.slow
 def test_smoother_and_likelihood_rule_work_for_an_articulated_truck():
     # The Kalman/RTS smoother and the marginal-likelihood λ on truck5 (8 DOF, 5 forces): same
     # bound as DP with the same layout above (measured 3.1-5.6 % here), and a posterior
