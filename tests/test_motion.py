@@ -120,3 +120,19 @@ def test_braking_load_transfer_is_m_a_h_over_the_wheelbase(solver):
     # zero height keeps today's behaviour: no transfer at the same deceleration
     level = dataclasses.replace(scenario, vehicle=load_vehicle("halfcar"))
     assert_allclose(simulate(level, solver).tyre_force, 0.0, atol=1e-9 * vehicle.total_mass)
+
+
+def test_identification_at_varying_speed():
+    # The identification needs no speed: Eq. (9) is in time and the wheels' road coordinates
+    # come with the measurement. Braking at 1.5 m/s² (22 -> 10.7 m/s over the record) the
+    # half-car's forces come out as well as at constant speed (measured 4.5 / 4.1 % against
+    # 5.7 / 5.8 % at 22 m/s, seed 1): the constant-speed bound of 8 % (paper Table 4 range).
+    from vbi import identify
+    from vbi.metrics import force_rmse_percent
+
+    scenario = Scenario.from_names("halfcar", "span25", road_class="A", seed=1,
+                                   acceleration=-1.5)
+    response = simulate(scenario)
+    identified = identify(response.measure(snr_db=20, seed=2), scenario.vehicle)
+    assert_array_equal(identified.axle_positions, response.axle_positions)
+    assert np.all(force_rmse_percent(identified.forces, response.tyre_force) < 8.0)
