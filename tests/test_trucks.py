@@ -529,3 +529,15 @@ def test_smoother_and_likelihood_rule_work_for_an_articulated_truck():
     assert std.shape == response.tyre_force.shape
     assert np.all(std[0] == 0.0) and np.all(std[1:] > 0.0)
     assert np.all(std < np.abs(response.tyre_force).max(axis=0))
+
+
+def test_centre_of_gravity_height_in_the_vehicle_file(tmp_path):
+    text = _truck5_text(('[body]  # the tractor\n', '[body]  # the tractor\n'
+                         'centre_of_gravity_height = { value = 1.1, unit = "m" }\n'))
+    vehicle = load_vehicle(_toml(tmp_path, text))
+    assert vehicle.centre_of_gravity_height == pytest.approx(1.1)
+    # the couple m a h acts on the tractor's pitch only (trailer height 0): r = (0, 4500 · 1.1, 0…)
+    assert_allclose(vehicle.longitudinal_inertia_load, [0.0, 4950.0] + [0.0] * 6, atol=1e-9)
+    bad = text.replace("value = 1.1", "value = -1.1")
+    with pytest.raises(ParameterError, match="centre_of_gravity_height"):
+        load_vehicle(_toml(tmp_path, bad))
