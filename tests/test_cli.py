@@ -678,3 +678,34 @@ def test_run_reports_the_bridge_load_effects_at_each_span_middle(tmp_path):
     assert cli.main(["run", "--bridge", "none", "--approach", "25", "--quiet",
                      "--out", str(tmp_path / "road")]) == 0
     assert json.loads((tmp_path / "road" / "summary.json").read_text())["bridge"] is None
+
+
+@pytest.mark.parametrize(
+    ("spec", "height"),
+    [("bump:8:1:0.02", 0.02), ("step:8:0.01", 0.01), ("ramp:5:9:0.03", 0.03),
+     ("sine:4:0.005", 0.005), ("flat", 0.0)],
+)
+def test_run_profile_options_give_the_named_road(tmp_path, spec, height):
+    out = tmp_path / "out"
+    assert cli.main(["run", "--bridge", "none", "--approach", "20", "--profile", spec,
+                     "--tyre-patch", "0", "--quiet", "--out", str(out)]) == 0
+    profiles = read_columns(out / "profiles.csv")
+    road = profiles["road_height_axle2"]
+    # Heights of the road under the rear wheel: the named shape, without the tyre patch. The
+    # wheel is sampled every 22 mm, so a 1 m cosine bump's top is missed by at most
+    # (2π · 0.011)² / 4 ≈ 1.2e-3 of its height.
+    assert_allclose(np.abs(road).max(), height, rtol=2e-3, atol=1e-12)
+
+
+def test_run_profile_from_a_file_and_bad_specs(tmp_path, capsys):
+    x = np.arange(0.0, 40.0, 0.01)
+    vbi_io.write_csv(tmp_path / "road.csv", {"x": x, "z": 0.003 * np.sin(x)})
+    out = tmp_path / "out"
+    assert cli.main(["run", "--bridge", "none", "--approach", "20", "--profile",
+                     str(tmp_path / "road.csv"), "--quiet", "--out", str(out)]) == 0
+    assert json.loads((out / "summary.json").read_text())["settings"]["profile"].endswith(
+        "road.csv")
+    for spec, fragment in (("nope", "neither a profile kind"), ("step:10", "takes 2 value"),
+                           ("bump:a:1:1", "must be numbers")):
+        assert_main_input_error(["run", "--profile", spec, "--out", str(tmp_path / "bad")],
+                                capsys, fragment)

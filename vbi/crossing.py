@@ -269,7 +269,7 @@ class Scores:
     ----------
     force_rmse_percent : ndarray, shape (n_axles,) [%]
         RMSE of the identified dynamic tyre force over the record, % of the peak true dynamic
-        force (paper Table 4, SPEC §9).
+        force (paper Table 4); NaN where the true dynamic force is zero throughout.
     profile_rmse : ndarray, shape (n_axles,) [m]
         RMSE of the identified against the true profile on each wheel's scored stretch, both
         referenced to their chord between the stretch's ends; NaN where the wheel has fewer
@@ -388,26 +388,33 @@ class CrossingResult:
         from vbi.metrics import force_rmse_percent, iri
 
         n_axles = self.measurement.axle_positions.shape[1]
-        rmse = force_rmse_percent(self.identification.forces, self.truth("tyre_force"))
         nan = np.full(n_axles, math.nan)
+        true_force = self.truth("tyre_force")
+        moving = np.abs(true_force).max(axis=0) > 0.0  # a flat rigid road: no dynamic force
+        rmse = nan.copy()
+        if moving.any():
+            rmse[moving] = force_rmse_percent(self.identification.forces[:, moving],
+                                              true_force[:, moving])
         profile_rmse, profile_percent = nan.copy(), nan.copy()
         iri_true, iri_found, ranges = nan.copy(), nan.copy(), np.full((n_axles, 2), math.nan)
         notes = []
         for axle in range(n_axles):
             pair = self.scored_profiles(axle)
+            still = [] if moving[axle] else ["no dynamic force: force RMSE undefined"]
             if pair is None:
-                notes.append("the wheel is not on the scored stretch")
+                notes.append("; ".join([*still, "the wheel is not on the scored stretch"]))
                 continue
             true, found = pair
             ranges[axle] = true.start, true.end
             error = _rms(found.z - true.z)
             profile_rmse[axle] = error
-            profile_percent[axle] = 100.0 * error / _rms(true.z)
+            rms = _rms(true.z)
+            profile_percent[axle] = 100.0 * error / rms if rms > 0.0 else math.nan
             try:
                 iri_true[axle], iri_found[axle] = iri(true), iri(found)
-                notes.append("")
+                notes.append("; ".join(still))
             except ParameterError as exc:
-                notes.append(f"IRI: {exc}")
+                notes.append("; ".join([*still, f"IRI n/a: {exc}"]))
         with np.errstate(divide="ignore", invalid="ignore"):
             iri_error = 100.0 * (iri_found - iri_true) / iri_true
         return Scores(rmse, profile_rmse, profile_percent, iri_true, iri_found, iri_error,

@@ -34,7 +34,8 @@ from vbi.cli.options import (
 )
 from vbi.cli.progress import Stages
 from vbi.cli.report import fmt, lam_text, table
-from vbi.crossing import CrossingResult
+from vbi.cli.road import is_generated, road_profile
+from vbi.crossing import CrossingResult, noise_seed
 from vbi.scenario import default_substeps
 from vbi.solvers import DEFAULT_SOLVER
 
@@ -58,6 +59,8 @@ RUN_DEFAULTS: dict[str, Any] = {
     "substeps": None,
     "lam": DEFAULT_LAM,
     "method": DEFAULT_METHOD,
+    "profile": "iso",
+    "tyre_patch": 0.24,
 }
 
 
@@ -100,6 +103,14 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     run.add_argument("--solver", choices=tuple(vbi.SOLVERS),
                      help="forward solver: wilson (Wilson-θ reference) or exudyn (multibody "
                           f"engine) (default: {DEFAULT_SOLVER})")
+    run.add_argument("--profile", type=text_option, metavar="SPEC",
+                     help="the road: iso (ISO 8608 of --road-class and --seed), flat, "
+                          "step:X:H, ramp:X1:X2:H, bump:X:L:H[:cosine|half-sine], "
+                          "sine:WAVELENGTH:AMPLITUDE [m], or a profile file (CSV x,z [m] or "
+                          "NPZ) (default: iso)")
+    run.add_argument("--tyre-patch", type=non_negative, metavar="L",
+                     help="length of the tyre-patch moving average [m]; 0 switches it off "
+                          "(default: 0.24, the paper's)")
     run.add_argument("--effects-at", type=real, nargs="+", metavar="X",
                      help="bridge coordinates [m] (0 at the left end of the deck) at which the "
                           "load-effect maxima and DAF are reported (default: the middle of "
@@ -126,6 +137,8 @@ class RunSettings:
     substeps: int | None
     lam: str | float
     method: str
+    profile: str
+    tyre_patch: float
     initial_state: str = "rest"
     drift_correction: tuple[float, float] | None = None
 
@@ -135,7 +148,7 @@ _FILE_CONVERTERS: dict[str, Callable[[Any], Any]] = {
     "speed": speed, "seed": non_negative_integer, "noise_seed": non_negative_integer,
     "snr_db": snr_db, "solver": text_option, "fs": positive,
     "approach": non_negative, "substeps": positive_integer, "lam": lam_option,
-    "method": text_option,
+    "method": text_option, "profile": text_option, "tyre_patch": non_negative,
 }
 
 
@@ -196,12 +209,24 @@ def crossing(settings: RunSettings):
                "initial_state": settings.initial_state}
     if settings.drift_correction is not None:
         options["drift_correction"] = settings.drift_correction
-    return vbi.Crossing.from_names(
-        settings.vehicle, settings.bridge, road_class=settings.road_class, seed=settings.seed,
-        speed=settings.speed, approach_length=settings.approach, fs=settings.fs,
-        substeps=settings.substeps, solver=settings.solver,
-        noise_seed="derived" if settings.noise_seed is None else settings.noise_seed,
-        snr_db=settings.snr_db, identification=options)
+    noise = "derived" if settings.noise_seed is None else settings.noise_seed
+    common = {"solver": settings.solver, "snr_db": settings.snr_db, "identification": options}
+    if is_generated(settings.profile):
+        return vbi.Crossing.from_names(
+            settings.vehicle, settings.bridge, road_class=settings.road_class,
+            seed=settings.seed, speed=settings.speed, approach_length=settings.approach,
+            fs=settings.fs, substeps=settings.substeps,
+            tyre_patch=settings.tyre_patch or None, noise_seed=noise, **common)
+    vehicle = vbi.load_vehicle(settings.vehicle)
+    bridge = None if settings.bridge is None else vbi.load_bridge(settings.bridge)
+    travel = settings.approach + (0.0 if bridge is None else bridge.span)
+    profile = road_profile(settings.profile, travel + vehicle.axle_spacing + 1.0,
+                           settings.tyre_patch)
+    scenario = vbi.Scenario(vehicle, bridge, profile, speed=settings.speed,
+                            approach_length=settings.approach, fs=settings.fs,
+                            substeps=settings.substeps)
+    return vbi.Crossing(scenario, noise_seed=noise_seed(settings.seed) if noise == "derived"
+                        else noise, **common)
 
 
 #: Largest memory a ``vbi run`` may need [bytes] (4 GB); larger runs are refused before
@@ -261,7 +286,8 @@ def command_run(args: argparse.Namespace, stages: Stages) -> dict[str, Any]:
     for i in range(scenario.vehicle.n_axles):
         iri_true, iri_found = _number(scores.iri_true[i]), _number(scores.iri_identified[i])
         span = scores.scored_range[i]
-        axles.append({"axle": i + 1, "force_rmse_percent": float(scores.force_rmse_percent[i]),
+        axles.append({"axle": i + 1,
+                      "force_rmse_percent": _number(scores.force_rmse_percent[i]),
                       "profile_rmse": _number(scores.profile_rmse[i]),
                       "iri_true": iri_true, "iri_identified": iri_found,
                       "iri_error_percent": _number(scores.iri_error_percent[i]),
@@ -328,8 +354,10 @@ def print_run(summary: dict[str, Any], total: float, out: Path) -> None:
     """Print the settings, λ, the per-axle scores and the stage times of ``vbi run``."""
     settings = summary["settings"]
     bridge = settings["bridge"] or "no bridge"
-    print(f"vbi run: {settings['vehicle']} on {bridge}, ISO 8608 class {settings['road_class']} "
-          f"(seed {settings['seed']}), {settings['approach']:g} m approach, "
+    road = (f"ISO 8608 class {settings['road_class']} (seed {settings['seed']})"
+            if is_generated(settings["profile"]) else f"road {settings['profile']}")
+    print(f"vbi run: {settings['vehicle']} on {bridge}, {road}, "
+          f"{settings['approach']:g} m approach, "
           f"{settings['speed']:g} m/s, {settings['fs']:g} Hz, SNR {settings['snr_db']:g} dB, "
           f"solver {settings['solver']}, {summary['scenario']['n_samples']} samples")
     print(lam_text(summary["lam"], summary["lam_rule"], summary["lcurve_fallback"]))
@@ -337,7 +365,7 @@ def print_run(summary: dict[str, Any], total: float, out: Path) -> None:
              "IRI error [%]", "on x [m]"]]
     for axle in summary["axles"]:
         span = axle["iri_range"]
-        rows.append([str(axle["axle"]), f"{axle['force_rmse_percent']:.2f}",
+        rows.append([str(axle["axle"]), fmt(axle["force_rmse_percent"]),
                      fmt(axle["iri_true"]), fmt(axle["iri_identified"]),
                      "n/a" if axle["iri_error_percent"] is None
                      else f"{axle['iri_error_percent']:+.1f}",
@@ -345,7 +373,7 @@ def print_run(summary: dict[str, Any], total: float, out: Path) -> None:
     print(table(rows))
     for axle in summary["axles"]:
         if axle["iri_note"]:
-            print(f"axle {axle['axle']}: IRI n/a: {axle['iri_note']}")
+            print(f"axle {axle['axle']}: {axle['iri_note']}")
     print_bridge(summary.get("bridge"))
     times = ", ".join(f"{name} {seconds:.2f}" for name, seconds in summary["times"].items()
                       if name != "total")
