@@ -343,7 +343,7 @@ def _write_run_figures(paths, result: CrossingResult, force: bool) -> None:
         scored = result.scored_profiles(i)
         if scored is not None:
             pairs += [(profile, profile.name) for profile in scored]
-    if pairs:
+    if any(np.any(profile.z != 0.0) for profile, _ in pairs):  # a PSD needs a rough road
         profile_psd_figure(plt, pairs, paths["profiles.png"], force)
     lcurve_figure(plt, identification, paths["lcurve.png"], force)
     if result.crossing.scenario.bridge is not None:
