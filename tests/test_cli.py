@@ -683,7 +683,7 @@ def test_run_reports_the_bridge_load_effects_at_each_span_middle(tmp_path):
 @pytest.mark.parametrize(
     ("spec", "height"),
     [("bump:8:1:0.02", 0.02), ("step:8:0.01", 0.01), ("ramp:5:9:0.03", 0.03),
-     ("sine:4:0.005", 0.005), ("flat", 0.0)],
+     ("sine:4:0.005", 0.005), ("flat", 0.0)],  # flat: no force at all, scores n/a
 )
 def test_run_profile_options_give_the_named_road(tmp_path, spec, height):
     out = tmp_path / "out"

@@ -36,8 +36,8 @@ def save(plt, figure, path: Path, force: bool) -> None:
 def lcurve_figure(plt, identification, path: Path, force: bool) -> None:
     """Write the L-curve plot if the identification has one."""
     lcurve = identification.lcurve
-    if lcurve is None:
-        return
+    if lcurve is None or not (np.asarray(lcurve.residual_norm) > 0.0).all():
+        return  # no L-curve, or one that a log-log plot cannot show (a record of zeros)
     from vbi.plotting import plot_lcurve
 
     lam = np.asarray(lcurve.lam, dtype=float)
