@@ -639,3 +639,27 @@ def test_profile_files_in_millimetres_are_refused(tmp_path, capsys):
     vbi_io.write_csv(tmp_path / "xmm.csv", {"x": 1000.0 * profile.x[::25], "z": profile.z[::25]})
     assert_main_input_error(["profile", str(tmp_path / "xmm.csv"), "--out",
                              str(tmp_path / "o")], capsys, "distances are 250 apart")
+
+
+def test_identify_takes_the_speed_from_a_speed_or_odometer_column(run_folder, tmp_path):
+    # The run's record is at a constant 22 m/s; a 10 Hz speed column and a 5 Hz odometer
+    # (empty fields between their samples) must reproduce the --speed identification.
+    _, header, rows = _columns_of(run_folder / "measurement.csv")
+    table = [[*row, f"{22.0:.1f}" if k % 100 == 0 else "",
+              f"{22.0 * row[0]:.6f}" if k % 200 == 0 else ""] for k, row in enumerate(rows)]
+    _write_table(tmp_path / "logger.csv", [*header, "v", "odo"], table)
+    common = ["identify", str(tmp_path / "logger.csv"), "--vehicle", "halfcar", "--quiet"]
+    assert cli.main([*common, "--speed", "22", "--out", str(tmp_path / "speed")]) == 0
+    assert cli.main([*common, "--speed-column", "v", "--out", str(tmp_path / "column")]) == 0
+    assert cli.main([*common, "--distance-column", "odo", "--out", str(tmp_path / "odo")]) == 0
+    reference = read_columns(tmp_path / "speed" / "forces.csv")
+    for name in ("column", "odo"):
+        summary = json.loads((tmp_path / name / "summary.json").read_text())
+        assert_allclose(summary["speed"], 22.0, rtol=1e-6)
+        forces = read_columns(tmp_path / name / "forces.csv")
+        # Same positions to the 6 decimals of the odometer field (1e-6 m): same profiles.
+        assert_allclose(forces["x_axle2"], reference["x_axle2"], atol=1e-5)
+        assert_allclose(forces["force_axle1"], reference["force_axle1"], rtol=1e-9)
+    # A speed check needs two 20 m stretches; this record's common stretch is 20 m.
+    assert cli.main([*common, "--speed", "22", "--correct-speed", "--out",
+                     str(tmp_path / "c")]) == 2

@@ -54,6 +54,7 @@ __all__ = [
     "check_new",
     "read_accelerations",
     "read_profile",
+    "read_track",
     "write_csv",
     "write_figure",
     "write_json",
@@ -477,6 +478,76 @@ def _record(signals: np.ndarray, sensors: tuple[str, ...], fs: float, path: Path
     for note in notes:
         logger.warning("%r: %s", str(path), note)
     return AccelerationRecord(signals, sensors, fs, str(path), tuple(notes))
+
+
+def read_track(
+    path: str | os.PathLike,
+    columns: Sequence[str],
+    *,
+    fs: float | None = None,
+    time_column: str | None = None,
+    delimiter: str = ",",
+    time_unit: str | None = None,
+) -> tuple[float, np.ndarray, np.ndarray]:
+    """Read the columns of a CSV record that locate the vehicle (speed, odometer, GPS).
+
+    They may be sampled more slowly than the accelerations: a row whose fields in ``columns``
+    are empty or NaN has no fix and is skipped; a row must hold all of them or none.
+
+    Parameters
+    ----------
+    path : path-like
+        The CSV file of :func:`read_accelerations`.
+    columns : sequence of str
+        Header names, e.g. ``["speed"]`` [m/s], ``["odometer"]`` [m], ``["lat", "lon"]`` [deg].
+    fs, time_column, delimiter, time_unit
+        As for :func:`read_accelerations` (the same time base).
+
+    Returns
+    -------
+    start : float [s]
+        Time of the file's first row.
+    time : ndarray, shape (n_fixes,) [s]
+        Times of the rows with a fix.
+    values : ndarray, shape (n_fixes, len(columns))
+
+    Raises
+    ------
+    ParameterError
+        A missing column, text in it, a row with only some of the columns, fewer than 2 fixes.
+    """
+    path = Path(path)
+    source = repr(str(path))
+    if _suffix(path) != ".csv" and path.suffix.lower() != ".txt":
+        raise ParameterError(f"{source}: speed, distance and GPS columns are read from CSV "
+                             "files only")
+    header, rows, numbers = _csv_table(path, delimiter)
+    for name in columns:
+        if name not in header:
+            raise ParameterError(f"{source}: no column {name!r}; the columns are "
+                                 f"{', '.join(header)}")
+    index = [header.index(name) for name in columns]
+    values = _csv_numbers(path, header, rows, numbers, index, missing=index)
+    time_name = _time_column(header, time_column, source)
+    if time_name is not None:
+        time = _csv_numbers(path, header, rows, numbers, [header.index(time_name)])[:, 0]
+        time, _ = records.time_in_seconds(time, time_unit, time_name, source)
+    else:
+        rate = _fs_value(fs)
+        if rate is None:
+            raise ParameterError(f"{source}: no time column and no sampling frequency")
+        time = np.arange(len(rows)) / rate
+    present = ~np.isnan(values)
+    partial = present.any(axis=1) & ~present.all(axis=1)
+    if partial.any():
+        i = int(np.argmax(partial))
+        raise ParameterError(f"{source} line {numbers[i]}: the columns {', '.join(columns)} "
+                             "must be all given or all empty in a row")
+    fixes = present.all(axis=1)
+    if fixes.sum() < 2:
+        raise ParameterError(f"{source}: the column(s) {', '.join(columns)} hold "
+                             f"{int(fixes.sum())} value(s); at least 2 needed")
+    return float(time[0]), time[fixes], values[fixes]
 
 
 def read_profile(

@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import argparse
 import logging
+import math
 import os
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 import vbi
 from vbi import io
@@ -20,6 +23,7 @@ from vbi.cli.common import (
 from vbi.cli.figures import force_figure, lcurve_figure, profile_psd_figure, pyplot
 from vbi.cli.options import (
     SEGMENT_LENGTH,
+    SPEED_RANGE,
     add_identification_options,
     add_outputs,
     add_verbosity,
@@ -48,8 +52,23 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
                        help="accelerations [m/s²]: .csv (or .txt) with a header, or .npz")
     ident.add_argument("--vehicle", type=text_option, required=True, metavar="NAME_OR_PATH",
                        help="shipped vehicle name or TOML file of the measuring vehicle")
-    ident.add_argument("--speed", type=speed, required=True, metavar="V",
+    where = ident.add_mutually_exclusive_group(required=True)
+    where.add_argument("--speed", type=speed, metavar="V",
                        help="constant vehicle speed [m/s], 0.1 to 60")
+    where.add_argument("--speed-column", type=text_option, metavar="NAME",
+                       help="CSV: column of the measured speed [m/s] (any rate: rows without "
+                            "a value are skipped; integrated by the trapezoidal rule)")
+    where.add_argument("--distance-column", type=text_option, metavar="NAME",
+                       help="CSV: column of the distance travelled (odometer) [m] (any rate; "
+                            "monotone cubic interpolation)")
+    where.add_argument("--gps-columns", type=text_option, nargs=2, metavar=("LAT", "LON"),
+                       help="CSV: columns of latitude and longitude [WGS84 degrees] (any rate, "
+                            "e.g. 1 Hz; least-squares spline of the local east/north "
+                            "coordinates, arc length along it)")
+    ident.add_argument("--correct-speed", action="store_true",
+                       help="correct the speed by the factor found by cross-correlating the "
+                            "front and rear identified profiles, and identify again (the "
+                            "factor and its uncertainty are always reported)")
     ident.add_argument("--fs", type=positive, metavar="F",
                        help="sampling frequency [Hz]; needed if the file has no time column")
     ident.add_argument("--time-column", type=text_option, metavar="NAME",
@@ -104,12 +123,22 @@ def command_identify(args: argparse.Namespace, stages: Stages) -> dict[str, Any]
                                        time_unit=args.time_unit, fill_gaps=args.fill_gaps)
         sensors = vehicle.check_sensors(record.sensors)
         signals, notes = checked_signals(record, vehicle, args)
-        check_spatial_step(args.speed, record.fs, args.segment_length, notes)
-        measurement = vbi.Measurement.from_start(
-            signals, fs=record.fs, speed=args.speed, sensors=sensors,
-            axle_offsets=vehicle.axle_offsets, start=args.start)
+        travelled, source = travelled_distance(args, record, signals.shape[0], delimiter)
+        mean_speed = float(travelled[-1]) * record.fs / (signals.shape[0] - 1)
+        check_spatial_step(mean_speed, record.fs, args.segment_length, notes)
+        measurement = _measurement(signals, record.fs, sensors, vehicle, travelled, args.start)
     with stages.stage("identify", f"{measurement.n_samples} samples"):
         identification = identify(measurement, vehicle, args, args.lam, args.method)
+        speed_check = _speed_check(identification, vehicle)
+        if args.correct_speed:
+            if speed_check is None or not math.isfinite(speed_check.std):
+                raise InputError("--correct-speed needs two axles on a common stretch of at "
+                                 "least 40 m (two 20 m stretches to compare)")
+            travelled = travelled * speed_check.factor
+            mean_speed *= speed_check.factor
+            measurement = _measurement(signals, record.fs, sensors, vehicle, travelled,
+                                       args.start)
+            identification = identify(measurement, vehicle, args, args.lam, args.method)
     axles = []
     profiles = [identification.profile(i) for i in range(vehicle.n_axles)]
     with stages.stage("metrics"):
@@ -153,7 +182,13 @@ def command_identify(args: argparse.Namespace, stages: Stages) -> dict[str, Any]
         lcurve_figure(plt, identification, paths["lcurve.png"], args.force)
     return {
         "command": "identify", "file": str(args.file), "vehicle": args.vehicle,
-        "speed": args.speed, "fs": record.fs, "sensors": list(sensors),
+        "speed": mean_speed, "speed_source": source,
+        "speed_range": [float(v) for v in _speed_range(travelled, record.fs)],
+        "speed_check": None if speed_check is None else {
+            "factor": speed_check.factor, "std": speed_check.std,
+            "front_rear_shift": speed_check.shift, "stretches": speed_check.stretches,
+            "applied": bool(args.correct_speed)},
+        "fs": record.fs, "sensors": list(sensors),
         "n_samples": measurement.n_samples, "start": args.start,
         "lam": identification.lam, "lam_rule": identification.lam_rule,
         "lcurve_fallback": lcurve_fallback(identification),
@@ -161,6 +196,61 @@ def command_identify(args: argparse.Namespace, stages: Stages) -> dict[str, Any]
         "axles": [{**axle, "segments": segments_json(axle["segments"])} for axle in axles],
         "times": dict(stages.times), "vbi_version": vbi.__version__,
     }
+
+
+def travelled_distance(args: argparse.Namespace, record, n_samples: int, delimiter: str):
+    """Distance travelled since the first sample [m], shape (n_samples,), and its source."""
+    from vbi import track
+
+    time = np.arange(n_samples) / record.fs
+    if args.speed is not None:
+        return args.speed * time, "--speed"
+    names = (args.gps_columns if args.gps_columns else
+             [args.speed_column or args.distance_column])
+    start, fixes, values = io.read_track(args.file, names, fs=args.fs,
+                                         time_column=args.time_column, delimiter=delimiter,
+                                         time_unit=args.time_unit)
+    fixes = fixes - start
+    if args.speed_column:
+        return track.distance_from_speed(time, fixes, values[:, 0]), \
+            f"speed column {args.speed_column!r} ({fixes.size} values)"
+    if args.distance_column:
+        return track.distance_from_odometer(time, fixes, values[:, 0]), \
+            f"distance column {args.distance_column!r} ({fixes.size} values)"
+    return track.distance_from_gps(time, fixes, values[:, 0], values[:, 1]), \
+        f"GPS columns {names[0]!r}, {names[1]!r} ({fixes.size} fixes)"
+
+
+def _measurement(signals, fs: float, sensors, vehicle, travelled, start: float):
+    """The record with the axle positions of ``travelled`` (the rear axle at ``start``)."""
+    from vbi import track
+
+    positions = track.axle_positions(travelled, vehicle.axle_offsets, fs, start)
+    mean = float(travelled[-1]) * fs / (len(travelled) - 1)
+    low, high = SPEED_RANGE
+    if not low <= mean <= high:
+        raise InputError(f"the mean speed of the track is {mean:.4g} m/s; accepted: "
+                         f"[{low:g}, {high:g}] m/s (is the column in m/s and m?)")
+    return vbi.Measurement(signals, fs, mean, sensors, positions)
+
+
+def _speed_range(travelled, fs: float):
+    speed = np.diff(travelled) * fs
+    return (float(speed.min()), float(speed.max())) if speed.size else (0.0, 0.0)
+
+
+def _speed_check(identification, vehicle):
+    """:func:`vbi.track.speed_error` of the first and last axle, or None if not possible."""
+    from vbi import track
+    from vbi.errors import ParameterError
+
+    if vehicle.n_axles < 2:
+        return None
+    front, rear = identification.profile(0), identification.profile(vehicle.n_axles - 1)
+    try:
+        return track.speed_error(front.x, front.z, rear.x, rear.z, vehicle.axle_spacing)
+    except ParameterError:
+        return None
 
 
 #: Finest spatial step of a profile for the IRI [m]: ASTM E1926 asks for about 0.3 m or finer.
@@ -218,8 +308,20 @@ def check_spatial_step(speed: float, fs: float, segment_length: float,
 
 def print_identify(summary: dict[str, Any], total: float, out: Path) -> None:
     """Print the input, λ and the per-axle profile summaries of ``vbi identify``."""
+    low, high = summary["speed_range"]
+    speed = (f"{summary['speed']:g} m/s" if summary["speed_source"] == "--speed" else
+             f"{summary['speed']:.4g} m/s mean ({low:.4g}-{high:.4g}) from the "
+             f"{summary['speed_source']}")
     print(f"vbi identify: {summary['file']}, {summary['n_samples']} samples at "
-          f"{summary['fs']:g} Hz, {summary['speed']:g} m/s, vehicle {summary['vehicle']}")
+          f"{summary['fs']:g} Hz, {speed}, vehicle {summary['vehicle']}")
+    check = summary["speed_check"]
+    if check is not None:
+        what = "applied" if check["applied"] else "not applied; --correct-speed applies it"
+        spread = (f"± {check['std']:.4f}" if check["std"] is not None
+                  else "(one stretch: no uncertainty)")
+        print(f"speed check (front and rear profiles cross-correlated, {check['stretches']} "
+              f"stretch(es) of 20 m): the speed is {check['factor']:.4f} {spread} × the "
+              f"{'stated' if summary['speed_source'] == '--speed' else 'measured'} one ({what})")
     print(lam_text(summary["lam"], summary["lam_rule"], summary["lcurve_fallback"]))
     print_profiles(summary["axles"], "axle")
     print(f"time: {total:.2f} s; outputs in {out}{os.sep}")

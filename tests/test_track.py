@@ -1,0 +1,108 @@
+"""Distance along the road from speed, odometer and GPS records; speed from the record itself
+(vbi/track.py)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import scipy.integrate
+from numpy.testing import assert_allclose
+
+import vbi
+from vbi import track
+from vbi.errors import ParameterError
+
+TIME = np.arange(0, 12001) / 1000.0  # 12 s at 1000 Hz
+
+
+def test_distance_from_a_speed_column_is_its_integral():
+    fixes = np.arange(0.0, 12.5, 0.5)  # 2 Hz speed samples
+    speed = 10.0 + 0.5 * fixes  # accelerating at 0.5 m/s²
+    travelled = track.distance_from_speed(TIME, fixes, speed)
+    # The trapezoidal rule integrates a linear speed exactly: s = 10 t + t²/4.
+    assert_allclose(travelled, 10.0 * TIME + 0.25 * TIME**2, atol=1e-9)
+
+
+def test_distance_from_an_odometer_is_exact_at_its_samples_and_monotone():
+    fixes = np.arange(0.0, 12.1, 0.1)
+    odometer = 15.0 * fixes + 3.0 * np.sin(0.5 * fixes)  # speed 13.5 to 16.5 m/s
+    travelled = track.distance_from_odometer(TIME, fixes, odometer)
+    assert_allclose(travelled[::100], odometer - odometer[0], atol=1e-9)
+    assert (np.diff(travelled) > 0.0).all()
+    with pytest.raises(ParameterError, match="decreases"):
+        track.distance_from_odometer(TIME, fixes, -odometer)
+
+
+def _meridian_radius(latitude: float) -> float:
+    e2 = track.WGS84_F * (2.0 - track.WGS84_F)
+    return track.WGS84_A * (1.0 - e2) / (1.0 - e2 * math.sin(latitude) ** 2) ** 1.5
+
+
+@pytest.mark.parametrize("latitude", [0.0, 47.37, -70.0])
+def test_gps_distance_along_a_meridian_is_the_meridian_arc(latitude):
+    # Reference: the meridian arc ∫ M(φ) dφ by adaptive quadrature, independent of the local
+    # plane of vbi.track. 240 m at 20 m/s; the local plane's error is (240 m / 6.4e6 m)² ~ 1e-9.
+    fixes = np.arange(0.0, 13.0)
+    rise = np.radians(latitude) + 20.0 * fixes / _meridian_radius(np.radians(latitude))
+    travelled = track.distance_from_gps(TIME, fixes, np.degrees(rise), np.full(fixes.size, 8.5))
+    arc = scipy.integrate.quad(_meridian_radius, rise[0], rise[-1], epsabs=1e-12)[0]
+    assert_allclose(travelled[-1], arc, rtol=1e-6)
+
+
+def test_gps_distance_along_the_equator_is_a_times_the_longitude_change():
+    fixes = np.arange(0.0, 13.0)
+    longitude = 8.5 + np.degrees(25.0 * fixes / track.WGS84_A)
+    travelled = track.distance_from_gps(TIME, fixes, np.zeros(fixes.size), longitude)
+    assert_allclose(travelled[-1], 25.0 * 12.0, rtol=1e-9)  # the equator is a circle of radius a
+
+
+def test_noisy_gps_gives_the_speed_without_the_bias_of_summing_fixes():
+    rng = np.random.default_rng(5)
+    fixes = np.arange(0.0, 13.0)
+    north = 20.0 * fixes + 2.0 * rng.standard_normal(fixes.size)  # 2 m GPS noise, 1 Hz
+    east = 2.0 * rng.standard_normal(fixes.size)
+    radius = _meridian_radius(0.8)
+    latitude = np.degrees(0.8 + north / radius)
+    longitude = 8.5 + np.degrees(east / (radius * math.cos(0.8)))
+    travelled = track.distance_from_gps(TIME, fixes, latitude, longitude)
+    summed = np.hypot(np.diff(north), np.diff(east)).sum()
+    # A line fitted to 13 fixes with 2 m noise: the slope's standard error is
+    # 2 / sqrt(Σ (t − t̄)²) = 2 / 13.0 = 0.15 m/s, 0.8 % of 20 m/s; 3σ bound.
+    assert abs(travelled[-1] / 240.0 - 1.0) < 3 * 0.0077
+    assert summed > travelled[-1]  # summing noisy steps lengthens the path
+
+
+def test_axle_positions_follow_the_track_and_refuse_a_standstill():
+    offsets = np.array([2.375, -2.375])
+    positions = track.axle_positions(np.linspace(0.0, 10.0, 11), offsets, fs=1.0, start=3.0)
+    assert_allclose(positions[:, 1], 3.0 + np.arange(11.0))
+    assert_allclose(positions[:, 0] - positions[:, 1], 4.75)
+    with pytest.raises(ParameterError, match="falls to 0 m/s"):
+        track.axle_positions(np.array([0.0, 1.0, 1.0, 2.0]), offsets, fs=1.0)
+
+
+@pytest.fixture(scope="module")
+def road_record():
+    """A half-car at 20 m/s over 100 m of a class C road (no bridge), and its vehicle."""
+    result = vbi.Crossing.from_names("halfcar", None, road_class="C", seed=4, speed=20.0,
+                                     approach_length=100.0).run()
+    return result.measurement, result.crossing.scenario.vehicle
+
+
+@pytest.mark.parametrize("error", [1.03, 1.0 / 1.03, 1.0])
+def test_a_stated_speed_3_percent_off_is_found_from_the_record(road_record, error):
+    measurement, vehicle = road_record
+    stated = vbi.Measurement.from_start(measurement.signals, fs=measurement.fs,
+                                        speed=20.0 / error, sensors=measurement.sensors,
+                                        axle_offsets=vehicle.axle_offsets)
+    identification = vbi.identify(stated, vehicle)
+    front, rear = identification.profile(0), identification.profile(1)
+    found = track.speed_error(front.x, front.z, rear.x, rear.z, vehicle.axle_spacing)
+    # The true speed is `error` × the stated one. The estimate's own uncertainty (the scatter
+    # of 4 stretches of 20 m) is about 1e-3; 4 of it, plus 1e-3 for the identification's
+    # profile error, bound the difference.
+    assert found.stretches == 4
+    assert found.std < 3e-3
+    assert abs(found.factor - error) < 4.0 * found.std + 1e-3
