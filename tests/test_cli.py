@@ -663,3 +663,62 @@ def test_identify_takes_the_speed_from_a_speed_or_odometer_column(run_folder, tm
     # A speed check needs two 20 m stretches; this record's common stretch is 20 m.
     assert cli.main([*common, "--speed", "22", "--correct-speed", "--out",
                      str(tmp_path / "c")]) == 2
+
+
+def test_identified_profiles_state_their_reference_and_warn_about_drift(run_folder, tmp_path):
+    common = ["identify", str(run_folder / "measurement.csv"), "--vehicle", "halfcar",
+              "--speed", "22", "--quiet"]
+    assert cli.main([*common, "--out", str(tmp_path / "raw")]) == 0
+    assert cli.main([*common, "--drift-correction", "5", "24", "--out",
+                     str(tmp_path / "fixed")]) == 0
+    comments, _, _ = _columns_of(tmp_path / "raw" / "profile_axle1.csv")
+    assert any(line.startswith("# reference: raw") for line in comments)
+    comments, _, _ = _columns_of(tmp_path / "fixed" / "profile_axle1.csv")
+    assert "# reference: drift corrected: relative to its chord between x = 5 and 24 m" in comments
+    raw, fixed = (json.loads((tmp_path / name / "summary.json").read_text())
+                  for name in ("raw", "fixed"))
+    # The drift of a raw identified profile, independently: the rise of its least-squares
+    # line, against the rms about that line.
+    profile = vbi_io.read_profile(tmp_path / "raw" / "profile_axle2.csv")
+    line = np.polyval(np.polyfit(profile.x, profile.z, 1), profile.x)
+    rise, rms = abs(line[-1] - line[0]), np.sqrt(np.mean((profile.z - line) ** 2))
+    assert (raw["axles"][1]["drift"] is not None) == (rise > rms)
+    assert f"{rise:.3g} m" in raw["axles"][1]["drift"]
+    assert fixed["axles"][1]["drift"] is None
+
+
+def test_identify_reports_the_approach_and_the_bridge_separately(run_folder, tmp_path):
+    assert cli.main(["identify", str(run_folder / "measurement.csv"), "--vehicle", "halfcar",
+                     "--speed", "22", "--quiet", "--bridge-start", "12", "--bridge-end", "24",
+                     "--out", str(tmp_path / "o")]) == 0
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    profile = vbi_io.read_profile(tmp_path / "o" / "profile_axle2.csv")
+    parts = summary["axles"][1]["parts"]
+    # Recomputed from the written profile (12 significant digits): the same IRI to 1e-9.
+    assert_allclose(parts["approach"]["iri"], vbi.iri(profile.segment(profile.start, 12.0)),
+                    rtol=1e-9)
+    assert_allclose(parts["bridge"]["range"], [12.0, 24.0], atol=0.03)  # within one 0.022 m step
+    assert_allclose(parts["bridge"]["iri"], vbi.iri(profile.segment(12.0, 24.0)), rtol=1e-9)
+    assert cli.main(["identify", str(run_folder / "measurement.csv"), "--vehicle", "halfcar",
+                     "--speed", "22", "--bridge-start", "12", "--out", str(tmp_path / "p")]) == 2
+
+
+@pytest.mark.parametrize("raw", [False, True])
+def test_profile_plots_show_the_detrended_profile_unless_raw(tmp_path, monkeypatch, raw):
+    import vbi.plotting
+
+    drawn = []
+    original = vbi.plotting.plot_profiles
+
+    def spy(profiles, *args, **kwargs):
+        drawn.extend(profiles)
+        return original(profiles, *args, **kwargs)
+
+    monkeypatch.setattr(vbi.plotting, "plot_profiles", spy)
+    profile = vbi.iso8608_profile("C", 60.0, seed=5)
+    vbi_io.write_csv(tmp_path / "road.csv", {"x": profile.x, "z": profile.z + 0.01 * profile.x})
+    assert cli.main(["profile", str(tmp_path / "road.csv"), "--quiet", "--out",
+                     str(tmp_path / "o"), *(["--raw"] if raw else [])]) == 0
+    read = vbi_io.read_profile(tmp_path / "road.csv")
+    expected = read if raw else read.drift_corrected()
+    assert_allclose(drawn[0].z, expected.z, atol=1e-15)

@@ -66,9 +66,10 @@ def force_figure(plt, identification, path: Path, force: bool, true=None) -> Non
     save(plt, figure, path, force)
 
 
-def profile_psd_figure(plt, pairs: Sequence[tuple[Any, str]], path: Path, force: bool) -> None:
-    """Profiles against distance (top, drift corrected) and their PSD with the ISO class
-    limits (bottom).
+def profile_psd_figure(plt, pairs: Sequence[tuple[Any, str]], path: Path, force: bool,
+                       raw: bool = False) -> None:
+    """Profiles against distance (top, drift corrected unless ``raw``) and their PSD with the
+    ISO class limits (bottom).
 
     Accelerations do not determine the vehicle's rigid-body motion, so an identified profile
     carries a drift (paper §3.2); each profile is drawn relative to its chord between its ends
@@ -80,7 +81,11 @@ def profile_psd_figure(plt, pairs: Sequence[tuple[Any, str]], path: Path, force:
     profiles = [profile for profile, _ in pairs]
     labels = [label for _, label in pairs]
     figure, (top, bottom) = plt.subplots(2, 1, figsize=(8, 8))
-    plot_profiles([profile.drift_corrected() for profile in profiles], labels, ax=top)
-    top.set_title("each profile relative to its chord between its ends", fontsize=9)
+    if raw:
+        plot_profiles(profiles, labels, ax=top)
+        top.set_title("each profile as identified (raw: with its drift)", fontsize=9)
+    else:
+        plot_profiles([profile.drift_corrected() for profile in profiles], labels, ax=top)
+        top.set_title("each profile relative to its chord between its ends", fontsize=9)
     plot_psd(profiles, labels, ax=bottom)
     save(plt, figure, path, force)

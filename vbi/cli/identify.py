@@ -99,6 +99,14 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     ident.add_argument("--keep-gravity", action="store_true",
                        help="do not remove gravity from channels whose mean is near ±9.81 "
                             "m/s² (the default removes their mean, with a warning)")
+    ident.add_argument("--bridge-start", type=real, metavar="XS",
+                       help="road coordinate of the bridge's start [m]: report the approach "
+                            "(x < XS) and the bridge separately (with --bridge-end)")
+    ident.add_argument("--bridge-end", type=real, metavar="XE",
+                       help="road coordinate of the bridge's end [m] (with --bridge-start)")
+    ident.add_argument("--raw", action="store_true",
+                       help="plot the identified profiles as identified, not relative to their "
+                            "chord between their ends")
     add_identification_options(ident, defaults=True)
     add_outputs(ident, "vbi-identify")
     ident.set_defaults(handler=command_identify)
@@ -117,6 +125,9 @@ def command_identify(args: argparse.Namespace, stages: Stages) -> dict[str, Any]
     if repeated:
         raise InputError(f"--column maps sensor(s) {', '.join(repeated)} more than once")
     columns = dict(args.columns or ())
+    if (args.bridge_start is None) != (args.bridge_end is None) or (
+            args.bridge_start is not None and not args.bridge_start < args.bridge_end):
+        raise InputError("--bridge-start XS and --bridge-end XE go together, with XS < XE [m]")
     with stages.stage("read", str(args.file)):
         record = io.read_accelerations(args.file, fs=args.fs, columns=columns or None,
                                        time_column=args.time_column, delimiter=delimiter,
@@ -143,7 +154,14 @@ def command_identify(args: argparse.Namespace, stages: Stages) -> dict[str, Any]
     profiles = [identification.profile(i) for i in range(vehicle.n_axles)]
     with stages.stage("metrics"):
         for i, profile in enumerate(profiles):
-            axles.append({"axle": i + 1, **profile_summary(profile, args.segment_length)})
+            entry = {"axle": i + 1, **profile_summary(profile, args.segment_length)}
+            entry["drift"] = drift_note(profile, args.drift_correction)
+            if entry["drift"]:
+                logger.warning("axle %d: %s", i + 1, entry["drift"])
+            if args.bridge_start is not None:
+                entry["parts"] = _parts(profile, args.bridge_start, args.bridge_end,
+                                        args.segment_length)
+            axles.append(entry)
     with stages.stage("write", str(args.out)):
         plt = pyplot()
         arrays = identification.to_arrays()
@@ -160,7 +178,7 @@ def command_identify(args: argparse.Namespace, stages: Stages) -> dict[str, Any]
             io.write_csv(paths[f"profile_axle{i + 1}.csv"], columns, force=args.force,
                          comments=[f"identified contact displacement under axle {i + 1} "
                                    "(road profile off a bridge) z [m] against road coordinate "
-                                   "x [m]"])
+                                   "x [m]", "reference: " + reference_text(args.drift_correction)])
         rows = {"axle": [], "start": [], "end": [], "iri": []}
         for axle in axles:
             segments = axle["segments"]
@@ -178,7 +196,7 @@ def command_identify(args: argparse.Namespace, stages: Stages) -> dict[str, Any]
         force_figure(plt, identification, paths["forces.png"], args.force)
         profile_psd_figure(plt, [(p, f"identified, axle {i + 1}")
                                  for i, p in enumerate(profiles)],
-                           paths["profiles.png"], args.force)
+                           paths["profiles.png"], args.force, raw=args.raw)
         lcurve_figure(plt, identification, paths["lcurve.png"], args.force)
     return {
         "command": "identify", "file": str(args.file), "vehicle": args.vehicle,
@@ -193,9 +211,61 @@ def command_identify(args: argparse.Namespace, stages: Stages) -> dict[str, Any]
         "lam": identification.lam, "lam_rule": identification.lam_rule,
         "lcurve_fallback": lcurve_fallback(identification),
         "method": args.method, "segment_length": args.segment_length, "record_notes": notes,
-        "axles": [{**axle, "segments": segments_json(axle["segments"])} for axle in axles],
+        "axles": [_jsonable_axle(axle) for axle in axles],
         "times": dict(stages.times), "vbi_version": vbi.__version__,
     }
+
+
+def reference_text(drift_correction) -> str:
+    """What the identified profile's heights are relative to (stated in its CSV file)."""
+    if drift_correction is None:
+        return ("raw, as identified (its drift from the unobservable rigid-body motion is "
+                "not removed; --drift-correction XA XB references it to its chord)")
+    x_a, x_b = drift_correction
+    return f"drift corrected: relative to its chord between x = {x_a:g} and {x_b:g} m"
+
+
+def drift_note(profile, drift_correction) -> str | None:
+    """A warning when a raw profile's drift exceeds its roughness, else None.
+
+    The drift is the rise of the profile's least-squares line over its length; the roughness
+    the rms of the profile about that line.
+    """
+    if drift_correction is not None or len(profile) < 3:
+        return None
+    line = np.polyval(np.polyfit(profile.x - profile.start, profile.z, 1),
+                      profile.x - profile.start)
+    drift = float(abs(line[-1] - line[0]))
+    roughness = float(np.sqrt(np.mean((profile.z - line) ** 2)))
+    if drift <= roughness:
+        return None
+    return (f"the raw identified profile drifts by {drift:.3g} m over x = {profile.start:.1f}-"
+            f"{profile.end:.1f} m, {drift / roughness:.0f} times its roughness "
+            f"({1e3 * roughness:.3g} mm rms about its trend): accelerations do not see the "
+            "vehicle's rigid-body motion. IRI, PSD and plots are insensitive to a linear trend; "
+            "the CSV holds the raw values (--drift-correction XA XB references them)")
+
+
+def _jsonable_axle(axle: dict[str, Any]) -> dict[str, Any]:
+    """An axle's summary with its IRI segments (and those of its parts) as JSON rows."""
+    entry = {**axle, "segments": segments_json(axle["segments"])}
+    if "parts" in axle:
+        entry["parts"] = {name: {**part, "segments": segments_json(part.get("segments"))}
+                          for name, part in axle["parts"].items()}
+    return entry
+
+
+def _parts(profile, start: float, end: float, segment_length: float) -> dict[str, Any]:
+    """Profile summaries of the approach (x < start) and of the bridge (start..end)."""
+    parts = {}
+    for name, low, high in (("approach", profile.start, start), ("bridge", start, end)):
+        try:
+            part = profile.segment(low, high)
+        except Exception as exc:  # noqa: BLE001 - reported, not raised: a wheel off the part
+            parts[name] = {"note": f"no samples of this wheel on x = {low:g}-{high:g} m ({exc})"}
+            continue
+        parts[name] = profile_summary(part, segment_length)
+    return parts
 
 
 def travelled_distance(args: argparse.Namespace, record, n_samples: int, delimiter: str):
@@ -324,4 +394,10 @@ def print_identify(summary: dict[str, Any], total: float, out: Path) -> None:
               f"{'stated' if summary['speed_source'] == '--speed' else 'measured'} one ({what})")
     print(lam_text(summary["lam"], summary["lam_rule"], summary["lcurve_fallback"]))
     print_profiles(summary["axles"], "axle")
+    parts = [{**part, "axle": f"{axle['axle']} {name}"}
+             for axle in summary["axles"] for name, part in (axle.get("parts") or {}).items()
+             if "range" in part]
+    if parts:
+        print("approach and bridge separately:")
+        print_profiles(parts, "axle")
     print(f"time: {total:.2f} s; outputs in {out}{os.sep}")

@@ -32,6 +32,9 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
                          help="name of the height column [m] (default: z)")
     profile.add_argument("--delimiter", type=text_option, default=",", metavar="CHAR",
                          help="CSV field separator (default: ',')")
+    profile.add_argument("--raw", action="store_true",
+                         help="plot the profile as it is in the file, not relative to its chord "
+                              "between its ends")
     profile.add_argument("--segment-length", type=positive, default=SEGMENT_LENGTH,
                          metavar="L",
                          help=f"length of the IRI segments [m] (default: {SEGMENT_LENGTH:g})")
@@ -67,7 +70,14 @@ def command_profile(args: argparse.Namespace, stages: Stages) -> dict[str, Any]:
         from vbi.plotting import plot_iri_segments, plot_profiles, plot_psd
 
         figure, axes = plt.subplots(3 if segments is not None else 2, 1, figsize=(8, 10))
-        plot_profiles([profile], [profile.name or "profile"], ax=axes[0])
+        label = profile.name or "profile"
+        if args.raw:
+            plot_profiles([profile], [label], ax=axes[0])
+            axes[0].set_title("as in the file (raw)", fontsize=9)
+        else:  # vbi's one drift reference (Profile.drift_corrected)
+            plot_profiles([profile.drift_corrected()], [label], ax=axes[0])
+            axes[0].set_title("relative to its chord between its ends (--raw: as in the file)",
+                              fontsize=9)
         if spectrum is not None:
             plot_psd([profile], [profile.name or "profile"], ax=axes[1])
         if segments is not None:
