@@ -164,7 +164,7 @@ def test_run_with_the_exudyn_solver_on_a_short_bridge(tmp_path):
     [
         ('speed = 20.0\nwheels = 3\n', ("unknown key(s) wheels", "accepted")),
         ('speed = "fast"\n', ("speed", "'fast'")),
-        ('speed = -1.0\n', ("speed", "> 0")),
+        ('speed = -1.0\n', ("speed", "[0.1, 60] m/s")),
         ('speed = 20.0\nspeed = 21.0\n', ("not valid TOML",)),
         ('solver = "euler"\n', ("solver must be one of", "'euler'")),
     ],
@@ -275,7 +275,7 @@ def test_profile_command_reports_iri_psd_and_class(tmp_path):
 @pytest.mark.parametrize(
     ("args", "fragments"),
     [
-        (["run", "--speed", "-3"], ("--speed", "> 0", "'-3'")),
+        (["run", "--speed", "-3"], ("--speed", "[0.1, 60] m/s", "'-3'")),
         (["run", "--fs", "fast"], ("--fs", "'fast'")),
         (["run", "--solver", "euler"], ("--solver", "euler")),
         (["run", "--lam", "big"], ("--lam", "lcurve")),

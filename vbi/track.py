@@ -234,6 +234,9 @@ def speed_error(x_front: np.ndarray, z_front: np.ndarray, x_rear: np.ndarray,
         piece = slice(first, first + per)
         shift = _lag(front[piece], rear[piece], max_lag) * step
         factors.append(1.0 + shift / (spacing_d - shift))
+    if not factors:
+        raise ParameterError(f"the front and rear profiles share {high - low:.3g} m, less than "
+                             f"one stretch of {stretch:g} m ({per} samples) to compare")
     factors = np.array(factors)
     factor = float(factors.mean())
     std = float(factors.std(ddof=1) / math.sqrt(factors.size)) if factors.size > 1 else math.nan

@@ -35,6 +35,7 @@ from vbi.cli.options import (
 )
 from vbi.cli.progress import Stages
 from vbi.cli.report import lam_text, print_profiles
+from vbi.errors import ParameterError
 
 logger = logging.getLogger("vbi.cli")
 
@@ -140,6 +141,8 @@ def command_identify(args: argparse.Namespace, stages: Stages) -> dict[str, Any]
         measurement = _measurement(signals, record.fs, sensors, vehicle, travelled, args.start)
     with stages.stage("identify", f"{measurement.n_samples} samples"):
         identification = identify(measurement, vehicle, args, args.lam, args.method)
+        for note in notes[len(record.notes):]:
+            logger.warning("%s: %s", record.source, note)
         speed_check = _speed_check(identification, vehicle)
         if args.correct_speed:
             if speed_check is None or not math.isfinite(speed_check.std):
@@ -261,7 +264,7 @@ def _parts(profile, start: float, end: float, segment_length: float) -> dict[str
     for name, low, high in (("approach", profile.start, start), ("bridge", start, end)):
         try:
             part = profile.segment(low, high)
-        except Exception as exc:  # noqa: BLE001 - reported, not raised: a wheel off the part
+        except ParameterError as exc:  # reported, not raised: the wheel is not on this part
             parts[name] = {"note": f"no samples of this wheel on x = {low:g}-{high:g} m ({exc})"}
             continue
         parts[name] = profile_summary(part, segment_length)
@@ -312,7 +315,6 @@ def _speed_range(travelled, fs: float):
 def _speed_check(identification, vehicle):
     """:func:`vbi.track.speed_error` of the first and last axle, or None if not possible."""
     from vbi import track
-    from vbi.errors import ParameterError
 
     if vehicle.n_axles < 2:
         return None
@@ -338,7 +340,8 @@ def checked_signals(record, vehicle, args: argparse.Namespace) -> tuple[Any, lis
     """
     from vbi import records
 
-    notes = list(record.notes)  # time unit, gaps (logged by the reader)
+    notes = list(record.notes)  # time unit, gaps (logged by the reader); the others are
+    # logged by command_identify once the record has been accepted
     spikes = records.find_spikes(record.signals, record.sensors, record.fs)
     signals = record.signals
     if spikes and args.remove_spikes:
@@ -354,8 +357,6 @@ def checked_signals(record, vehicle, args: argparse.Namespace) -> tuple[Any, lis
                   "it)" for name, mean in removed.items()]
     records.check_sampling_rate(record.fs, float(vehicle.natural_frequencies().max()),
                                 f"vehicle {vehicle.name!r}")
-    for note in notes[len(record.notes):]:
-        logger.warning("%s: %s", record.source, note)
     return signals, notes
 
 
@@ -371,9 +372,6 @@ def check_spatial_step(speed: float, fs: float, segment_length: float,
         notes.append(f"segment length {segment_length:g} m holds fewer than "
                      f"{SAMPLES_PER_SEGMENT} samples of {step:.3g} m: choose a longer "
                      "--segment-length")
-    for note in notes[-2:]:
-        if note.startswith(("spatial step", "segment length")):
-            logger.warning("%s", note)
 
 
 def print_identify(summary: dict[str, Any], total: float, out: Path) -> None:
