@@ -164,7 +164,7 @@ def test_run_with_the_exudyn_solver_on_a_short_bridge(tmp_path):
     [
         ('speed = 20.0\nwheels = 3\n', ("unknown key(s) wheels", "accepted")),
         ('speed = "fast"\n', ("speed", "'fast'")),
-        ('speed = -1.0\n', ("speed", "> 0")),
+        ('speed = -1.0\n', ("speed", "[0.1, 60] m/s")),
         ('speed = 20.0\nspeed = 21.0\n', ("not valid TOML",)),
         ('solver = "euler"\n', ("solver must be one of", "'euler'")),
     ],
@@ -275,7 +275,7 @@ def test_profile_command_reports_iri_psd_and_class(tmp_path):
 @pytest.mark.parametrize(
     ("args", "fragments"),
     [
-        (["run", "--speed", "-3"], ("--speed", "> 0", "'-3'")),
+        (["run", "--speed", "-3"], ("--speed", "[0.1, 60] m/s", "'-3'")),
         (["run", "--fs", "fast"], ("--fs", "'fast'")),
         (["run", "--solver", "euler"], ("--solver", "euler")),
         (["run", "--lam", "big"], ("--lam", "lcurve")),
@@ -709,3 +709,86 @@ def test_run_profile_from_a_file_and_bad_specs(tmp_path, capsys):
                            ("bump:a:1:1", "must be numbers")):
         assert_main_input_error(["run", "--profile", spec, "--out", str(tmp_path / "bad")],
                                 capsys, fragment)
+
+
+def test_identify_takes_the_speed_from_a_speed_or_odometer_column(run_folder, tmp_path):
+    # The run's record is at a constant 22 m/s; a 10 Hz speed column and a 5 Hz odometer
+    # (empty fields between their samples) must reproduce the --speed identification.
+    _, header, rows = _columns_of(run_folder / "measurement.csv")
+    table = [[*row, f"{22.0:.1f}" if k % 100 == 0 else "",
+              f"{22.0 * row[0]:.6f}" if k % 200 == 0 else ""] for k, row in enumerate(rows)]
+    _write_table(tmp_path / "logger.csv", [*header, "v", "odo"], table)
+    common = ["identify", str(tmp_path / "logger.csv"), "--vehicle", "halfcar", "--quiet"]
+    assert cli.main([*common, "--speed", "22", "--out", str(tmp_path / "speed")]) == 0
+    assert cli.main([*common, "--speed-column", "v", "--out", str(tmp_path / "column")]) == 0
+    assert cli.main([*common, "--distance-column", "odo", "--out", str(tmp_path / "odo")]) == 0
+    reference = read_columns(tmp_path / "speed" / "forces.csv")
+    for name in ("column", "odo"):
+        summary = json.loads((tmp_path / name / "summary.json").read_text())
+        assert_allclose(summary["speed"], 22.0, rtol=1e-6)
+        forces = read_columns(tmp_path / name / "forces.csv")
+        # Same positions to the 6 decimals of the odometer field (1e-6 m): same profiles.
+        assert_allclose(forces["x_axle2"], reference["x_axle2"], atol=1e-5)
+        assert_allclose(forces["force_axle1"], reference["force_axle1"], rtol=1e-9)
+    # A speed check needs two 20 m stretches; this record's common stretch is 20 m.
+    assert cli.main([*common, "--speed", "22", "--correct-speed", "--out",
+                     str(tmp_path / "c")]) == 2
+
+
+def test_identified_profiles_state_their_reference_and_warn_about_drift(run_folder, tmp_path):
+    common = ["identify", str(run_folder / "measurement.csv"), "--vehicle", "halfcar",
+              "--speed", "22", "--quiet"]
+    assert cli.main([*common, "--out", str(tmp_path / "raw")]) == 0
+    assert cli.main([*common, "--drift-correction", "5", "24", "--out",
+                     str(tmp_path / "fixed")]) == 0
+    comments, _, _ = _columns_of(tmp_path / "raw" / "profile_axle1.csv")
+    assert any(line.startswith("# reference: raw") for line in comments)
+    comments, _, _ = _columns_of(tmp_path / "fixed" / "profile_axle1.csv")
+    assert "# reference: drift corrected: relative to its chord between x = 5 and 24 m" in comments
+    raw, fixed = (json.loads((tmp_path / name / "summary.json").read_text())
+                  for name in ("raw", "fixed"))
+    # The drift of a raw identified profile, independently: the rise of its least-squares
+    # line, against the rms about that line.
+    profile = vbi_io.read_profile(tmp_path / "raw" / "profile_axle2.csv")
+    line = np.polyval(np.polyfit(profile.x, profile.z, 1), profile.x)
+    rise, rms = abs(line[-1] - line[0]), np.sqrt(np.mean((profile.z - line) ** 2))
+    assert (raw["axles"][1]["drift"] is not None) == (rise > rms)
+    assert f"{rise:.3g} m" in raw["axles"][1]["drift"]
+    assert fixed["axles"][1]["drift"] is None
+
+
+def test_identify_reports_the_approach_and_the_bridge_separately(run_folder, tmp_path):
+    assert cli.main(["identify", str(run_folder / "measurement.csv"), "--vehicle", "halfcar",
+                     "--speed", "22", "--quiet", "--bridge-start", "12", "--bridge-end", "24",
+                     "--out", str(tmp_path / "o")]) == 0
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    profile = vbi_io.read_profile(tmp_path / "o" / "profile_axle2.csv")
+    parts = summary["axles"][1]["parts"]
+    # Recomputed from the written profile (12 significant digits): the same IRI to 1e-9.
+    assert_allclose(parts["approach"]["iri"], vbi.iri(profile.segment(profile.start, 12.0)),
+                    rtol=1e-9)
+    assert_allclose(parts["bridge"]["range"], [12.0, 24.0], atol=0.03)  # within one 0.022 m step
+    assert_allclose(parts["bridge"]["iri"], vbi.iri(profile.segment(12.0, 24.0)), rtol=1e-9)
+    assert cli.main(["identify", str(run_folder / "measurement.csv"), "--vehicle", "halfcar",
+                     "--speed", "22", "--bridge-start", "12", "--out", str(tmp_path / "p")]) == 2
+
+
+@pytest.mark.parametrize("raw", [False, True])
+def test_profile_plots_show_the_detrended_profile_unless_raw(tmp_path, monkeypatch, raw):
+    import vbi.plotting
+
+    drawn = []
+    original = vbi.plotting.plot_profiles
+
+    def spy(profiles, *args, **kwargs):
+        drawn.extend(profiles)
+        return original(profiles, *args, **kwargs)
+
+    monkeypatch.setattr(vbi.plotting, "plot_profiles", spy)
+    profile = vbi.iso8608_profile("C", 60.0, seed=5)
+    vbi_io.write_csv(tmp_path / "road.csv", {"x": profile.x, "z": profile.z + 0.01 * profile.x})
+    assert cli.main(["profile", str(tmp_path / "road.csv"), "--quiet", "--out",
+                     str(tmp_path / "o"), *(["--raw"] if raw else [])]) == 0
+    read = vbi_io.read_profile(tmp_path / "road.csv")
+    expected = read if raw else read.drift_corrected()
+    assert_allclose(drawn[0].z, expected.z, atol=1e-15)

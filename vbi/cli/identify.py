@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import argparse
 import logging
+import math
 import os
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 import vbi
 from vbi import io
@@ -20,6 +23,7 @@ from vbi.cli.common import (
 from vbi.cli.figures import force_figure, lcurve_figure, profile_psd_figure, pyplot
 from vbi.cli.options import (
     SEGMENT_LENGTH,
+    SPEED_RANGE,
     add_identification_options,
     add_outputs,
     add_verbosity,
@@ -31,6 +35,7 @@ from vbi.cli.options import (
 )
 from vbi.cli.progress import Stages
 from vbi.cli.report import lam_text, print_profiles
+from vbi.errors import ParameterError
 
 logger = logging.getLogger("vbi.cli")
 
@@ -48,8 +53,23 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
                        help="accelerations [m/s²]: .csv (or .txt) with a header, or .npz")
     ident.add_argument("--vehicle", type=text_option, required=True, metavar="NAME_OR_PATH",
                        help="shipped vehicle name or TOML file of the measuring vehicle")
-    ident.add_argument("--speed", type=speed, required=True, metavar="V",
+    where = ident.add_mutually_exclusive_group(required=True)
+    where.add_argument("--speed", type=speed, metavar="V",
                        help="constant vehicle speed [m/s], 0.1 to 60")
+    where.add_argument("--speed-column", type=text_option, metavar="NAME",
+                       help="CSV: column of the measured speed [m/s] (any rate: rows without "
+                            "a value are skipped; integrated by the trapezoidal rule)")
+    where.add_argument("--distance-column", type=text_option, metavar="NAME",
+                       help="CSV: column of the distance travelled (odometer) [m] (any rate; "
+                            "monotone cubic interpolation)")
+    where.add_argument("--gps-columns", type=text_option, nargs=2, metavar=("LAT", "LON"),
+                       help="CSV: columns of latitude and longitude [WGS84 degrees] (any rate, "
+                            "e.g. 1 Hz; least-squares spline of the local east/north "
+                            "coordinates, arc length along it)")
+    ident.add_argument("--correct-speed", action="store_true",
+                       help="correct the speed by the factor found by cross-correlating the "
+                            "front and rear identified profiles, and identify again (the "
+                            "factor and its uncertainty are always reported)")
     ident.add_argument("--fs", type=positive, metavar="F",
                        help="sampling frequency [Hz]; needed if the file has no time column")
     ident.add_argument("--time-column", type=text_option, metavar="NAME",
@@ -80,6 +100,14 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     ident.add_argument("--keep-gravity", action="store_true",
                        help="do not remove gravity from channels whose mean is near ±9.81 "
                             "m/s² (the default removes their mean, with a warning)")
+    ident.add_argument("--bridge-start", type=real, metavar="XS",
+                       help="road coordinate of the bridge's start [m]: report the approach "
+                            "(x < XS) and the bridge separately (with --bridge-end)")
+    ident.add_argument("--bridge-end", type=real, metavar="XE",
+                       help="road coordinate of the bridge's end [m] (with --bridge-start)")
+    ident.add_argument("--raw", action="store_true",
+                       help="plot the identified profiles as identified, not relative to their "
+                            "chord between their ends")
     add_identification_options(ident, defaults=True)
     add_outputs(ident, "vbi-identify")
     ident.set_defaults(handler=command_identify)
@@ -98,23 +126,45 @@ def command_identify(args: argparse.Namespace, stages: Stages) -> dict[str, Any]
     if repeated:
         raise InputError(f"--column maps sensor(s) {', '.join(repeated)} more than once")
     columns = dict(args.columns or ())
+    if (args.bridge_start is None) != (args.bridge_end is None) or (
+            args.bridge_start is not None and not args.bridge_start < args.bridge_end):
+        raise InputError("--bridge-start XS and --bridge-end XE go together, with XS < XE [m]")
     with stages.stage("read", str(args.file)):
         record = io.read_accelerations(args.file, fs=args.fs, columns=columns or None,
                                        time_column=args.time_column, delimiter=delimiter,
                                        time_unit=args.time_unit, fill_gaps=args.fill_gaps)
         sensors = vehicle.check_sensors(record.sensors)
         signals, notes = checked_signals(record, vehicle, args)
-        check_spatial_step(args.speed, record.fs, args.segment_length, notes)
-        measurement = vbi.Measurement.from_start(
-            signals, fs=record.fs, speed=args.speed, sensors=sensors,
-            axle_offsets=vehicle.axle_offsets, start=args.start)
+        travelled, source = travelled_distance(args, record, signals.shape[0], delimiter)
+        mean_speed = float(travelled[-1]) * record.fs / (signals.shape[0] - 1)
+        check_spatial_step(mean_speed, record.fs, args.segment_length, notes)
+        measurement = _measurement(signals, record.fs, sensors, vehicle, travelled, args.start)
     with stages.stage("identify", f"{measurement.n_samples} samples"):
         identification = identify(measurement, vehicle, args, args.lam, args.method)
+        for note in notes[len(record.notes):]:
+            logger.warning("%s: %s", record.source, note)
+        speed_check = _speed_check(identification, vehicle)
+        if args.correct_speed:
+            if speed_check is None or not math.isfinite(speed_check.std):
+                raise InputError("--correct-speed needs two axles on a common stretch of at "
+                                 "least 40 m (two 20 m stretches to compare)")
+            travelled = travelled * speed_check.factor
+            mean_speed *= speed_check.factor
+            measurement = _measurement(signals, record.fs, sensors, vehicle, travelled,
+                                       args.start)
+            identification = identify(measurement, vehicle, args, args.lam, args.method)
     axles = []
     profiles = [identification.profile(i) for i in range(vehicle.n_axles)]
     with stages.stage("metrics"):
         for i, profile in enumerate(profiles):
-            axles.append({"axle": i + 1, **profile_summary(profile, args.segment_length)})
+            entry = {"axle": i + 1, **profile_summary(profile, args.segment_length)}
+            entry["drift"] = drift_note(profile, args.drift_correction)
+            if entry["drift"]:
+                logger.warning("axle %d: %s", i + 1, entry["drift"])
+            if args.bridge_start is not None:
+                entry["parts"] = _parts(profile, args.bridge_start, args.bridge_end,
+                                        args.segment_length)
+            axles.append(entry)
     with stages.stage("write", str(args.out)):
         plt = pyplot()
         arrays = identification.to_arrays()
@@ -131,7 +181,7 @@ def command_identify(args: argparse.Namespace, stages: Stages) -> dict[str, Any]
             io.write_csv(paths[f"profile_axle{i + 1}.csv"], columns, force=args.force,
                          comments=[f"identified contact displacement under axle {i + 1} "
                                    "(road profile off a bridge) z [m] against road coordinate "
-                                   "x [m]"])
+                                   "x [m]", "reference: " + reference_text(args.drift_correction)])
         rows = {"axle": [], "start": [], "end": [], "iri": []}
         for axle in axles:
             segments = axle["segments"]
@@ -149,18 +199,130 @@ def command_identify(args: argparse.Namespace, stages: Stages) -> dict[str, Any]
         force_figure(plt, identification, paths["forces.png"], args.force)
         profile_psd_figure(plt, [(p, f"identified, axle {i + 1}")
                                  for i, p in enumerate(profiles)],
-                           paths["profiles.png"], args.force)
+                           paths["profiles.png"], args.force, raw=args.raw)
         lcurve_figure(plt, identification, paths["lcurve.png"], args.force)
     return {
         "command": "identify", "file": str(args.file), "vehicle": args.vehicle,
-        "speed": args.speed, "fs": record.fs, "sensors": list(sensors),
+        "speed": mean_speed, "speed_source": source,
+        "speed_range": [float(v) for v in _speed_range(travelled, record.fs)],
+        "speed_check": None if speed_check is None else {
+            "factor": speed_check.factor, "std": speed_check.std,
+            "front_rear_shift": speed_check.shift, "stretches": speed_check.stretches,
+            "applied": bool(args.correct_speed)},
+        "fs": record.fs, "sensors": list(sensors),
         "n_samples": measurement.n_samples, "start": args.start,
         "lam": identification.lam, "lam_rule": identification.lam_rule,
         "lcurve_fallback": lcurve_fallback(identification),
         "method": args.method, "segment_length": args.segment_length, "record_notes": notes,
-        "axles": [{**axle, "segments": segments_json(axle["segments"])} for axle in axles],
+        "axles": [_jsonable_axle(axle) for axle in axles],
         "times": dict(stages.times), "vbi_version": vbi.__version__,
     }
+
+
+def reference_text(drift_correction) -> str:
+    """What the identified profile's heights are relative to (stated in its CSV file)."""
+    if drift_correction is None:
+        return ("raw, as identified (its drift from the unobservable rigid-body motion is "
+                "not removed; --drift-correction XA XB references it to its chord)")
+    x_a, x_b = drift_correction
+    return f"drift corrected: relative to its chord between x = {x_a:g} and {x_b:g} m"
+
+
+def drift_note(profile, drift_correction) -> str | None:
+    """A warning when a raw profile's drift exceeds its roughness, else None.
+
+    The drift is the rise of the profile's least-squares line over its length; the roughness
+    the rms of the profile about that line.
+    """
+    if drift_correction is not None or len(profile) < 3:
+        return None
+    line = np.polyval(np.polyfit(profile.x - profile.start, profile.z, 1),
+                      profile.x - profile.start)
+    drift = float(abs(line[-1] - line[0]))
+    roughness = float(np.sqrt(np.mean((profile.z - line) ** 2)))
+    if drift <= roughness:
+        return None
+    return (f"the raw identified profile drifts by {drift:.3g} m over x = {profile.start:.1f}-"
+            f"{profile.end:.1f} m, {drift / roughness:.0f} times its roughness "
+            f"({1e3 * roughness:.3g} mm rms about its trend): accelerations do not see the "
+            "vehicle's rigid-body motion. IRI, PSD and plots are insensitive to a linear trend; "
+            "the CSV holds the raw values (--drift-correction XA XB references them)")
+
+
+def _jsonable_axle(axle: dict[str, Any]) -> dict[str, Any]:
+    """An axle's summary with its IRI segments (and those of its parts) as JSON rows."""
+    entry = {**axle, "segments": segments_json(axle["segments"])}
+    if "parts" in axle:
+        entry["parts"] = {name: {**part, "segments": segments_json(part.get("segments"))}
+                          for name, part in axle["parts"].items()}
+    return entry
+
+
+def _parts(profile, start: float, end: float, segment_length: float) -> dict[str, Any]:
+    """Profile summaries of the approach (x < start) and of the bridge (start..end)."""
+    parts = {}
+    for name, low, high in (("approach", profile.start, start), ("bridge", start, end)):
+        try:
+            part = profile.segment(low, high)
+        except ParameterError as exc:  # reported, not raised: the wheel is not on this part
+            parts[name] = {"note": f"no samples of this wheel on x = {low:g}-{high:g} m ({exc})"}
+            continue
+        parts[name] = profile_summary(part, segment_length)
+    return parts
+
+
+def travelled_distance(args: argparse.Namespace, record, n_samples: int, delimiter: str):
+    """Distance travelled since the first sample [m], shape (n_samples,), and its source."""
+    from vbi import track
+
+    time = np.arange(n_samples) / record.fs
+    if args.speed is not None:
+        return args.speed * time, "--speed"
+    names = (args.gps_columns if args.gps_columns else
+             [args.speed_column or args.distance_column])
+    start, fixes, values = io.read_track(args.file, names, fs=args.fs,
+                                         time_column=args.time_column, delimiter=delimiter,
+                                         time_unit=args.time_unit)
+    fixes = fixes - start
+    if args.speed_column:
+        return track.distance_from_speed(time, fixes, values[:, 0]), \
+            f"speed column {args.speed_column!r} ({fixes.size} values)"
+    if args.distance_column:
+        return track.distance_from_odometer(time, fixes, values[:, 0]), \
+            f"distance column {args.distance_column!r} ({fixes.size} values)"
+    return track.distance_from_gps(time, fixes, values[:, 0], values[:, 1]), \
+        f"GPS columns {names[0]!r}, {names[1]!r} ({fixes.size} fixes)"
+
+
+def _measurement(signals, fs: float, sensors, vehicle, travelled, start: float):
+    """The record with the axle positions of ``travelled`` (the rear axle at ``start``)."""
+    from vbi import track
+
+    positions = track.axle_positions(travelled, vehicle.axle_offsets, fs, start)
+    mean = float(travelled[-1]) * fs / (len(travelled) - 1)
+    low, high = SPEED_RANGE
+    if not low <= mean <= high:
+        raise InputError(f"the mean speed of the track is {mean:.4g} m/s; accepted: "
+                         f"[{low:g}, {high:g}] m/s (is the column in m/s and m?)")
+    return vbi.Measurement(signals, fs, mean, sensors, positions)
+
+
+def _speed_range(travelled, fs: float):
+    speed = np.diff(travelled) * fs
+    return (float(speed.min()), float(speed.max())) if speed.size else (0.0, 0.0)
+
+
+def _speed_check(identification, vehicle):
+    """:func:`vbi.track.speed_error` of the first and last axle, or None if not possible."""
+    from vbi import track
+
+    if vehicle.n_axles < 2:
+        return None
+    front, rear = identification.profile(0), identification.profile(vehicle.n_axles - 1)
+    try:
+        return track.speed_error(front.x, front.z, rear.x, rear.z, vehicle.axle_spacing)
+    except ParameterError:
+        return None
 
 
 #: Finest spatial step of a profile for the IRI [m]: ASTM E1926 asks for about 0.3 m or finer.
@@ -178,7 +340,8 @@ def checked_signals(record, vehicle, args: argparse.Namespace) -> tuple[Any, lis
     """
     from vbi import records
 
-    notes = list(record.notes)  # time unit, gaps (logged by the reader)
+    notes = list(record.notes)  # time unit, gaps (logged by the reader); the others are
+    # logged by command_identify once the record has been accepted
     spikes = records.find_spikes(record.signals, record.sensors, record.fs)
     signals = record.signals
     if spikes and args.remove_spikes:
@@ -194,8 +357,6 @@ def checked_signals(record, vehicle, args: argparse.Namespace) -> tuple[Any, lis
                   "it)" for name, mean in removed.items()]
     records.check_sampling_rate(record.fs, float(vehicle.natural_frequencies().max()),
                                 f"vehicle {vehicle.name!r}")
-    for note in notes[len(record.notes):]:
-        logger.warning("%s: %s", record.source, note)
     return signals, notes
 
 
@@ -211,15 +372,30 @@ def check_spatial_step(speed: float, fs: float, segment_length: float,
         notes.append(f"segment length {segment_length:g} m holds fewer than "
                      f"{SAMPLES_PER_SEGMENT} samples of {step:.3g} m: choose a longer "
                      "--segment-length")
-    for note in notes[-2:]:
-        if note.startswith(("spatial step", "segment length")):
-            logger.warning("%s", note)
 
 
 def print_identify(summary: dict[str, Any], total: float, out: Path) -> None:
     """Print the input, λ and the per-axle profile summaries of ``vbi identify``."""
+    low, high = summary["speed_range"]
+    speed = (f"{summary['speed']:g} m/s" if summary["speed_source"] == "--speed" else
+             f"{summary['speed']:.4g} m/s mean ({low:.4g}-{high:.4g}) from the "
+             f"{summary['speed_source']}")
     print(f"vbi identify: {summary['file']}, {summary['n_samples']} samples at "
-          f"{summary['fs']:g} Hz, {summary['speed']:g} m/s, vehicle {summary['vehicle']}")
+          f"{summary['fs']:g} Hz, {speed}, vehicle {summary['vehicle']}")
+    check = summary["speed_check"]
+    if check is not None:
+        what = "applied" if check["applied"] else "not applied; --correct-speed applies it"
+        spread = (f"± {check['std']:.4f}" if check["std"] is not None
+                  else "(one stretch: no uncertainty)")
+        print(f"speed check (front and rear profiles cross-correlated, {check['stretches']} "
+              f"stretch(es) of 20 m): the speed is {check['factor']:.4f} {spread} × the "
+              f"{'stated' if summary['speed_source'] == '--speed' else 'measured'} one ({what})")
     print(lam_text(summary["lam"], summary["lam_rule"], summary["lcurve_fallback"]))
     print_profiles(summary["axles"], "axle")
+    parts = [{**part, "axle": f"{axle['axle']} {name}"}
+             for axle in summary["axles"] for name, part in (axle.get("parts") or {}).items()
+             if "range" in part]
+    if parts:
+        print("approach and bridge separately:")
+        print_profiles(parts, "axle")
     print(f"time: {total:.2f} s; outputs in {out}{os.sep}")

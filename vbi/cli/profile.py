@@ -112,6 +112,9 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
                          metavar=("SHORT", "LONG"),
                          help="waveband of the comparison: shortest and longest wavelength "
                               "[m] (default: 0.5 50)")
+    profile.add_argument("--raw", action="store_true",
+                         help="plot the profiles as they are in the file, not relative to their "
+                              "chord between their ends")
     profile.add_argument("--report", action="store_true",
                          help="also write report.html: tables and plots in one self-contained "
                               "file for a browser (no server needed)")
@@ -330,7 +333,13 @@ def _write_figure(path: Path, result: dict[str, Any], args: argparse.Namespace) 
     segments = [(e["segments"], t.name) for e, t in zip(result["entries"], tracks, strict=True)
                 if e["segments"] is not None]
     figure, axes = plt.subplots(3 if segments else 2, 1, figsize=(8, 10))
-    plot_profiles(tracks, labels, ax=axes[0])
+    if args.raw:
+        plot_profiles(tracks, labels, ax=axes[0])
+        axes[0].set_title("as in the file (raw)", fontsize=9)
+    else:  # vbi's one drift reference (Profile.drift_corrected)
+        plot_profiles([t.drift_corrected() for t in tracks], labels, ax=axes[0])
+        axes[0].set_title("relative to the chord between the ends (--raw: as in the file)",
+                          fontsize=9)
     if with_psd:
         plot_psd(with_psd, [t.name or "profile" for t in with_psd], ax=axes[1])
     for seg, name in segments:
