@@ -6,7 +6,7 @@ IRI (:mod:`vbi.metrics.iri`) share:
 * :func:`zero_order_hold`: the exact discrete model of ``ẋ = A x + B u`` with ``u`` held
   constant over each step, from one matrix exponential of a block matrix (Van Loan 1978);
 * :func:`stationary_recursion`: ``x_{i+1} = A x_i + f_i`` with a constant ``A``, run mode by
-  mode in compiled code;
+  mode as scalar recursions (:func:`first_order_recursion`, vectorised in blocks);
 * :func:`double_integrator`: the same recursion for the Jordan block ``[[I, h I], [0, I]]``
   of free rigid-body modes, by cumulative sums;
 
@@ -15,18 +15,23 @@ and :func:`converged`, the test that stops a Riccati recursion once it has becom
 Conventions. Time runs along axis 0 of every time series (``docs/architecture.md``); states are
 the last axis. ``time_step`` is in seconds when ``A`` is in 1/s; any consistent unit works (the
 IRI's golden car steps in seconds of travel at 80 km/h). A recursion's result holds
-``x_1 .. x_n`` (the start ``x_0`` is not repeated), as :func:`scipy.signal.lfilter` does.
+``x_1 .. x_n`` (the start ``x_0`` is not repeated).
 """
 
 from __future__ import annotations
 
 import numpy as np
 import scipy.linalg
-import scipy.signal
 
 from vbi.errors import SolverError
 
-__all__ = ["converged", "double_integrator", "stationary_recursion", "zero_order_hold"]
+__all__ = [
+    "converged",
+    "double_integrator",
+    "first_order_recursion",
+    "stationary_recursion",
+    "zero_order_hold",
+]
 
 #: Largest condition number of an eigenvector matrix for the modal recursion; a worse
 #: (nearly defective) matrix is stepped directly.
@@ -71,6 +76,52 @@ def zero_order_hold(
     return exponential[:n, :n], exponential[:n, n:]
 
 
+def first_order_recursion(
+    multiplier: np.ndarray, forcing: np.ndarray, start: np.ndarray
+) -> np.ndarray:
+    """``ω_{i+1} = μ ω_i + f_i`` for i = 0 .. n−1, element by element, in blocks.
+
+    The steps are cut into ``n_blocks`` blocks of ``B ≈ √n`` steps. Within block ``b``, whose
+    state before its first step is ``c_b``, ``ω_{bB+t+1} = μ^{t+1} c_b + ℓ_{b,t}``, where the
+    local solution ``ℓ_{b,t} = μ ℓ_{b,t−1} + f_{bB+t}`` (``ℓ_{b,−1} = 0``) runs for all blocks
+    at once, and ``c_{b+1} = μ^B c_b + ℓ_{b,B−1}`` carries the states from block to block.
+    That is about ``2√n`` vectorised steps instead of ``n`` scalar ones, with the same
+    ``O(n)`` arithmetic; it equals direct stepping to rounding for ``|μ| <= 1``.
+
+    Parameters
+    ----------
+    multiplier : ndarray, shape broadcastable to ``forcing[0]``
+        ``μ`` (real or complex).
+    forcing : ndarray, shape (n_steps, ...)
+        ``f_i``.
+    start : ndarray, shape broadcastable to ``forcing[0]``
+        ``ω_0``.
+
+    Returns
+    -------
+    ndarray, shape of ``forcing``
+        ``ω_1 .. ω_n``.
+    """
+    n_steps = forcing.shape[0]
+    shape = forcing.shape[1:]
+    dtype = np.result_type(multiplier, forcing, start)
+    mu = np.broadcast_to(multiplier, shape)
+    block = max(1, int(np.sqrt(n_steps)))
+    n_blocks = -(-n_steps // block)
+    padded = np.zeros((n_blocks * block, *shape), dtype=dtype)
+    padded[:n_steps] = forcing
+    local = padded.reshape(n_blocks, block, *shape)  # ℓ, computed in place over f
+    for t in range(1, block):  # ℓ_{b,t} = μ ℓ_{b,t−1} + f_{bB+t}, all blocks at once
+        local[:, t] += mu * local[:, t - 1]
+    powers = np.cumprod(np.broadcast_to(mu, (block, *shape)), axis=0)  # μ^1 .. μ^B
+    carry = np.empty((n_blocks, *shape), dtype=dtype)  # c_b
+    carry[0] = start
+    for b in range(1, n_blocks):  # c_{b+1} = μ^B c_b + ℓ_{b,B−1}
+        carry[b] = powers[-1] * carry[b - 1] + local[b - 1, -1]
+    local += powers[None] * carry[:, None]  # ω_{bB+t+1} = μ^{t+1} c_b + ℓ_{b,t}
+    return padded[:n_steps]
+
+
 def stationary_recursion(
     matrix: np.ndarray,
     forcing: np.ndarray,
@@ -80,8 +131,8 @@ def stationary_recursion(
     """``x_{i+1} = A x_i + f_i`` for i = 0 .. n−1 with one constant ``A`` per batch entry.
 
     Each ``A`` is balanced and diagonalised, ``A = E Λ E⁻¹``; every mode is then a scalar
-    first-order recursion ``ω_{i+1} = μ ω_i + (E⁻¹ f)_i`` that :func:`scipy.signal.lfilter`
-    runs in compiled code, for all right-hand sides at once, and ``x = E ω``. A batch entry
+    first-order recursion ``ω_{i+1} = μ ω_i + (E⁻¹ f)_i``, run for all batch entries, modes and
+    right-hand sides at once by :func:`first_order_recursion`, and ``x = E ω``. A batch entry
     whose eigenvector matrix is worse conditioned than :data:`MAX_MODAL_CONDITION` (a nearly
     defective ``A``) is stepped directly instead. The result equals direct stepping to
     rounding times the condition number of ``E`` (below 1e3 after balancing for the closed
@@ -115,29 +166,30 @@ def stationary_recursion(
         )
     eigenvalues, vectors = np.linalg.eig(balanced)  # balanced = V Λ V⁻¹
     modal_ok = np.linalg.cond(vectors) <= MAX_MODAL_CONDITION
-    modes = scale[:, :, None] * vectors  # E = D V (right eigenvectors of A = D balanced D⁻¹)
-    inverse = np.zeros_like(vectors)
-    inverse[modal_ok] = np.linalg.inv(vectors[modal_ok]) / scale[modal_ok, None, :]  # V⁻¹ D⁻¹
-    # A is real: its complex modes come in conjugate pairs whose ω are conjugate, so only the
-    # mode with Im μ > 0 of each pair is filtered and counted twice in x = Re Σ w_m E_m ω_m
-    weight = np.where(eigenvalues.imag > 0.0, 2.0, np.where(eigenvalues.imag == 0.0, 1.0, 0.0))
     n_out = n if output is None else output.shape[0]
     result = np.empty((*forcing_rhs.shape[:-1], n_out))
-    for index in np.flatnonzero(modal_ok):
-        kept = np.flatnonzero(weight[index])
-        left = inverse[index, kept]  # rows of E⁻¹, shape (n_kept, n)
-        f = forcing_rhs[:, index]  # (n_steps, n_rhs, n), real
-        modal = f @ left.real.T + 1j * (f @ left.imag.T)  # ω forcing E⁻¹ f_i, real products
-        modal_start = start_rhs[index] @ left.T  # E⁻¹ x_0, shape (n_rhs, n_kept)
-        for row, m in enumerate(kept):  # ω_{i+1} = μ ω_i + (E⁻¹ f)_i, compiled scalar filter
-            mu = eigenvalues[index, m]
-            modal[:, :, row] = scipy.signal.lfilter(
-                [1.0], [1.0, -mu], modal[:, :, row], axis=0, zi=mu * modal_start[None, :, row]
-            )[0]
-        right = modes[index][:, kept] * weight[index, kept]  # w_m E_m, shape (n, n_kept)
+    if modal_ok.any():
+        ok = np.flatnonzero(modal_ok)
+        mu = eigenvalues[ok].astype(complex)  # (n_ok, n)
+        modes = scale[ok, :, None] * vectors[ok]  # E = D V (right eigenvectors of A)
+        left = np.linalg.inv(vectors[ok]) / scale[ok, None, :]  # E⁻¹ = V⁻¹ D⁻¹
+        # A is real: its complex modes come in conjugate pairs whose ω are conjugate, so only
+        # the mode with Im μ > 0 of each pair counts, twice, in x = Re Σ w_m E_m ω_m (the
+        # conjugates get w = 0 and are not filtered)
+        weight = np.where(mu.imag > 0.0, 2.0, np.where(mu.imag == 0.0, 1.0, 0.0))
+        f = forcing_rhs[:, ok]  # (n_steps, n_ok, n_rhs, n), real
+        left_t = np.swapaxes(left, 1, 2)  # (n_ok, n, n_modes)
+        modal = f @ left_t.real + 1j * (f @ left_t.imag)  # E⁻¹ f_i, real products
+        modal_start = start_rhs[ok] @ left_t  # E⁻¹ x_0, shape (n_ok, n_rhs, n_modes)
+        filtered = np.flatnonzero(weight.any(axis=0))  # modes kept by some batch entry
+        modal = first_order_recursion(
+            mu[:, None, filtered], modal[..., filtered], modal_start[..., filtered]
+        )
+        right = modes[:, :, filtered] * weight[:, None, filtered]  # w_m E_m, (n_ok, n, n_kept)
         if output is not None:
             right = output @ right  # y = C E ω
-        result[:, index] = modal.real @ right.real.T - modal.imag @ right.imag.T  # x = E ω
+        right_t = np.swapaxes(right, 1, 2)
+        result[:, ok] = modal.real @ right_t.real - modal.imag @ right_t.imag  # x = Re E ω
     for index in np.flatnonzero(~modal_ok):
         A, f, x = matrix[index], forcing_rhs[:, index], start_rhs[index]
         for i in range(n_steps):  # ill-conditioned modes: step the recursion directly

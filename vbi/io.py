@@ -583,11 +583,9 @@ def write_csv(
     buffer = io.StringIO()
     for line in comments:
         buffer.write(f"# {line}\n")
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(names)
-    if data:
-        for row in np.column_stack(data):
-            writer.writerow([f"{value:.12g}" for value in row])
+    csv.writer(buffer, lineterminator="\n").writerow(names)
+    if data:  # one format for the whole table (12 significant digits), no per-value Python code
+        np.savetxt(buffer, np.column_stack(data), fmt="%.12g", delimiter=",")
     write_text(path, buffer.getvalue(), force=force)
 
 

@@ -17,7 +17,6 @@ import math
 from types import MappingProxyType
 
 import numpy as np
-import scipy.fft
 
 from vbi._checks import finite_array, positive, real
 from vbi.errors import ParameterError
@@ -379,6 +378,21 @@ def _band_integral(low: np.ndarray, high: np.ndarray, gd_n0: float, waviness: fl
     return gd_n0 * n0**waviness * (high**exponent - low**exponent) / exponent
 
 
+def _next_fast_length(n: int) -> int:
+    """The smallest ``2^a 3^b 5^c >= n``: a length that real FFTs transform fastest (the
+    rule of ``scipy.fft.next_fast_len(n, real=True)``, without importing ``scipy.fft``)."""
+    best = 1 << max(n - 1, 0).bit_length()  # the next power of two is 5-smooth
+    power5 = 1
+    while power5 < best:
+        power35 = power5
+        while power35 < best:
+            candidate = power35 * (1 << max(-(-n // power35) - 1, 0).bit_length())  # times 2^a
+            best = min(best, candidate)
+            power35 *= 3
+        power5 *= 5
+    return best
+
+
 def iso8608_profile(
     road_class: str,
     length: float,
@@ -396,7 +410,7 @@ def iso8608_profile(
     The profile is a sum of cosines with random phases (Agostinacchio et al. 2014, Eq. 8)
     ``r(x) = Σ_i A_i cos(2π n_i x + φ_i)``, ``φ_i ~ U(0, 2π)``, on the frequency lines
     ``n_i = i Δn`` of an inverse real FFT of period ``P = 1/Δn`` (evaluated by
-    ``scipy.fft.irfft``; identical to the direct sum, and O(N log N)). ``P`` is at least the
+    ``numpy.fft.irfft``; identical to the direct sum, and O(N log N)). ``P`` is at least the
     generated length and at least ``8 / band[0]``, so the lowest octave holds several lines.
     Each line's amplitude comes from the PSD integrated over its frequency cell
     ``[n_i - Δn/2, n_i + Δn/2] ∩ band``: ``A_i² / 2 = ∫ G_d dn``, so the variance over a period
@@ -460,7 +474,7 @@ def iso8608_profile(
     pad = 0 if tyre_patch is None else int(math.ceil(0.5 * tyre_patch / spacing))
     generated = count + 2 * pad
     period_samples = max(generated, int(math.ceil(_LINES_PER_LOWEST_FREQUENCY / (low * spacing))))
-    period_samples = scipy.fft.next_fast_len(period_samples, real=True)
+    period_samples = _next_fast_length(period_samples)
     period_samples += period_samples % 2
     resolution = 1.0 / (period_samples * spacing)  # Δn [cycle/m]
 
@@ -477,7 +491,7 @@ def iso8608_profile(
     # gives Σ_k A_k cos(2π n_k x_j + φ_k) with x_j = j·spacing.
     spectrum = np.zeros(period_samples // 2 + 1, dtype=complex)
     spectrum[lines[used]] = 0.5 * period_samples * amplitude * np.exp(1j * phase)
-    heights = scipy.fft.irfft(spectrum, n=period_samples)[:generated]
+    heights = np.fft.irfft(spectrum, n=period_samples)[:generated]
     logger.debug(
         "ISO 8608 class %s profile: %d lines, dn = %.3g cycle/m, G_d(n0) = %.3g m^3",
         road_class,

@@ -24,9 +24,34 @@ def pyplot():
     return plt
 
 
-def save(plt, figure, path: Path, force: bool) -> None:
-    """Write ``figure`` to ``path`` atomically, then close it."""
-    figure.tight_layout()
+#: Margins [inch] of the fixed layout: room for the tick labels, an axis label and a title.
+FIXED_MARGINS = {"left": 0.9, "right": 0.25, "bottom": 0.6, "top": 0.4, "gap": 0.65}
+
+
+def fixed_layout(figure) -> None:
+    """Place a figure's grid of axes with :data:`FIXED_MARGINS`.
+
+    A fixed layout costs nothing to compute, where ``tight_layout`` measures every tick label
+    of every axes first, about as long as drawing the figure (``benchmarks/bench_run.py``).
+    """
+    width, height = figure.get_size_inches()
+    n_rows = figure.axes[0].get_subplotspec().get_gridspec().nrows
+    m = FIXED_MARGINS
+    axes_height = (height - m["bottom"] - m["top"] - (n_rows - 1) * m["gap"]) / n_rows
+    figure.subplots_adjust(left=m["left"] / width, right=1.0 - m["right"] / width,
+                           bottom=m["bottom"] / height, top=1.0 - m["top"] / height,
+                           hspace=m["gap"] / axes_height)
+
+
+def save(plt, figure, path: Path, force: bool, *, layout: str = "tight") -> None:
+    """Write ``figure`` to ``path`` atomically, then close it.
+
+    ``layout`` is ``"tight"`` (``figure.tight_layout()``) or ``"fixed"`` (:func:`fixed_layout`).
+    """
+    if layout == "tight":
+        figure.tight_layout()
+    else:
+        fixed_layout(figure)
     try:
         io.write_figure(path, figure, force=force)
     finally:
@@ -48,7 +73,7 @@ def lcurve_figure(plt, identification, path: Path, force: bool) -> None:
     text = lam_text(identification.lam, identification.lam_rule,
                     lcurve_fallback(identification))
     ax.set_title(f"L-curve, {lam.size} values of λ; {text}", fontsize=8)
-    save(plt, figure, path, force)
+    save(plt, figure, path, force, layout="fixed")
 
 
 def force_figure(plt, identification, path: Path, force: bool, true=None) -> None:
@@ -63,7 +88,7 @@ def force_figure(plt, identification, path: Path, force: bool, true=None) -> Non
         plot_force(identification.time, identification.forces[:, i],
                    None if true is None else true[:, i],
                    None if std is None else std[:, i], axle=i + 1, ax=ax)
-    save(plt, figure, path, force)
+    save(plt, figure, path, force, layout="fixed")
 
 
 def profile_psd_figure(plt, pairs: Sequence[tuple[Any, str]], path: Path, force: bool) -> None:
@@ -83,4 +108,4 @@ def profile_psd_figure(plt, pairs: Sequence[tuple[Any, str]], path: Path, force:
     plot_profiles([profile.drift_corrected() for profile in profiles], labels, ax=top)
     top.set_title("each profile relative to its chord between its ends", fontsize=9)
     plot_psd(profiles, labels, ax=bottom)
-    save(plt, figure, path, force)
+    save(plt, figure, path, force, layout="fixed")

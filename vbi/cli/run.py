@@ -97,6 +97,9 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
                           f"engine) (default: {DEFAULT_SOLVER})")
     add_identification_options(run, defaults=False)
     add_outputs(run, "vbi-output")
+    run.add_argument("--no-plots", action="store_true",
+                     help="write the data files and summary only, no figures (matplotlib is "
+                          "then not imported)")
     run.set_defaults(handler=command_run)
 
 
@@ -189,7 +192,9 @@ def crossing(settings: RunSettings):
     return vbi.Crossing.from_names(
         settings.vehicle, settings.bridge, road_class=settings.road_class, seed=settings.seed,
         speed=settings.speed, approach_length=settings.approach, fs=settings.fs,
-        substeps=settings.substeps, noise_seed=settings.noise_seed, solver=settings.solver,
+        substeps=settings.substeps,
+        noise_seed="derived" if settings.noise_seed is None else settings.noise_seed,
+        solver=settings.solver,
         snr_db=settings.snr_db, identification=options)
 
 
@@ -198,7 +203,8 @@ def command_run(args: argparse.Namespace, stages: Stages) -> dict[str, Any]:
     from vbi.crossing import WRITTEN_FILES
 
     settings = run_settings(args)
-    paths = planned(args.out, ("summary.json", *WRITTEN_FILES, *_RUN_FIGURES), args.force)
+    figures = () if args.no_plots else _RUN_FIGURES
+    paths = planned(args.out, ("summary.json", *WRITTEN_FILES, *figures), args.force)
     with stages.stage("scenario"):
         chain = crossing(settings)
     scenario = chain.scenario
@@ -221,7 +227,8 @@ def command_run(args: argparse.Namespace, stages: Stages) -> dict[str, Any]:
                       "iri_range": None if np.isnan(span).any() else [float(v) for v in span]})
     with stages.stage("write", str(args.out)):
         result.write(args.out, force=args.force)
-        _write_run_figures(paths, result, args.force)
+        if not args.no_plots:
+            _write_run_figures(paths, result, args.force)
     summary = {
         "command": "run",
         "settings": {**vars(settings), "substeps": scenario.substeps,
@@ -258,7 +265,7 @@ def _write_run_figures(paths, result: CrossingResult, force: bool) -> None:
                           sensor=measurement.sensors[k], ax=ax)
     snr = "no noise" if measurement.snr_db is None else f"SNR {measurement.snr_db:g} dB"
     axes[0, 0].set_title(snr, fontsize=9)
-    save(plt, figure, paths["accelerations.png"], force)
+    save(plt, figure, paths["accelerations.png"], force, layout="fixed")
     force_figure(plt, identification, paths["forces.png"], force,
                  true=result.truth("tyre_force"))
     pairs = []

@@ -27,7 +27,6 @@ reference of vbi).
 from __future__ import annotations
 
 import numpy as np
-import scipy.signal
 
 from vbi.errors import ParameterError
 from vbi.profiles import remove_chord
@@ -52,7 +51,10 @@ def contact_deflection(vehicle: Vehicle, forces: np.ndarray, fs: float) -> np.nd
     stiffness, damping = vehicle.contact_stiffness, vehicle.contact_damping
     deflection = forces / stiffness  # Eq. (3), undamped: e = F / k_c
     h = 1.0 / fs
-    for axle in np.flatnonzero(damping > 0.0):
+    damped = np.flatnonzero(damping > 0.0)
+    if damped.size:
+        import scipy.signal  # only for damped contact elements (scipy.signal is slow to import)
+    for axle in damped:
         tau = damping[axle] / stiffness[axle]  # time constant of k_c e + c_c ė = F
         a = np.exp(-h / tau)
         b = 1.0 - tau * (1.0 - a) / h

@@ -32,7 +32,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import scipy.signal
 
 from vbi.identification import dp
 from vbi.identification.registry import LamChoice, Problem
@@ -96,11 +95,54 @@ def _derivatives(
     y = np.log(np.maximum(solution_norm, tiny))
     window = min(_WINDOW, x.size - (1 - x.size % 2))  # largest odd window that fits
     order = min(_POLYORDER, window - 1)
-    dx, dy = (scipy.signal.savgol_filter(c, window, order, deriv=1, mode="interp") for c in (x, y))
-    ddx, ddy = (
-        scipy.signal.savgol_filter(c, window, order, deriv=2, mode="interp") for c in (x, y)
-    )
-    return dx, dy, ddx, ddy
+    first, second = _savgol_derivatives(np.vstack((x, y)), window, order)
+    return first[0], first[1], second[0], second[1]
+
+
+def _savgol_derivatives(
+    values: np.ndarray, window: int, order: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """First and second derivatives against the index by a Savitzky–Golay filter.
+
+    Each point's derivatives are those of the least-squares polynomial of degree ``order``
+    through the ``window`` (odd) points centred on it; the ``window // 2`` points at each end
+    take the derivatives of the polynomial fitted to the first or last ``window`` points (what
+    ``scipy.signal.savgol_filter(..., mode="interp")`` computes, here in numpy alone).
+
+    Parameters
+    ----------
+    values : ndarray, shape (n_curves, n_points)
+        Curves sampled at unit spacing of the index (n_points >= window > order).
+    window, order : int
+
+    Returns
+    -------
+    first, second : ndarray, shape (n_curves, n_points)
+    """
+    half = window // 2
+    n_points = values.shape[1]
+    offsets = np.arange(-half, half + 1, dtype=float)
+    # polynomial coefficients of the fit are pinv(V) @ window values, V[k, p] = offset_k^p;
+    # the derivatives at the centre are 1! c_1 and 2! c_2
+    centre = np.linalg.pinv(np.vander(offsets, order + 1, increasing=True))
+    windows = np.lib.stride_tricks.sliding_window_view(values, window, axis=1)
+    first = np.empty_like(values)
+    second = np.empty_like(values)
+    first[:, half : n_points - half] = windows @ centre[1]
+    second[:, half : n_points - half] = 2.0 * (windows @ centre[2])
+    # ends: derivatives of the polynomial through the first / last window at its own points
+    positions = np.arange(window, dtype=float)
+    edge = np.linalg.pinv(np.vander(positions, order + 1, increasing=True))  # (order+1, window)
+    powers = np.arange(order + 1)
+    ends = ((values[:, :window], positions[:half], slice(0, half)),
+            (values[:, -window:], positions[window - half :], slice(n_points - half, n_points)))
+    for block, t, target in ends:
+        coefficients = block @ edge.T  # (n_curves, order + 1), increasing powers
+        first[:, target] = (powers[1:] * coefficients[:, 1:]) @ t ** (powers[1:, None] - 1)
+        second[:, target] = (powers[2:] * (powers[2:] - 1) * coefficients[:, 2:]) @ (
+            t ** (powers[2:, None] - 2)
+        )
+    return first, second
 
 
 def _moving(dx: np.ndarray, dy: np.ndarray) -> np.ndarray:

@@ -11,7 +11,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.signal
 
 from vbi._checks import choice, positive, positive_int, reject_unknown_kwargs
 from vbi.errors import ParameterError, ParameterTypeError
@@ -74,11 +73,42 @@ class ISOClassFit:
     waviness: float = 2.0
 
 
+def _averaged_periodogram(
+    heights: np.ndarray, spacing: float, samples: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """One-sided PSD [m³] of ``heights`` averaged over Hann-windowed segments (Welch 1967).
+
+    Segments of ``samples`` points with 50 % overlap (``samples // 2`` shared; one segment
+    when ``samples`` is the whole record), each linearly detrended by least squares and
+    multiplied by the periodic Hann window ``w``; the periodogram of a segment is
+    ``|FFT(w z)|² Δx / Σ w²``, doubled on every line but the zero line and the Nyquist line.
+    These are the definitions of ``scipy.signal.welch`` / ``periodogram`` (``window="hann"``,
+    ``detrend="linear"``, density scaling), in numpy alone (``scipy.signal`` is slow to
+    import).
+
+    Returns
+    -------
+    n : ndarray, shape (samples // 2 + 1,) [cycle/m]
+    G_d : ndarray, shape (samples // 2 + 1,) [m³]
+    """
+    step = samples - samples // 2 if samples < heights.size else samples
+    n_segments = (heights.size - samples) // step + 1
+    starts = step * np.arange(n_segments)
+    segments = heights[starts[:, None] + np.arange(samples)]  # (n_segments, samples)
+    position = np.arange(samples, dtype=float)
+    position -= position.mean()
+    slope = (segments @ position) / (position @ position)
+    segments = segments - segments.mean(axis=1, keepdims=True) - slope[:, None] * position
+    window = 0.5 - 0.5 * np.cos(2.0 * np.pi * np.arange(samples) / samples)  # periodic Hann
+    spectrum = np.fft.rfft(segments * window, axis=1)
+    density = (spectrum.real**2 + spectrum.imag**2) * (spacing / (window @ window))
+    density[:, 1 : None if samples % 2 else -1] *= 2.0  # one-sided
+    return np.fft.rfftfreq(samples, spacing), density.mean(axis=0)
+
+
 def _periodogram(profile: Profile) -> tuple[np.ndarray, np.ndarray]:
     """Hann-windowed periodogram of the linearly detrended profile, without the zero line."""
-    n, g = scipy.signal.periodogram(
-        profile.z, fs=1.0 / profile.spacing, window="hann", detrend="linear", scaling="density"
-    )
+    n, g = _averaged_periodogram(profile.z, profile.spacing, len(profile))
     return n[1:], g[1:]
 
 
@@ -107,7 +137,7 @@ def psd(
     ----------
     profile : Profile
     method : {"welch", "octave"}
-        ``"welch"``: ``scipy.signal.welch`` with Hann segments of ``segment_length``, 50 %
+        ``"welch"``: Welch's method (as ``scipy.signal.welch``) with Hann segments of ``segment_length``, 50 %
         overlap, each linearly detrended. ``"octave"``: the Hann-windowed periodogram of the
         whole linearly detrended profile, averaged over the lines inside each
         1/``fraction``-octave band (bands centred on n0·2^(k/fraction); empty bands are left
@@ -137,9 +167,7 @@ def psd(
                 f"segment_length must hold 2 to {len(profile)} samples of {dx!r} m "
                 f"(at most the profile length {profile.length!r} m), got {segment_length!r} m"
             )
-        n, g = scipy.signal.welch(
-            profile.z, fs=1.0 / dx, window="hann", nperseg=samples, detrend="linear"
-        )
+        n, g = _averaged_periodogram(profile.z, dx, samples)
         return ProfilePSD(n=n[1:], G_d=g[1:], method="welch")
     if segment_length is not None:
         raise ParameterError("segment_length applies to method='welch' only; got 'octave'")
