@@ -132,6 +132,19 @@ def test_run_refuses_to_overwrite_without_force(tmp_path):
     assert not [path for path in (tmp_path / "out").iterdir() if path.name.startswith(".")]
 
 
+def test_run_no_plots_writes_the_same_data_and_no_figure(run_folder, tmp_path):
+    result = vbi_command("run", *SHORT, "--no-plots", "--out", "bare", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    written = {path.name for path in (tmp_path / "bare").iterdir()}
+    assert written == {name for name in RUN_FILES if not name.endswith(".png")}
+    # Same settings, same derived noise seed (the default is the stream derived from --seed,
+    # vbi.crossing.noise_seed): the record and the identified forces are the same files.
+    for name in ("measurement.csv", "forces.csv", "profiles.csv"):
+        assert (tmp_path / "bare" / name).read_bytes() == (run_folder / name).read_bytes()
+    summary = json.loads((tmp_path / "bare" / "summary.json").read_text())
+    assert summary["settings"]["noise_seed"] == vbi.crossing.noise_seed(0)
+
+
 def test_run_scenario_file_is_overridden_by_options_and_quiet_is_silent(tmp_path):
     (tmp_path / "s.toml").write_text('bridge = "none"\napproach = 20.0\nsolver = "wilson"\n'
                                      'speed = 15.0\nroad_class = "B"\nseed = 3\n'

@@ -111,3 +111,19 @@ def test_plateau_at_small_lambda_is_not_a_corner():
     assert curve.fallback is None
     assert curve.corner == plateau + 20
     assert np.all(curve.curvature[: plateau - 3] == 0.0)  # standing still: κ set to 0
+
+
+@pytest.mark.parametrize(("n_points", "window", "order"), [(41, 7, 3), (7, 7, 3), (9, 5, 3),
+                                                          (20, 5, 2)])
+def test_savgol_derivatives_match_scipy(n_points, window, order):
+    # Reference: scipy.signal.savgol_filter(mode="interp"), an independent implementation of
+    # the same least-squares fits; both solve small well-conditioned systems, so they agree to
+    # rounding (1e-12 of the largest derivative).
+    import scipy.signal
+
+    values = np.cumsum(np.random.default_rng(5).normal(size=(2, n_points)), axis=1)
+    first, second = lcurve._savgol_derivatives(values, window, order)
+    for deriv, ours in ((1, first), (2, second)):
+        reference = scipy.signal.savgol_filter(values, window, order, deriv=deriv,
+                                               mode="interp", axis=1)
+        assert_allclose(ours, reference, rtol=0.0, atol=1e-12 * np.abs(reference).max())

@@ -109,3 +109,21 @@ def test_converged_is_relative_and_independent_of_units():
         verdict = _lti.converged(np.stack([new_small, new_large]),
                                  np.stack([d @ old @ d] * 2), 1e-8)
         assert verdict.tolist() == [True, False]
+
+
+@pytest.mark.parametrize("n_steps", [1, 2, 3, 17, 100, 1001])
+def test_first_order_recursion_equals_direct_stepping(n_steps):
+    # Reference: the recursion ω_{i+1} = μ ω_i + f_i stepped one step at a time. The blocked
+    # form adds the same terms in another order: agreement to rounding (1e-12 of the largest
+    # state) for |μ| <= 1.
+    rng = np.random.default_rng(11)
+    mu = rng.uniform(0.5, 1.0, size=(3, 4)) * np.exp(1j * rng.uniform(-np.pi, np.pi, (3, 4)))
+    forcing = rng.normal(size=(n_steps, 3, 4)) + 1j * rng.normal(size=(n_steps, 3, 4))
+    start = rng.normal(size=(3, 4)) + 1j * rng.normal(size=(3, 4))
+    expected = np.empty_like(forcing)
+    state = start
+    for i in range(n_steps):
+        state = mu * state + forcing[i]
+        expected[i] = state
+    result = _lti.first_order_recursion(mu, forcing, start)
+    assert_allclose(result, expected, rtol=0.0, atol=1e-12 * np.abs(expected).max())

@@ -279,3 +279,15 @@ def test_remove_chord_takes_out_exactly_a_line():
     assert_allclose(profile.z, remove_chord(x, tilted, x[0], x[-1]))
     with pytest.raises(ParameterError, match="x_a < x_b"):
         remove_chord(x, tilted, 5.0, 5.0)
+
+
+def test_fast_fft_length_is_scipys():
+    # Reference: scipy.fft.next_fast_len(n, real=True), the smallest 5-smooth length >= n;
+    # the generated profiles depend on it through their period, so it must be the same integer.
+    import scipy.fft
+
+    from vbi.profiles import _next_fast_length
+
+    lengths = list(range(1, 3000)) + [65537, 999_983, 4_194_305]
+    assert [_next_fast_length(n) for n in lengths] == [
+        scipy.fft.next_fast_len(n, real=True) for n in lengths]

@@ -170,3 +170,26 @@ def test_plot_psd_draws_spectra_and_iso_limits():
     bare = plot_psd([profile], ["true"], iso_limits=False)
     assert len(bare.lines) == 1 and not bare.texts
     plt.close("all")
+
+
+@pytest.mark.parametrize("segment", [101, 2500, 10001])
+def test_averaged_periodogram_matches_scipy(segment):
+    # Reference: scipy.signal.welch / periodogram (Hann, linear detrend, density), an
+    # independent implementation. Inside the profile's band (< 10 cycle/m) the PSD is far
+    # above rounding and both agree to 1e-9 relative (measured: <= 1e-11); beyond the band
+    # the generated profile has no content and both are rounding noise, so those lines are
+    # compared to the peak only.
+    from vbi.metrics.psd import _averaged_periodogram
+
+    profile = iso8608_profile("C", length=200.0, spacing=0.02, seed=3)
+    n, g = _averaged_periodogram(profile.z, profile.spacing, segment)
+    if segment == len(profile):
+        reference_n, reference = scipy.signal.periodogram(
+            profile.z, fs=1 / profile.spacing, window="hann", detrend="linear")
+    else:
+        reference_n, reference = scipy.signal.welch(
+            profile.z, fs=1 / profile.spacing, window="hann", nperseg=segment, detrend="linear")
+    assert_allclose(n, reference_n, rtol=1e-14)
+    band = (n > 0) & (n < 9.5)
+    assert_allclose(g[band], reference[band], rtol=1e-9)
+    assert_allclose(g, reference, rtol=0.0, atol=1e-12 * reference.max())
