@@ -127,3 +127,15 @@ def test_first_order_recursion_equals_direct_stepping(n_steps):
         expected[i] = state
     result = _lti.first_order_recursion(mu, forcing, start)
     assert_allclose(result, expected, rtol=0.0, atol=1e-12 * np.abs(expected).max())
+
+
+def test_first_order_recursion_along_another_axis():
+    # The same recursion with time on axis 1 equals the axis-0 result transposed (the
+    # blocked form is identical arithmetic along either axis).
+    rng = np.random.default_rng(12)
+    mu = 0.9 * np.exp(1j * rng.uniform(-np.pi, np.pi, size=(3, 1, 4)))
+    forcing = rng.normal(size=(3, 50, 2, 4)) + 1j * rng.normal(size=(3, 50, 2, 4))
+    start = rng.normal(size=(3, 2, 4)) + 0j
+    along_1 = _lti.first_order_recursion(mu, forcing, start, axis=1)
+    along_0 = _lti.first_order_recursion(mu, np.moveaxis(forcing, 1, 0), start)
+    assert_allclose(along_1, np.moveaxis(along_0, 0, 1), rtol=0.0, atol=1e-14)

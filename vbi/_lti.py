@@ -77,49 +77,55 @@ def zero_order_hold(
 
 
 def first_order_recursion(
-    multiplier: np.ndarray, forcing: np.ndarray, start: np.ndarray
+    multiplier: np.ndarray, forcing: np.ndarray, start: np.ndarray, axis: int = 0
 ) -> np.ndarray:
     """``ω_{i+1} = μ ω_i + f_i`` for i = 0 .. n−1, element by element, in blocks.
 
-    The steps are cut into ``n_blocks`` blocks of ``B ≈ √n`` steps. Within block ``b``, whose
-    state before its first step is ``c_b``, ``ω_{bB+t+1} = μ^{t+1} c_b + ℓ_{b,t}``, where the
-    local solution ``ℓ_{b,t} = μ ℓ_{b,t−1} + f_{bB+t}`` (``ℓ_{b,−1} = 0``) runs for all blocks
-    at once, and ``c_{b+1} = μ^B c_b + ℓ_{b,B−1}`` carries the states from block to block.
-    That is about ``2√n`` vectorised steps instead of ``n`` scalar ones, with the same
-    ``O(n)`` arithmetic; it equals direct stepping to rounding for ``|μ| <= 1``.
+    The steps are cut into blocks of ``B ≈ √n`` steps. Within block ``b``, whose state before
+    its first step is ``c_b``, ``ω_{bB+t+1} = μ^{t+1} c_b + ℓ_{b,t}``, where the local solution
+    ``ℓ_{b,t} = μ ℓ_{b,t−1} + f_{bB+t}`` (``ℓ_{b,−1} = 0``) runs for all blocks at once; then
+    block by block ``c_b`` is added and ``c_{b+1}`` is the block's last state. That is about
+    ``2√n`` vectorised steps instead of ``n`` scalar ones, with the same ``O(n)`` arithmetic,
+    in place; it equals direct stepping to rounding for ``|μ| <= 1``.
 
     Parameters
     ----------
-    multiplier : ndarray, shape broadcastable to ``forcing[0]``
-        ``μ`` (real or complex).
-    forcing : ndarray, shape (n_steps, ...)
+    multiplier : ndarray
+        ``μ`` (real or complex), broadcastable to ``forcing`` without its time axis.
+    forcing : ndarray, time along ``axis``
         ``f_i``.
-    start : ndarray, shape broadcastable to ``forcing[0]``
-        ``ω_0``.
+    start : ndarray
+        ``ω_0``, broadcastable like ``multiplier``.
+    axis : int
+        The time axis of ``forcing`` and of the result.
 
     Returns
     -------
     ndarray, shape of ``forcing``
         ``ω_1 .. ω_n``.
     """
-    n_steps = forcing.shape[0]
-    shape = forcing.shape[1:]
+    axis = axis % forcing.ndim
+    n_steps = forcing.shape[axis]
+    before, after = forcing.shape[:axis], forcing.shape[axis + 1 :]
     dtype = np.result_type(multiplier, forcing, start)
-    mu = np.broadcast_to(multiplier, shape)
     block = max(1, int(np.sqrt(n_steps)))
     n_blocks = -(-n_steps // block)
-    padded = np.zeros((n_blocks * block, *shape), dtype=dtype)
-    padded[:n_steps] = forcing
-    local = padded.reshape(n_blocks, block, *shape)  # ℓ, computed in place over f
+    padded = np.zeros((*before, n_blocks * block, *after), dtype=dtype)
+    time = (slice(None),) * axis
+    padded[(*time, slice(0, n_steps))] = forcing
+    local = padded.reshape(*before, n_blocks, block, *after)  # ℓ, in place over f
+    mu = np.expand_dims(np.broadcast_to(multiplier, (*before, *after)), axis)  # per block
     for t in range(1, block):  # ℓ_{b,t} = μ ℓ_{b,t−1} + f_{bB+t}, all blocks at once
-        local[:, t] += mu * local[:, t - 1]
-    powers = np.cumprod(np.broadcast_to(mu, (block, *shape)), axis=0)  # μ^1 .. μ^B
-    carry = np.empty((n_blocks, *shape), dtype=dtype)  # c_b
-    carry[0] = start
-    for b in range(1, n_blocks):  # c_{b+1} = μ^B c_b + ℓ_{b,B−1}
-        carry[b] = powers[-1] * carry[b - 1] + local[b - 1, -1]
-    local += powers[None] * carry[:, None]  # ω_{bB+t+1} = μ^{t+1} c_b + ℓ_{b,t}
-    return padded[:n_steps]
+        local[(*time, slice(None), t)] += mu * local[(*time, slice(None), t - 1)]
+    powers = np.cumprod(
+        np.broadcast_to(mu, (*before, block, *after)), axis=axis
+    )  # μ^1 .. μ^B along the steps of a block
+    carry = np.expand_dims(np.broadcast_to(start, (*before, *after)), axis)  # c_0 = ω_0
+    for b in range(n_blocks):  # ω_{bB+t+1} = μ^{t+1} c_b + ℓ_{b,t}; c_{b+1} = ω_{(b+1)B}
+        current = local[(*time, b)]
+        current += powers * carry
+        carry = current[(*time, slice(block - 1, block))]
+    return padded[(*time, slice(0, n_steps))]
 
 
 def stationary_recursion(
@@ -177,19 +183,32 @@ def stationary_recursion(
         # the mode with Im μ > 0 of each pair counts, twice, in x = Re Σ w_m E_m ω_m (the
         # conjugates get w = 0 and are not filtered)
         weight = np.where(mu.imag > 0.0, 2.0, np.where(mu.imag == 0.0, 1.0, 0.0))
-        f = forcing_rhs[:, ok]  # (n_steps, n_ok, n_rhs, n), real
-        left_t = np.swapaxes(left, 1, 2)  # (n_ok, n, n_modes)
-        modal = f @ left_t.real + 1j * (f @ left_t.imag)  # E⁻¹ f_i, real products
-        modal_start = start_rhs[ok] @ left_t  # E⁻¹ x_0, shape (n_ok, n_rhs, n_modes)
+        n_rhs = forcing_rhs.shape[2]
         filtered = np.flatnonzero(weight.any(axis=0))  # modes kept by some batch entry
-        modal = first_order_recursion(
-            mu[:, None, filtered], modal[..., filtered], modal_start[..., filtered]
-        )
+        left_t = np.swapaxes(left[:, filtered], 1, 2)  # (n_ok, n, n_kept)
+        # Batch axis first and contiguous operands: one real product per batch entry (a
+        # strided operand takes matmul's slow path). The columns of E⁻¹ᵀ are interleaved
+        # (Re, Im, Re, Im, ...) so that the real product is the complex E⁻¹ f_i in place.
+        f = np.ascontiguousarray(np.moveaxis(forcing_rhs[:, ok], 0, 1)).reshape(
+            ok.size, n_steps * n_rhs, n)
+        interleaved = np.empty((ok.size, n, 2 * filtered.size))
+        interleaved[..., 0::2], interleaved[..., 1::2] = left_t.real, left_t.imag
+        modal = (f @ interleaved).view(complex)  # E⁻¹ f_i, (n_ok, n_steps n_rhs, n_kept)
+        del f
+        modal_start = start_rhs[ok] @ left_t  # E⁻¹ x_0, shape (n_ok, n_rhs, n_kept)
+        modal = first_order_recursion(  # time along axis 1
+            mu[:, None, filtered], modal.reshape(ok.size, n_steps, n_rhs, filtered.size),
+            modal_start, axis=1,
+        ).reshape(ok.size, n_steps * n_rhs, filtered.size)
         right = modes[:, :, filtered] * weight[:, None, filtered]  # w_m E_m, (n_ok, n, n_kept)
         if output is not None:
             right = output @ right  # y = C E ω
-        right_t = np.swapaxes(right, 1, 2)
-        result[:, ok] = modal.real @ right_t.real - modal.imag @ right_t.imag  # x = Re E ω
+        right_t = np.swapaxes(right, 1, 2)  # (n_ok, n_kept, n_out)
+        stacked = np.empty((ok.size, 2 * filtered.size, n_out))  # rows Re, −Im, Re, −Im, ...
+        stacked[:, 0::2], stacked[:, 1::2] = right_t.real, -right_t.imag
+        x = modal.view(float) @ stacked  # x = Re E ω = Re ω Re Eᵀ − Im ω Im Eᵀ
+        del modal
+        result[:, ok] = np.moveaxis(x.reshape(ok.size, n_steps, n_rhs, n_out), 1, 0)
     for index in np.flatnonzero(~modal_ok):
         A, f, x = matrix[index], forcing_rhs[:, index], start_rhs[index]
         for i in range(n_steps):  # ill-conditioned modes: step the recursion directly
