@@ -36,6 +36,9 @@ __all__ = [
 #: Largest condition number of an eigenvector matrix for the modal recursion; a worse
 #: (nearly defective) matrix is stepped directly.
 MAX_MODAL_CONDITION = 1e6
+#: Bytes of work arrays of the modal recursion per group of batch entries (a few λ at a time
+#: keeps the memory per sample small and the arrays near the caches).
+_CHUNK_BYTES = 8 * 2**20
 
 
 def zero_order_hold(
@@ -185,30 +188,40 @@ def stationary_recursion(
         weight = np.where(mu.imag > 0.0, 2.0, np.where(mu.imag == 0.0, 1.0, 0.0))
         n_rhs = forcing_rhs.shape[2]
         filtered = np.flatnonzero(weight.any(axis=0))  # modes kept by some batch entry
+        n_kept = filtered.size
         left_t = np.swapaxes(left[:, filtered], 1, 2)  # (n_ok, n, n_kept)
-        # Batch axis first and contiguous operands: one real product per batch entry (a
-        # strided operand takes matmul's slow path). The columns of E⁻¹ᵀ are interleaved
-        # (Re, Im, Re, Im, ...) so that the real product is the complex E⁻¹ f_i in place.
-        f = np.ascontiguousarray(np.moveaxis(forcing_rhs[:, ok], 0, 1)).reshape(
-            ok.size, n_steps * n_rhs, n)
-        interleaved = np.empty((ok.size, n, 2 * filtered.size))
+        # The columns of E⁻¹ᵀ interleaved (Re, Im, Re, Im, ...): the real product f @ them is
+        # the complex E⁻¹ f_i in place; the rows of (w E)ᵀ as (Re, −Im, ...): the real
+        # product of ω (viewed as real) with them is x = Re E ω = Re ω Re Eᵀ − Im ω Im Eᵀ.
+        interleaved = np.empty((ok.size, n, 2 * n_kept))
         interleaved[..., 0::2], interleaved[..., 1::2] = left_t.real, left_t.imag
-        modal = (f @ interleaved).view(complex)  # E⁻¹ f_i, (n_ok, n_steps n_rhs, n_kept)
-        del f
-        modal_start = start_rhs[ok] @ left_t  # E⁻¹ x_0, shape (n_ok, n_rhs, n_kept)
-        modal = first_order_recursion(  # time along axis 1
-            mu[:, None, filtered], modal.reshape(ok.size, n_steps, n_rhs, filtered.size),
-            modal_start, axis=1,
-        ).reshape(ok.size, n_steps * n_rhs, filtered.size)
         right = modes[:, :, filtered] * weight[:, None, filtered]  # w_m E_m, (n_ok, n, n_kept)
         if output is not None:
             right = output @ right  # y = C E ω
         right_t = np.swapaxes(right, 1, 2)  # (n_ok, n_kept, n_out)
-        stacked = np.empty((ok.size, 2 * filtered.size, n_out))  # rows Re, −Im, Re, −Im, ...
+        stacked = np.empty((ok.size, 2 * n_kept, n_out))
         stacked[:, 0::2], stacked[:, 1::2] = right_t.real, -right_t.imag
-        x = modal.view(float) @ stacked  # x = Re E ω = Re ω Re Eᵀ − Im ω Im Eᵀ
-        del modal
-        result[:, ok] = np.moveaxis(x.reshape(ok.size, n_steps, n_rhs, n_out), 1, 0)
+        modal_start = start_rhs[ok] @ left_t  # E⁻¹ x_0, shape (n_ok, n_rhs, n_kept)
+        # A few batch entries at a time, batch axis first, contiguous operands (a strided
+        # operand takes matmul's slow path): the work arrays stay within _CHUNK_BYTES
+        per_entry = n_steps * n_rhs * (n + 2 * n_kept + n_out) * 8
+        chunk = max(1, min(ok.size, _CHUNK_BYTES // max(per_entry, 1)))
+        for first in range(0, ok.size, chunk):
+            part = slice(first, first + chunk)
+            entries = ok[part]
+            f = np.ascontiguousarray(np.moveaxis(forcing_rhs[:, entries], 0, 1)).reshape(
+                entries.size, n_steps * n_rhs, n)
+            modal = (f @ interleaved[part]).view(complex)  # E⁻¹ f_i
+            del f
+            modal = first_order_recursion(  # time along axis 1
+                mu[part, None][..., filtered],
+                modal.reshape(entries.size, n_steps, n_rhs, n_kept),
+                modal_start[part], axis=1,
+            ).reshape(entries.size, n_steps * n_rhs, n_kept)
+            x = modal.view(float) @ stacked[part]  # x = Re E ω
+            del modal
+            result[:, entries] = np.moveaxis(x.reshape(entries.size, n_steps, n_rhs, n_out),
+                                             1, 0)
     for index in np.flatnonzero(~modal_ok):
         A, f, x = matrix[index], forcing_rhs[:, index], start_rhs[index]
         for i in range(n_steps):  # ill-conditioned modes: step the recursion directly
