@@ -139,9 +139,9 @@ def psd(
     method : {"welch", "octave"}
         ``"welch"``: Welch's method (as ``scipy.signal.welch``) with Hann segments of
         ``segment_length``, 50 % overlap, each linearly detrended. ``"octave"``: the
-        Hann-windowed periodogram of the whole linearly detrended profile, averaged over the lines inside each
-        1/``fraction``-octave band (bands centred on n0·2^(k/fraction); empty bands are left
-        out; ``n`` is the geometric band centre).
+        Hann-windowed periodogram of the whole linearly detrended profile, averaged over the
+        lines inside each 1/``fraction``-octave band (bands centred on n0·2^(k/fraction);
+        empty bands are left out; ``n`` is the geometric band centre).
     segment_length : float, optional [m]
         Welch only: length of the segments; default a quarter of the profile (7 segments).
     fraction : int, optional
