@@ -290,3 +290,15 @@ def test_negative_seeds_are_refused_by_name(seed):
         vbi.Scenario.from_names(seed=seed)
     with pytest.raises(TypeError, match="seed must be an integer"):
         iso8608_profile("A", 10.0, seed="7")
+
+
+def test_fast_fft_length_is_scipys():
+    # Reference: scipy.fft.next_fast_len(n, real=True), the smallest 5-smooth length >= n;
+    # the generated profiles depend on it through their period, so it must be the same integer.
+    import scipy.fft
+
+    from vbi.profiles import _next_fast_length
+
+    lengths = list(range(1, 3000)) + [65537, 999_983, 4_194_305]
+    assert [_next_fast_length(n) for n in lengths] == [
+        scipy.fft.next_fast_len(n, real=True) for n in lengths]

@@ -117,6 +117,9 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
                           "each span)")
     add_identification_options(run, defaults=False)
     add_outputs(run, "vbi-output")
+    run.add_argument("--no-plots", action="store_true",
+                     help="write the data files and summary only, no figures (matplotlib is "
+                          "then not imported)")
     run.set_defaults(handler=command_run)
 
 
@@ -271,7 +274,8 @@ def command_run(args: argparse.Namespace, stages: Stages) -> dict[str, Any]:
             f"{settings.fs:g} Hz); vbi run accepts up to {MEMORY_LIMIT / 1e9:g} GB: lower --fs "
             "or --approach"
         )
-    paths = args.outputs.plan(("summary.json", *WRITTEN_FILES, *_RUN_FIGURES))
+    figures = () if args.no_plots else _RUN_FIGURES
+    paths = args.outputs.plan(("summary.json", *WRITTEN_FILES, *figures))
     with stages.stage("scenario"):
         chain = crossing(settings)
     scenario = chain.scenario
@@ -297,7 +301,8 @@ def command_run(args: argparse.Namespace, stages: Stages) -> dict[str, Any]:
         bridge = bridge_summary(result, args.effects_at)
     with stages.stage("write", str(args.out)):
         result.write(paths["summary.json"].parent, force=args.force)
-        _write_run_figures(paths, result, args.force)
+        if not args.no_plots:
+            _write_run_figures(paths, result, args.force)
     summary = {
         "command": "run",
         "settings": {**vars(settings), "substeps": scenario.substeps,
@@ -335,7 +340,7 @@ def _write_run_figures(paths, result: CrossingResult, force: bool) -> None:
                           sensor=measurement.sensors[k], ax=ax)
     snr = "no noise" if measurement.snr_db is None else f"SNR {measurement.snr_db:g} dB"
     axes[0, 0].set_title(snr, fontsize=9)
-    save(plt, figure, paths["accelerations.png"], force)
+    save(plt, figure, paths["accelerations.png"], force, layout="fixed")
     force_figure(plt, identification, paths["forces.png"], force,
                  true=result.truth("tyre_force"))
     pairs = []
