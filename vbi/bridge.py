@@ -44,7 +44,7 @@ import numpy as np
 import scipy.linalg
 
 from vbi import _checks
-from vbi.errors import ParameterError
+from vbi.errors import ParameterError, ParameterTypeError
 
 __all__ = [
     "DAMAGE_KINDS", "Bridge", "Damage", "Section", "Support", "beam_element_mass",
@@ -377,12 +377,16 @@ class Damage:
                 raise ParameterError(f"damage kind {self.kind!r} needs {name}")
         if self.kind == "element":
             if isinstance(self.element, bool) or not isinstance(self.element, (int, np.integer)):
-                raise TypeError(f"damage element must be an integer index, got {self.element!r}")
+                raise ParameterTypeError(
+                    f"damage element must be an integer index, got {self.element!r}"
+                )
             if self.element < 0:
                 raise ParameterError(f"damage element must be >= 0, got {self.element}")
         if self.kind == "support":
             if isinstance(self.support, bool) or not isinstance(self.support, (int, np.integer)):
-                raise TypeError(f"damage support must be an integer index, got {self.support!r}")
+                raise ParameterTypeError(
+                    f"damage support must be an integer index, got {self.support!r}"
+                )
             if self.support < 0:
                 raise ParameterError(f"damage support must be >= 0, got {self.support}")
             if self.mass_loss != 0.0:
@@ -485,7 +489,7 @@ class Bridge:
             )
         object.__setattr__(self, "n_elements", n_elements)
         if self.name is not None and not isinstance(self.name, str):
-            raise TypeError(f"name must be a str or None, got {self.name!r}")
+            raise ParameterTypeError(f"name must be a str or None, got {self.name!r}")
         supports = _default_supports(self.span) if self.supports is None else self.supports
         object.__setattr__(self, "supports", self._check_supports(supports))
         object.__setattr__(self, "sections", self._check_sections(self.sections))
@@ -502,10 +506,12 @@ class Bridge:
 
     def _check_supports(self, supports: Any) -> tuple[Support, ...]:
         if isinstance(supports, Support) or not isinstance(supports, Sequence):
-            raise TypeError(f"supports must be a sequence of Support, got {supports!r}")
+            raise ParameterTypeError(f"supports must be a sequence of Support, got {supports!r}")
         for support in supports:
             if not isinstance(support, Support):
-                raise TypeError(f"supports must hold vbi.bridge.Support items, got {support!r}")
+                raise ParameterTypeError(
+                    f"supports must hold vbi.bridge.Support items, got {support!r}"
+                )
             self._on_deck("support", support.position)
         ordered = tuple(sorted(supports, key=lambda s: s.position))
         if not ordered:
@@ -521,10 +527,12 @@ class Bridge:
 
     def _check_sections(self, sections: Any) -> tuple[Section, ...]:
         if isinstance(sections, Section) or not isinstance(sections, Sequence):
-            raise TypeError(f"sections must be a sequence of Section, got {sections!r}")
+            raise ParameterTypeError(f"sections must be a sequence of Section, got {sections!r}")
         for section in sections:
             if not isinstance(section, Section):
-                raise TypeError(f"sections must hold vbi.bridge.Section items, got {section!r}")
+                raise ParameterTypeError(
+                    f"sections must hold vbi.bridge.Section items, got {section!r}"
+                )
             self._on_deck("section start", section.start)
             self._on_deck("section end", section.end)
         ordered = tuple(sorted(sections, key=lambda s: s.start))
@@ -538,10 +546,10 @@ class Bridge:
 
     def _check_damage(self, damage: Any) -> tuple[Damage, ...]:
         if isinstance(damage, Damage) or not isinstance(damage, Sequence):
-            raise TypeError(f"damage must be a sequence of Damage, got {damage!r}")
+            raise ParameterTypeError(f"damage must be a sequence of Damage, got {damage!r}")
         for item in damage:
             if not isinstance(item, Damage):
-                raise TypeError(f"damage must hold vbi.bridge.Damage items, got {item!r}")
+                raise ParameterTypeError(f"damage must hold vbi.bridge.Damage items, got {item!r}")
             if item.kind == "zone":
                 self._on_deck("damage zone start", item.start)
                 self._on_deck("damage zone end", item.end)

@@ -27,7 +27,7 @@ import numpy as np
 import scipy.signal
 
 from vbi._checks import choice, positive, positive_int
-from vbi.errors import ParameterError
+from vbi.errors import ParameterError, ParameterTypeError
 from vbi.profiles import Profile, uniform_profile
 
 __all__ = [
@@ -50,7 +50,7 @@ def _design(kind: str, cutoff, spacing: float, order: int):
         try:
             short, long = cutoff
         except (TypeError, ValueError) as exc:
-            raise TypeError(
+            raise ParameterTypeError(
                 f"cutoff of a bandpass must be a pair (short, long) of wavelengths in m, "
                 f"got {cutoff!r}"
             ) from exc
@@ -180,7 +180,7 @@ def compare_profiles(
     """
     for name, value in (("estimate", estimate), ("reference", reference)):
         if not isinstance(value, Profile):
-            raise TypeError(f"{name} must be a vbi.Profile, got {type(value).__name__}")
+            raise ParameterTypeError(f"{name} must be a vbi.Profile, got {type(value).__name__}")
     reference = uniform_profile(reference)
     start, end = max(estimate.start, reference.start), min(estimate.end, reference.end)
     if not end > start:

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from vbi.bridge import DAMAGE_KINDS, Bridge, Damage, Section, Support
-from vbi.errors import ModelNotFoundError, ParameterError
+from vbi.errors import ModelNotFoundError, ParameterError, ParameterTypeError
 from vbi.vehicle import Axle, AxleGroup, Trailer, Vehicle
 
 if sys.version_info >= (3, 11):
@@ -130,7 +130,7 @@ def available_bridges() -> list[str]:
 def _read(name_or_path: str | Path, kind: str) -> tuple[dict[str, Any], str]:
     """Read a shipped set by name or a file by path; return its table and a label."""
     if not isinstance(name_or_path, (str, Path)):
-        raise TypeError(
+        raise ParameterTypeError(
             f"{kind} must be a shipped name or a path to a TOML file, got "
             f"{type(name_or_path).__name__}"
         )

@@ -321,7 +321,9 @@ def plot_continuous_iri(continuous, *, labels: Sequence[str] | None = None,
     curves = [continuous] if isinstance(continuous, ContinuousIRI) else list(continuous)
     for i, curve in enumerate(curves):
         if not isinstance(curve, ContinuousIRI):
-            raise TypeError(f"continuous[{i}] must be a ContinuousIRI, got {type(curve).__name__}")
+            raise ParameterTypeError(
+                f"continuous[{i}] must be a ContinuousIRI, got {type(curve).__name__}"
+            )
     if labels is not None and len(labels) != len(curves):
         raise ParameterError(
             f"labels must hold one label per curve ({len(curves)}), got {len(labels)}"

@@ -24,7 +24,7 @@ from types import MappingProxyType
 import numpy as np
 
 from vbi._checks import finite_array, positive, random_seed, real
-from vbi.errors import ParameterError
+from vbi.errors import ParameterError, ParameterTypeError
 
 __all__ = [
     "BUMP_SHAPES",
@@ -106,7 +106,7 @@ class Profile:
                 f"x must be strictly increasing, but x[{i}] = {x[i]!r} >= x[{i + 1}] = {x[i + 1]!r}"
             )
         if name is not None and not isinstance(name, str):
-            raise TypeError(f"name must be a str or None, got {type(name).__name__}")
+            raise ParameterTypeError(f"name must be a str or None, got {type(name).__name__}")
         x.flags.writeable = False
         z.flags.writeable = False
         self._x = x
@@ -311,7 +311,7 @@ def uniform_profile(profile: Profile) -> Profile:
         If ``profile`` is not a :class:`Profile`.
     """
     if not isinstance(profile, Profile):
-        raise TypeError(
+        raise ParameterTypeError(
             f"profile must be a vbi.profiles.Profile, got {type(profile).__name__}; "
             "wrap arrays as Profile(x, z)"
         )
@@ -366,7 +366,7 @@ def moving_average(profile: Profile, window: float = 0.24) -> Profile:
         Same coordinates and name, averaged heights.
     """
     if not isinstance(profile, Profile):
-        raise TypeError(f"profile must be a Profile, got {type(profile).__name__}")
+        raise ParameterTypeError(f"profile must be a Profile, got {type(profile).__name__}")
     window = positive("window", window)
     x, z = profile.x, profile.z
     half = np.minimum(0.5 * window, np.minimum(x - x[0], x[-1] - x))
@@ -522,7 +522,9 @@ def _frequency_band(band) -> tuple[float, float]:
     try:
         low, high = band
     except (TypeError, ValueError) as exc:
-        raise TypeError(f"band must be a pair (low, high) in cycle/m, got {band!r}") from exc
+        raise ParameterTypeError(
+            f"band must be a pair (low, high) in cycle/m, got {band!r}"
+        ) from exc
     low = positive("band[0]", low)
     high = positive("band[1]", high)
     if not low < high:

@@ -20,7 +20,7 @@ import numpy as np
 
 from vbi import _checks
 from vbi.bridge import Bridge
-from vbi.errors import ParameterError
+from vbi.errors import ParameterError, ParameterTypeError
 from vbi.motion import SpeedProfile
 from vbi.profiles import Profile, iso8608_profile
 from vbi.vehicle import Vehicle
@@ -98,13 +98,15 @@ class Scenario:
 
     def __post_init__(self) -> None:
         if not isinstance(self.vehicle, Vehicle):
-            raise TypeError(f"vehicle must be a vbi Vehicle, got {type(self.vehicle).__name__}")
+            raise ParameterTypeError(
+                f"vehicle must be a vbi Vehicle, got {type(self.vehicle).__name__}"
+            )
         if self.bridge is not None and not isinstance(self.bridge, Bridge):
-            raise TypeError(
+            raise ParameterTypeError(
                 f"bridge must be a vbi Bridge or None, got {type(self.bridge).__name__}"
             )
         if not isinstance(self.profile, Profile):
-            raise TypeError(
+            raise ParameterTypeError(
                 "profile must be a vbi Profile (vbi.Profile(x, z)), "
                 f"got {type(self.profile).__name__}"
             )

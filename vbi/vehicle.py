@@ -55,7 +55,7 @@ import numpy as np
 import scipy.linalg
 
 from vbi import _checks
-from vbi.errors import ParameterError
+from vbi.errors import ParameterError, ParameterTypeError
 
 #: Standard gravity [m/s²], used for the static axle loads.
 GRAVITY = 9.81
@@ -702,8 +702,9 @@ class Vehicle:
         count from 1 at the front.
         """
         if isinstance(sensors, str):
-            raise TypeError(f"sensors must be a sequence of names such as ('body1', 'body2'), "
-                            f"got the string {sensors!r}")
+            raise ParameterTypeError(
+                f"sensors must be a sequence of names such as ('body1', 'body2'), "
+                f"got the string {sensors!r}")
         sensors = tuple(sensors)
         if not sensors:
             raise ParameterError("sensors must name at least one accelerometer, got ()")

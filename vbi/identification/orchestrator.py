@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from vbi import _checks
-from vbi.errors import ParameterError
+from vbi.errors import ParameterError, ParameterTypeError
 from vbi.identification import lcurve, registry
 from vbi.identification.contact import contact_displacement, linear_drift_correction
 from vbi.identification.identifiability import require_identifiable
@@ -133,7 +133,7 @@ def identify(
     """
     started = _time.perf_counter()
     if not isinstance(measurement, Measurement):
-        raise TypeError(
+        raise ParameterTypeError(
             f"measurement must be a vbi Measurement (Response.measure() or Measurement(...)), "
             f"got {type(measurement).__name__}"
         )
@@ -247,7 +247,7 @@ def _resolve_vehicle(vehicle: Any) -> Vehicle:
         from vbi.parameters import load_vehicle
 
         return load_vehicle(vehicle)
-    raise TypeError(
+    raise ParameterTypeError(
         f"vehicle must be a vbi Vehicle, a shipped vehicle name or a path to a TOML file, "
         f"got {type(vehicle).__name__}"
     )

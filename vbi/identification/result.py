@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from vbi.errors import ParameterError
+from vbi.errors import ParameterError, ParameterTypeError
 from vbi.identification.lcurve import LCurve
 from vbi.profiles import Profile
 
@@ -117,7 +117,9 @@ class Identification:
             ``x = axle_positions[:, axle]``, ``z = contact_displacement[:, axle]``.
         """
         if isinstance(axle, bool) or not isinstance(axle, (int, np.integer)):
-            raise TypeError(f"axle must be an integer, got {axle!r} ({type(axle).__name__})")
+            raise ParameterTypeError(
+                f"axle must be an integer, got {axle!r} ({type(axle).__name__})"
+            )
         if not 0 <= axle < self.n_axles:
             raise ParameterError(f"axle must be in 0..{self.n_axles - 1}, got {axle}")
         return Profile(

@@ -43,7 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from vbi._checks import non_negative, positive, real
-from vbi.errors import ParameterError
+from vbi.errors import ParameterError, ParameterTypeError
 from vbi.metrics.iri import IRI_BASE_LENGTH, IRISegments, _rectified_slopes, iri
 from vbi.profiles import Profile, uniform_profile
 
@@ -96,7 +96,9 @@ def check_tracks(tracks: Sequence[Profile]) -> list[Profile]:
         raise ParameterError("tracks must hold at least one Profile, got none")
     for i, track in enumerate(tracks):
         if not isinstance(track, Profile):
-            raise TypeError(f"tracks[{i}] must be a vbi.Profile, got {type(track).__name__}")
+            raise ParameterTypeError(
+                f"tracks[{i}] must be a vbi.Profile, got {type(track).__name__}"
+            )
     first = tracks[0]
     step = float(np.min(np.diff(first.x)))
     for i, track in enumerate(tracks[1:], start=1):

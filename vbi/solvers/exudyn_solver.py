@@ -50,7 +50,7 @@ import scipy.sparse
 
 from vbi import _checks
 from vbi.coupling import ContactGeometry, CoupledSystem, build_response, contact_geometry
-from vbi.errors import MissingDependencyError, ParameterError, SolverError
+from vbi.errors import MissingDependencyError, ParameterError, ParameterTypeError, SolverError
 from vbi.response import Response
 from vbi.scenario import Scenario
 from vbi.vehicle import GRAVITY
@@ -611,7 +611,7 @@ def simulate_exudyn(
     """
     _checks.reject_unknown_kwargs("simulate_exudyn", kwargs)
     if not isinstance(scenario, Scenario):
-        raise TypeError(f"scenario must be a vbi Scenario, got {type(scenario).__name__}")
+        raise ParameterTypeError(f"scenario must be a vbi Scenario, got {type(scenario).__name__}")
     _checks.choice("integrator", integrator, INTEGRATORS)
     if integrator == "generalized-alpha":
         spectral_radius = _checks.in_range(
