@@ -133,6 +133,9 @@ class Response:
         Road profile under each wheel.
     info : dict
         Solver details: integration step, wall time, options.
+    bridge_velocity, bridge_acceleration : ndarray, shape (n_samples, n_b) or None
+        Rates and accelerations of :attr:`bridge_dofs` (the inputs of
+        :func:`vbi.load_effects.compute_load_effects`).
     """
 
     scenario: Scenario
@@ -151,6 +154,8 @@ class Response:
     midspan_displacement: np.ndarray | None
     road_height: np.ndarray
     info: dict = field(default_factory=dict)
+    bridge_velocity: np.ndarray | None = None
+    bridge_acceleration: np.ndarray | None = None
 
     @property
     def contact_displacement(self) -> np.ndarray:
