@@ -278,8 +278,10 @@ def kalman_filter(model: JointModel, data: np.ndarray, f1: np.ndarray, damping: 
     stored = {"filtered_mean": [], "filtered_cov": [], "transition": []} if store else None
     qd_rows = s["qd"]
     modal_columns = slice(s["q"].start, s["qd"].stop)
+    generators = np.array([model.generator(psi) for psi in model.mode_at_midstep])
+    observations = np.array([model.observation(psi) for psi in model.mode_at_wheels])
     for j in range(n_steps):
-        H = model.observation(model.mode_at_wheels[j])
+        H = observations[j]
         # update: v = d − H a, F = H P Hᵀ + I, K = P Hᵀ F⁻¹ (σ² = 1 units)
         innovation = data[j] - mean @ H.T
         PHt = cov @ H.T
@@ -292,7 +294,7 @@ def kalman_filter(model: JointModel, data: np.ndarray, f1: np.ndarray, damping: 
         quadratic += np.einsum("gm,gmk,gk->g", innovation, F_inv, innovation)
         log_det += np.log(det)
         # predict: a ← Φ a, P ← Φ P Φᵀ + Q, Φ = e^{A(t_j + h/2) h}
-        A = np.broadcast_to(model.generator(model.mode_at_midstep[j]), (n_grid, n_x, n_x)).copy()
+        A = np.broadcast_to(generators[j], (n_grid, n_x, n_x)).copy()
         A[:, qd_rows, modal_columns] += terms
         transition = taylor_expm(A * model.time_step)
         if store:
@@ -460,13 +462,17 @@ def joint_frequencies(
             f"nominal f1 {f_nominal:.4g} Hz ± {100 * search:g} %): no bridge frequency inside "
             f"it; widen search or check the bridge model")
     centre, half_width = float(coarse[best]), 1.5 * float(coarse[1] - coarse[0])
+    band_half_width = 0.5 * float(coarse[-1] - coarse[0])
     for _ in range(MAX_ZOOMS):
         fine = np.linspace(centre - half_width, centre + half_width, n_fine)
         ll_fine = _grid_likelihood(model, data, fine, damping, rho, prior)
         density = _posterior(fine, ll_fine)
         centre = float(fine[np.argmax(density)])
         if max(density[0], density[-1]) > 1e-3 * density.max():
-            half_width *= 2.0  # mass at the edges: widen
+            if half_width >= band_half_width:
+                break  # the whole search band: the data do not narrow f1 further
+            half_width = min(2.0 * half_width, band_half_width)  # mass at the edges: widen
+            centre = min(max(centre, coarse[0] + half_width), coarse[-1] - half_width)
         elif np.count_nonzero(density > 1e-2 * density.max()) < 5:
             half_width /= 4.0  # a spike on the grid: zoom in
         else:

@@ -1,0 +1,171 @@
+"""Drive-by monitoring (vbi.driveby): estimators, their bad input, pooling and comparison."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+import vbi
+from vbi.driveby import (bridge_frequencies, compare_campaigns, drive_by_record, pool)
+from vbi.driveby.joint import build_model, joint_frequencies, modal_basis, taylor_expm
+from vbi.driveby.spectral import axle_residual, spectrum
+from vbi.errors import ParameterError
+
+APPROACH = 10.0  # [m] short approach: fast simulations
+SPEED = 20.0  # [m/s] short records: fast joint identification
+
+
+def flat_road(length: float = 60.0) -> vbi.Profile:
+    return vbi.Profile(np.linspace(0.0, length, 601), np.zeros(601))
+
+
+@pytest.fixture(scope="module")
+def rigid_road_record():
+    """Half-car over span25 at 20 m/s on a rigid road, noise-free (simulation and record)."""
+    vehicle, bridge = vbi.load_vehicle("halfcar"), vbi.load_bridge("span25")
+    scenario = vbi.Scenario(vehicle, bridge, flat_road(), speed=SPEED, approach_length=APPROACH)
+    crossing = vbi.Crossing(scenario, snr_db=None)
+    response = crossing.simulate()
+    return response, crossing.measure(response)
+
+
+def test_taylor_transition_matches_expm():
+    # reference: scipy.linalg.expm (Padé with scaling and squaring); degree-8 Taylor truncation
+    # for ‖X‖ <= 0.64 is below 0.64^9/9! = 5e-8 relative
+    rng = np.random.default_rng(0)
+    X = rng.normal(size=(3, 14, 14))
+    X *= 0.6 / np.linalg.norm(X, 2, axis=(1, 2))[:, None, None]
+    np.testing.assert_allclose(taylor_expm(X), scipy.linalg.expm(X), rtol=0, atol=1e-7)
+
+
+def test_joint_model_reproduces_simulated_accelerations(rigid_road_record):
+    # independent reference: the Wilson-θ FE simulation; the modal model with one mode
+    # predicts its accelerations from its own states (q = Φᵀ M_b w) to the contribution of
+    # the higher modes and integration error, which we bound at 1e-3 of the signal's rms
+    response, measurement = rigid_road_record
+    bridge = response.scenario.bridge
+    record = drive_by_record(measurement, bridge_start=APPROACH,
+                             vehicle=response.scenario.vehicle, bridge=bridge)
+    model, data = build_model(record, 0, measurement.n_samples, 1, 1)
+    _, shapes = modal_basis(bridge, 1)
+    s = model.slices()
+    z = np.zeros((measurement.n_samples, model.n_state))
+    z[:, s["y"]], z[:, s["yd"]] = response.vehicle_displacement, response.vehicle_velocity
+    z[:, s["q"]] = response.bridge_dofs @ (bridge.mass_matrix @ shapes)
+    z[:, s["one"]] = 1.0
+    predicted = np.einsum("jmx,jx->jm", np.array(
+        [model.observation(psi) for psi in model.mode_at_wheels]), z)
+    rms = np.sqrt(np.mean(data**2))
+    assert np.sqrt(np.mean((predicted - data) ** 2)) < 1e-3 * rms
+
+
+def test_joint_recovers_f1_on_rigid_road_noise_free(rigid_road_record):
+    # issue 14 validation: f1 of the FE bridge (Bridge.natural_frequencies, eigh of K, M) to
+    # 0.1 %, from a nominal model 10 % stiffer than the truth (f1 +4.9 %), so the answer is
+    # not the grid's centre
+    response, measurement = rigid_road_record
+    bridge = response.scenario.bridge
+    nominal = dataclasses.replace(bridge, youngs_modulus=1.1 * bridge.youngs_modulus)
+    estimate = bridge_frequencies(measurement, ("joint",), bridge_start=APPROACH,
+                                  vehicle=response.scenario.vehicle, bridge=nominal)["joint"]
+    f1 = bridge.natural_frequencies(1)[0]
+    assert abs(estimate.f1 - f1) / f1 < 1e-3
+    assert estimate.covers(f1)
+    assert estimate.details["f_nominal"] == pytest.approx(f1 * np.sqrt(1.1), rel=1e-9)
+
+
+def test_residual_cancels_road_on_rigid_bridge():
+    # no bridge: the residual is identification error only; reference the smoother's own
+    # posterior std of w_v (its "noise level"): within 3 of it, and far below the road
+    crossing = vbi.Crossing.from_names("halfcar", None, road_class="B", speed=10.0,
+                                       approach_length=40.0, seed=2,
+                                       identification={"method": "smoother", "lam": "ml"})
+    result = crossing.run()
+    record = drive_by_record(result.identification, bridge_start=15.0, span=20.0)
+    residual = axle_residual(record)
+    rms = np.sqrt(np.mean(residual.residual**2))
+    # the road it cancels: the true road on the same stretch, chord removed as for w_v
+    road = vbi.profiles.remove_chord(residual.x, np.interp(
+        residual.x, result.measurement.axle_positions[:, 0], result.truth("road_height")[:, 0]),
+        residual.x[0], residual.x[-1])
+    assert np.isfinite(residual.noise_level)
+    assert rms < 3.0 * residual.noise_level
+    assert rms < 0.5 * np.sqrt(np.mean(road**2))
+    # the true contact displacements leave only the alignment (interpolation) error
+    exact = axle_residual(record, result.truth("contact_displacement"))
+    assert np.sqrt(np.mean(exact.residual**2)) <= exact.alignment_error + 1e-12
+
+
+def test_spectrum_peak_of_a_sine():
+    # a 4 Hz sine over 2.5 s: the picked peak lies within the resolution cell ±1/(2T)
+    fs, duration = 1000.0, 2.5
+    t = np.arange(int(duration * fs)) / fs
+    frequency, power = spectrum(np.sin(2 * np.pi * 4.0 * t)[:, None], fs)
+    assert abs(frequency[np.argmax(power)] - 4.0) < 0.5 / duration
+
+
+def test_contact_and_vehicle_estimators_report_resolution(rigid_road_record):
+    response, measurement = rigid_road_record
+    result = bridge_frequencies(measurement, ("vehicle",), bridge_start=APPROACH,
+                                vehicle=response.scenario.vehicle,
+                                bridge=response.scenario.bridge)["vehicle"]
+    on_bridge = (measurement.axle_positions >= APPROACH) & (
+        measurement.axle_positions <= APPROACH + 25.0)
+    duration = np.any(on_bridge, axis=1).sum() / measurement.fs
+    assert result.resolution == pytest.approx(1.0 / duration)
+    assert result.marks["driving"][0] == pytest.approx(SPEED / 50.0)
+    assert result.marks["shifted"].size == 2
+
+
+def test_bad_input_is_refused(rigid_road_record):
+    response, measurement = rigid_road_record
+    vehicle = response.scenario.vehicle
+    with pytest.raises(ParameterError, match="never reaches the bridge"):
+        drive_by_record(measurement, bridge_start=500.0, span=25.0)
+    with pytest.raises(ParameterError, match="lies before the record"):
+        drive_by_record(measurement, bridge_start=-40.0, span=25.0)
+    with pytest.raises(ParameterError, match="samples on the bridge"):
+        drive_by_record(measurement, bridge_start=APPROACH, span=0.01)
+    with pytest.raises(ParameterError, match="resolution cells"):
+        bridge_frequencies(measurement, ("vehicle",), bridge_start=APPROACH, span=25.0,
+                           vehicle=vehicle, n_modes=40, options={"vehicle": {"band": (2, 12)}})
+    with pytest.raises(ParameterError, match="needs contact displacement"):
+        bridge_frequencies(measurement, ("contact",), bridge_start=APPROACH, span=25.0)
+    with pytest.raises(ParameterError, match="unknown drive-by estimator"):
+        bridge_frequencies(measurement, ("fft",), bridge_start=APPROACH, span=25.0)
+    with pytest.raises(ParameterError, match="model rate"):
+        joint_frequencies(drive_by_record(measurement, bridge_start=APPROACH, vehicle=vehicle,
+                                          bridge=response.scenario.bridge), n_modes=6)
+
+
+def test_pool_is_inverse_variance_mean_without_spread():
+    # closed form: equal estimates → τ = 0 and the inverse-variance mean and error
+    pooled = pool([(4.0, 0.1), (4.0, 0.2)])
+    assert pooled.frequency == pytest.approx(4.0)
+    assert pooled.between_crossing_std == 0.0
+    assert pooled.std == pytest.approx((1 / 0.01 + 1 / 0.04) ** -0.5)
+
+
+def test_pool_and_comparison_calibrated_on_synthetic_campaigns():
+    # seeded synthetic estimates with known truth: the pooled 90 % interval covers the truth
+    # in about 90 % of 400 campaigns (binomial sd 1.5 %, bound ±5 %), and a drop of 3 pooled
+    # standard errors is detected with the power of a one-sided z test, Φ(3 − 1.645) = 0.91
+    rng = np.random.default_rng(1)
+    covered, detected, false_alarms = 0, 0, 0
+    for _ in range(400):
+        u = rng.uniform(0.02, 0.05, 10)
+        healthy = [(4.0 + rng.normal(0, ui), ui) for ui in u]
+        pooled = pool(healthy)
+        low, high = pooled.interval(0.9)
+        covered += low <= 4.0 <= high
+        same = [(4.0 + rng.normal(0, ui), ui) for ui in u]
+        false_alarms += compare_campaigns(healthy, same).detected()
+        drop = 3.0 * np.sqrt(2.0) * pooled.std
+        later = [(4.0 - drop + rng.normal(0, ui), ui) for ui in u]
+        detected += compare_campaigns(healthy, later).detected()
+    assert abs(covered / 400 - 0.9) < 0.05
+    assert false_alarms / 400 < 0.05 + 0.035  # nominal 5 %, binomial 3 sd ≈ 3.3 %
+    assert abs(detected / 400 - 0.91) < 0.06
