@@ -9,7 +9,7 @@ import pytest
 import scipy.linalg
 
 import vbi
-from vbi.driveby import (bridge_frequencies, compare_campaigns, drive_by_record, pool)
+from vbi.driveby import bridge_frequencies, compare_campaigns, drive_by_record, pool
 from vbi.driveby.joint import build_model, joint_frequencies, modal_basis, taylor_expm
 from vbi.driveby.spectral import axle_residual, spectrum
 from vbi.errors import ParameterError

@@ -24,9 +24,9 @@ from typing import Any
 
 from vbi import _checks
 from vbi.errors import ParameterTypeError
-from vbi.study import figures, grid, lab, lambda_rules, sweeps
+from vbi.study import driveby, figures, grid, lab, lambda_rules, sweeps
 from vbi.study.cache import CaseResult, ResultCache, source_fingerprint
-from vbi.study.executor import ProgressFactory, open_executor, run_cases
+from vbi.study.executor import ProgressFactory, open_executor, run_case, run_cases
 from vbi.study.report import runs_csv, write_text
 
 __all__ = ["STUDIES", "Study", "run_study"]
@@ -47,12 +47,16 @@ class Study:
     report : callable
         ``report(results: dict, folder: Path, quick: bool) -> str``: writes the tables and
         figures into ``folder`` and returns the Markdown body of the report.
+    function : callable
+        ``function(case) -> CaseResult`` (picklable); default the dispatch of
+        :mod:`vbi.study.cases`.
     """
 
     name: str
     title: str
     cases: Callable[[bool], list]
     report: Callable[[Mapping[Any, CaseResult], Path, bool], str]
+    function: Callable[[Any], CaseResult] = run_case
 
 
 #: The studies, by name (``vbi study NAME``; ``"all"`` runs every one of them).
@@ -75,6 +79,8 @@ STUDIES: Mapping[str, Study] = MappingProxyType({
         Study("lambda_rules",
               "λ rules: L-curve, GCV and marginal likelihood, with ±2σ coverage (issue 8)",
               lambda_rules.lambda_rules_cases, lambda_rules.lambda_rules_report),
+        Study("driveby", "Drive-by: bridge frequency per estimator, coverage, damage (issue 14)",
+              driveby.driveby_cases, driveby.driveby_report, driveby.compute_driveby),
     )
 })
 
@@ -105,7 +111,8 @@ def _run_one(study: Study, out: Path, quick: bool, executor, cache: ResultCache,
     cases = study.cases(quick)
     unique = list(dict.fromkeys(cases))
     bar = _Count() if progress is None else progress(len(unique), study.name)
-    results = run_cases(unique, executor, cache, progress=bar, force=force)
+    results = run_cases(unique, executor, cache, progress=bar, force=force,
+                        function=study.function)
     bar.close()
     computed = time.perf_counter() - start
     folder = out / study.name
