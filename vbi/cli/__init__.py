@@ -21,7 +21,7 @@ from contextlib import contextmanager
 
 import vbi
 from vbi import io
-from vbi.cli import identify, profile, run, study
+from vbi.cli import driveby, identify, profile, run, study
 from vbi.cli.common import EXIT_INPUT, EXIT_INTERNAL, InputError
 from vbi.cli.options import Parser
 from vbi.cli.progress import Stages
@@ -45,7 +45,7 @@ SUMMARY_UNITS = {
 
 #: The printer of each command's summary table.
 _PRINTERS = {"run": run.print_run, "identify": identify.print_identify,
-             "profile": profile.print_profile}
+             "profile": profile.print_profile, "driveby": driveby.print_driveby}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -58,7 +58,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"vbi {vbi.__version__}")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     commands.required = True
-    for command in (run, identify, profile, study):
+    for command in (run, identify, profile, study, driveby):
         command.add_parser(commands)
     return parser
 

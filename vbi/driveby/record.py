@@ -110,6 +110,7 @@ def drive_by_record(
     span: float | None = None,
     vehicle: Vehicle | None = None,
     bridge: Bridge | None = None,
+    identification: Any = None,
 ) -> DriveByRecord:
     """Build and check the :class:`DriveByRecord` of ``source``.
 
@@ -126,6 +127,9 @@ def drive_by_record(
     bridge : Bridge, optional
         Nominal bridge model; default the scenario's bridge *without its damage* (what an
         owner's model of the healthy bridge would be).
+    identification : Identification, optional
+        The identification of a Measurement ``source`` (contact displacements), e.g. from
+        :func:`vbi.identify` of that measurement; it must hold as many samples.
 
     Raises
     ------
@@ -157,10 +161,23 @@ def drive_by_record(
         fs, speed, positions = source.fs, source.speed, source.axle_positions
         fields.update(signals=source.signals, sensors=source.sensors,
                       noise_std=source.noise_std)
+        if identification is not None:
+            if not isinstance(identification, Identification):
+                raise ParameterTypeError(
+                    f"identification must be a vbi Identification, got "
+                    f"{type(identification).__name__}")
+            if identification.contact_displacement.shape[0] != source.n_samples:
+                raise ParameterError(
+                    f"identification has {identification.contact_displacement.shape[0]} "
+                    f"samples, the measurement {source.n_samples}")
+            fields.update(contact_displacement=identification.contact_displacement,
+                          contact_displacement_std=identification.contact_displacement_std)
     else:
         raise ParameterTypeError(
             f"source must be a vbi CrossingResult, Identification or Measurement, got "
             f"{type(source).__name__}")
+    if identification is not None and not isinstance(source, Measurement):
+        raise ParameterError("identification= goes with a Measurement source only")
     if vehicle is not None:
         if not isinstance(vehicle, Vehicle):
             raise ParameterTypeError(f"vehicle must be a vbi Vehicle, got {type(vehicle).__name__}")

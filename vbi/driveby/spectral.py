@@ -18,6 +18,11 @@ peak may be either shifted line); taken as uniform there, the standard uncertain
 half-width / √3 and the 90 % interval ±0.9 half-widths. The spectrum is a Hann-windowed
 periodogram of the linearly detrended segment, each channel normalised to unit power and summed
 (so that channels weigh alike), zero padded to at least 16 times the segment.
+
+Band. Peaks are searched in ``band``; by default, when the record holds a nominal bridge model,
+from 0.5 times its first to 1.5 times its n-th frequency (the prior knowledge the joint
+identification also uses, whose search band is ±25 %), else from two resolution cells to
+30 Hz.
 """
 
 from __future__ import annotations
@@ -38,6 +43,8 @@ __all__ = ["AxleResidual", "axle_residual", "contact_frequencies", "residual_fre
 
 #: Highest frequency searched by default [Hz] (bridge modes of interest lie well below).
 DEFAULT_BAND_TOP = 30.0
+#: Default band relative to the nominal bridge's first and n-th frequency, when known [-].
+NOMINAL_BAND = (0.5, 1.5)
 #: Zero padding: FFT length at least this many times the segment.
 PADDING = 16
 
@@ -65,7 +72,11 @@ def spectrum(segment: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray]:
     return np.fft.rfftfreq(n_fft, 1.0 / fs), power
 
 
-def _band(band: tuple[float, float] | None, resolution: float, fs: float) -> tuple[float, float]:
+def _band(band: tuple[float, float] | None, resolution: float, fs: float,
+          nominal: np.ndarray | None) -> tuple[float, float]:
+    if band is None and nominal is not None:  # around the nominal model's modes
+        return (max(NOMINAL_BAND[0] * nominal[0], 2.0 * resolution),
+                min(NOMINAL_BAND[1] * nominal[-1], 0.5 * fs))
     if band is None:
         return 2.0 * resolution, min(DEFAULT_BAND_TOP, 0.5 * fs)
     if np.ndim(band) != 1 or len(band) != 2:
@@ -79,10 +90,11 @@ def _band(band: tuple[float, float] | None, resolution: float, fs: float) -> tup
 
 def _pick(method: str, frequency: np.ndarray, power: np.ndarray, duration: float,
           n_modes: int, band: tuple[float, float] | None, fs: float, marks: dict,
-          excluded: np.ndarray, shift: float, notes: list[str]) -> FrequencyEstimate:
+          excluded: np.ndarray, shift: float, notes: list[str],
+          nominal: np.ndarray | None) -> FrequencyEstimate:
     """The ``n_modes`` strongest peaks in ``band`` away from ``excluded`` frequencies."""
     resolution = 1.0 / duration
-    low, high = _band(band, resolution, fs)
+    low, high = _band(band, resolution, fs, nominal)
     cells = (high - low) / resolution
     if cells < 2 * n_modes + 1:
         raise ParameterError(
@@ -112,6 +124,13 @@ def _pick(method: str, frequency: np.ndarray, power: np.ndarray, duration: float
         details={"band": (low, high)})
 
 
+def _nominal(record: DriveByRecord, n_modes: int) -> np.ndarray | None:
+    """The nominal bridge's first ``n_modes`` frequencies [Hz], if the record has a model."""
+    if record.bridge is None or n_modes > record.bridge.n_free:
+        return None
+    return record.bridge.natural_frequencies(n_modes)
+
+
 def _driving_marks(record: DriveByRecord) -> dict[str, np.ndarray]:
     return {"driving": np.array([record.driving_frequency()])}
 
@@ -133,7 +152,8 @@ def vehicle_frequencies(record: DriveByRecord, *, n_modes: int = 1,
     frequency, power = spectrum(signals[on], record.fs)
     return _pick("vehicle", frequency, power, on.sum() / record.fs, n_modes, band, record.fs,
                  marks, np.concatenate(excluded), record.driving_frequency(),
-                 ["peak may be either shifted line f ± v/(2L): the half-width includes v/(2L)"])
+                 ["peak may be either shifted line f ± v/(2L): the half-width includes v/(2L)"],
+                 _nominal(record, n_modes))
 
 
 def contact_frequencies(record: DriveByRecord, *, n_modes: int = 1,
@@ -153,7 +173,8 @@ def contact_frequencies(record: DriveByRecord, *, n_modes: int = 1,
     marks = _driving_marks(record)
     return _pick("contact", frequency, total, duration, n_modes, band, record.fs, marks,
                  marks["driving"], 0.0, ["contact displacement of each wheel on the bridge, "
-                                         "chord between entry and exit removed"])
+                                         "chord between entry and exit removed"],
+                 _nominal(record, n_modes))
 
 
 def _pad_to(values: np.ndarray, n: int) -> np.ndarray:
@@ -243,6 +264,6 @@ def residual_frequencies(record: DriveByRecord, *, n_modes: int = 1,
              f"{residual.lag:.4g} s, linear interpolation, error below "
              f"{residual.alignment_error:.3g} m)"]
     estimate = _pick("residual", frequency, power, residual.time.size / record.fs, n_modes, band,
-                     record.fs, marks, marks["driving"], 0.0, notes)
+                     record.fs, marks, marks["driving"], 0.0, notes, _nominal(record, n_modes))
     estimate.details.update(residual=residual)
     return estimate
