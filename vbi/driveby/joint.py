@@ -480,8 +480,8 @@ def joint_frequencies(
     else:
         notes.append(f"the posterior was not resolved on the grid after {MAX_ZOOMS} zooms: "
                      "interval approximate")
-    f_hat = float(fine[np.argmax(density)])
     mean = float(np.trapezoid(fine * density, fine))
+    f_hat = mean  # posterior mean (not the grid's mode, which the grid spacing would round)
     std = float(np.sqrt(np.trapezoid((fine - mean) ** 2 * density, fine)))
     tail = 0.5 * (1.0 - credibility)
     interval = (_quantile(fine, density, tail), _quantile(fine, density, 1.0 - tail))
