@@ -169,3 +169,32 @@ def test_pool_and_comparison_calibrated_on_synthetic_campaigns():
     assert abs(covered / 400 - 0.9) < 0.05
     assert false_alarms / 400 < 0.05 + 0.035  # nominal 5 %, binomial 3 sd ≈ 3.3 %
     assert abs(detected / 400 - 0.91) < 0.06
+
+
+def test_contact_point_response_from_true_states_matches_identification():
+    # issue 14 validation: w_v = Lᵀy − F/K_t (Eq. 3–4) from the simulator's true states and
+    # tyre forces equals the simulated w_b + r (to rounding), and the identification's w_v on
+    # the bridge equals it within the identification's own error: rms difference (both with
+    # their chord over the deck removed, the drift reference of vbi) below 3 times the rms of
+    # the smoother's posterior std of w_v
+    from vbi.identification.contact import contact_displacement
+    from vbi.profiles import remove_chord
+
+    crossing = vbi.Crossing.from_names("halfcar", "span25", road_class="A", speed=SPEED,
+                                       approach_length=APPROACH, seed=3,
+                                       identification={"method": "smoother", "lam": "ml"})
+    result = crossing.run()
+    vehicle = crossing.scenario.vehicle
+    true = result.truth("contact_displacement")
+    rebuilt = contact_displacement(vehicle, result.truth("vehicle_displacement"),
+                                   result.truth("tyre_force"), result.measurement.fs)
+    np.testing.assert_allclose(rebuilt, true, rtol=0, atol=1e-9 * np.abs(true).max())
+    identification = result.identification
+    for axle in range(vehicle.n_axles):
+        x = result.measurement.axle_positions[:, axle]
+        on = (x >= APPROACH) & (x <= APPROACH + 25.0)
+        ends = float(x[on][0]), float(x[on][-1])
+        error = (remove_chord(x, identification.contact_displacement[:, axle], *ends)
+                 - remove_chord(x, true[:, axle], *ends))[on]
+        std = identification.contact_displacement_std[on, axle]
+        assert np.sqrt(np.mean(error**2)) < 3.0 * np.sqrt(np.mean(std**2))
