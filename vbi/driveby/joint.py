@@ -404,6 +404,8 @@ def joint_frequencies(
     Returns
     -------
     FrequencyEstimate
+        ``frequencies``: posterior mean of f1 (higher modes scaled by the nominal ratios);
+        ``std``: posterior standard deviation; ``interval``: equal-tailed credible interval.
         ``details``: ``damping`` (ξ at the maximum), ``road_ratio``, ``f_grid``,
         ``log_likelihood`` (n_f, n_ξ), ``posterior``, ``noise_variance``, ``road`` and
         ``road_std`` (smoothed road under each wheel [m]), ``bridge_displacement`` (smoothed
