@@ -441,7 +441,7 @@ def joint_frequencies(
     prior = _initial_covariance(model, bridge_at_rest, sigma2)
     f_nominal = model.f1_nominal
     notes = [f"model rate {record.fs / step:g} Hz (every {step}th sample), {n_modes} mode(s), "
-             f"record from {(first - entry) / record.fs:.3g} s before the bridge"]
+             f"record from {(entry - first) / record.fs:.3g} s before the bridge"]
     # 1. road ratio ρ on the approach (no wheel on the bridge: f and ξ drop out)
     n_lead = (entry - first) // step
     rho_grid = np.array(ROAD_RATIO_GRID) / sigma2
