@@ -163,7 +163,8 @@ def identify(
     info: dict[str, Any] = {"initial_state": initial_state, "drift_correction": drift}
 
     problem = registry.Problem(system=system, data=data, vehicle=vehicle, initial_state=start,
-                               initial_force_known=force_known, noise_variance=noise_variance)
+                               initial_force_known=force_known, noise_variance=noise_variance,
+                               speed=measurement.speed)
     curve, scores = None, {}
     if rule != "given":  # a λ rule of the registry chooses λ on the grid
         choice = registry.get_lam_rule(rule)(problem, grid)
@@ -175,11 +176,14 @@ def identify(
     info["time_lam"] = _time.perf_counter() - started
 
     estimate = estimator(problem, lam_value)
+    at_samples = bool(estimate.info.pop("forces_at_samples", False))  # else held over steps
     info.update(estimate.info)
     n_dof = system.n_dof
-    forces = sample_forces(system, -estimate.states[:, system.force_slice])  # g = −F (§2.3)
+    forces = -estimate.states[:, system.force_slice]  # g = −F (§2.3)
+    if not at_samples:  # step-held forces of Eq. (9)
+        forces = sample_forces(system, forces)
     force_std = estimate.force_std
-    if force_std is not None:
+    if force_std is not None and not at_samples:
         force_std = sample_forces(system, force_std)  # upper bound, see sample_forces
     states = estimate.states[:, : 2 * n_dof]
     contact = contact_displacement(vehicle, states[:, :n_dof], forces, measurement.fs)

@@ -99,6 +99,8 @@ class Problem:
     noise_variance : float or None [(m/s²)²]
         Measurement noise variance σ² when the caller knows it, for the entries that use it
         (``uses_noise_variance``); None: they estimate it.
+    speed : float or None [m/s]
+        Vehicle speed, for the priors that map the road from space to time (``"road"``).
     """
 
     system: AugmentedStateSpace
@@ -107,6 +109,7 @@ class Problem:
     initial_state: np.ndarray | None
     initial_force_known: bool
     noise_variance: float | None = None
+    speed: float | None = None
 
 
 @dataclass(frozen=True)
@@ -157,6 +160,10 @@ METHODS: dict[str, Entry] = {
     "smoother": Entry("vbi.identification.smoother:estimate",
                       "the equivalent Kalman/RTS smoother, which also gives ±2σ bands",
                       uses_noise_variance=True),
+    "road": Entry("vbi.identification.road:estimate",
+                  "smoother under the road-driven prior (ISO 8608 road under each wheel as a "
+                  "state), with bands and the roughness G_d(n0)",
+                  uses_noise_variance=True),
 }
 
 #: λ rules, in report order: name -> implementation of the λ-rule contract.
@@ -168,6 +175,9 @@ LAM_RULES: dict[str, Entry] = {
     "ml": Entry("vbi.identification.lam_rules:choose_ml",
                 "maximum marginal likelihood",
                 uses_noise_variance=True),
+    "road-ml": Entry("vbi.identification.road:choose",
+                     "maximum marginal likelihood of the road roughness G_d(n0) (road prior)",
+                     uses_noise_variance=True),
 }
 
 

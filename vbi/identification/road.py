@@ -1,0 +1,606 @@
+"""The road-driven prior: the road under each wheel as an ISO 8608 random walk in space.
+
+Instead of a random walk on the tyre *forces* (the paper's first-order Tikhonov, Eq. 11), the
+contact displacement under each wheel ``w_a`` (Eq. 4: road plus bridge deflection) is a state
+of the model, driven by white noise in space through the ISO 8608 shape with ``w = 2``
+(``G_d(n) = G_d(n0) (n / n0)⁻²``): its slope ``dw/dx`` is white noise, so ``w(x)`` is a
+Brownian motion in space with ``Var[w(x + Δ) − w(x)] = q Δ`` and (structure function of the
+one-sided PSD, ``2 ∫ G_d(n) (1 − cos 2πnΔ) dn = 2π² n0² G_d(n0) Δ``)
+
+    q = 2π² n0² G_d(n0)                                        [m² / m]
+
+At speed ``v`` it is a Brownian motion in time of intensity ``q v`` [m²/s]. The tyre forces are
+not free: they follow from the vehicle model, ``F = K_t (Lᵀ y − w)`` (Eq. 3, undamped contact),
+with the vehicle on its tyres, ``M ÿ + C ẏ + (K + L K_t Lᵀ) y = L K_t w``. The state
+``x = {y, ẏ, w}`` (``2 n_dof + n_axles``) obeys the SDE ``dx = A x dt + B √(q v) dW`` with
+``B = [0; 0; I]``; its exact discretisation over one sample step ``h`` is (Van Loan 1978)
+
+    x_{j+1} = Φ x_j + η_j,   η_j ~ N(0, q v Q_h),   Φ = e^{A h},  Q_h = ∫_0^h e^{A s} B Bᵀ e^{Aᵀ s} ds
+    d_j = C x_j + e_j,       e_j ~ N(0, σ² I),       C = S M⁻¹ [−(K + L K_t Lᵀ), −C_v, L K_t]
+
+The one hyperparameter is ``G_d(n0)`` (with σ²). To share the λ grid and the contract of the
+rules (:mod:`vbi.identification.registry`), it is written as a λ in the units of Eq. (11):
+``λ = σ² / (k_ref² q v h)``, the noise variance over the variance of the force increment that
+the road causes in one step (``k_ref`` the rms contact stiffness), so that
+``G_d(n0) = σ² / (2π² n0² λ k_ref² v h)``.
+
+The two wheels run over the same road one axle spacing ``s`` apart, ``w_2(t) = w_1(t − s/v)``.
+This prior does **not** use that: it treats the wheels as two independent random walks. Using
+the delay exactly needs the road over the wheelbase as state: ``s v⁻¹ fs`` ≈ 216 further
+states for the half-car at 22 m/s and 1 kHz, a ~10⁴-fold dearer Riccati recursion, beyond
+the time budget of an identification; the independent prior keeps each wheel's roughness
+right and leaves the wheel-to-wheel correlation to the data.
+
+Unobservable part. A rigid-body position of the vehicle standing on a shifted road
+(``y = φ c``, ``ẏ = 0``, ``w = Lᵀ φ c`` for each rigid mode ``φ``) causes no acceleration, and
+the random walk drives it: the posterior variance of ``w`` relative to the start grows
+linearly in time (the filter's ``P_j`` grows in that subspace ``U`` only). The gains do not
+(``C U = 0``), nor the forces' variance (``F`` vanishes on ``U``). The bands of ``w`` are
+therefore given relative to the start (``x_1 = 0``, the vehicle at rest), and relative to the
+chord of :func:`vbi.profiles.remove_chord` by :mod:`vbi.identification.posterior`.
+
+Algorithm: the Kalman filter and the disturbance smoother of Durbin & Koopman (2012, §4.3–4.5)
+with ``σ² = 1`` (means do not depend on σ², covariances scale with it), batched over λ; once
+the gains ``K_j`` and ``F_j`` have stopped changing (to :data:`STEADY_TOL`), the mean recursions
+run as LTI recursions in compiled code (:func:`vbi._lti.stationary_recursion`). Only the start
+``initial_state="rest"`` (``x_1 = 0`` known) is supported: an unknown observable start would
+need the diffuse treatment of :mod:`~vbi.identification.smoother`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from vbi import _checks, _lti
+from vbi.errors import ParameterError
+from vbi.identification.registry import Estimate, LamChoice, Problem
+from vbi.profiles import ISO8608_CLASSES, ISO8608_REFERENCE_FREQUENCY
+from vbi.seeds import derived_seed
+from vbi.vehicle import Vehicle
+
+__all__ = [
+    "RoadModel",
+    "RoadPosterior",
+    "Roughness",
+    "choose",
+    "estimate",
+    "log_likelihood",
+    "posterior_draws",
+    "roughness",
+    "road_model",
+    "smooth",
+]
+
+#: Relative change of the gains below which the stationary filter is used.
+STEADY_TOL = 1e-10
+#: Posterior draws that :func:`estimate` takes (the std of ``w`` from them has a relative
+#: standard error of ``1/√(2 (n − 1))`` ≈ 5 %).
+DEFAULT_DRAWS = 200
+#: Points per decade of λ of the fine grid on which the roughness interval is read.
+_FINE_POINTS_PER_DECADE = 20
+#: Half-width of that fine grid around the best λ of the coarse grid [decades].
+_FINE_HALF_WIDTH = 1.5
+
+
+@dataclass(frozen=True)
+class RoadModel:
+    """Discrete road-driven model of one vehicle and sensor layout (module docstring).
+
+    Attributes
+    ----------
+    transition : ndarray, shape (n, n)
+        ``Φ = e^{A h}``, ``n = 2 n_dof + n_axles``, state ``{y, ẏ, w}``.
+    process : ndarray, shape (n, n) [s]
+        ``Q_h``: covariance of ``η_j`` per unit road intensity ``q v`` [m²/s].
+    observation : ndarray, shape (n_sensors, n)
+        ``C``.
+    observable_basis, rigid_basis : ndarray, shape (n, n_z), (n, n_u)
+        Orthonormal ``V`` and ``U`` with ``x = V z + U u``; ``U`` spans the rigid-body
+        positions on a shifted road (module docstring), ``Φ U = U``, ``C U = 0``.
+    force_rows : ndarray, shape (n_axles, n) [N per state unit]
+        ``F = K_t (Lᵀ y − w)``.
+    displacement_rows : ndarray, shape (n_axles, n)
+        ``w``: selects the contact displacement under each wheel.
+    time_step : float [s]
+    speed : float [m/s]
+    reference_stiffness : float [N/m]
+        ``k_ref``, the rms contact stiffness of the λ scale.
+    n_dof : int
+    """
+
+    transition: np.ndarray
+    process: np.ndarray
+    observation: np.ndarray
+    force_rows: np.ndarray
+    displacement_rows: np.ndarray
+    time_step: float
+    speed: float
+    reference_stiffness: float
+    n_dof: int
+    observable_basis: np.ndarray
+    rigid_basis: np.ndarray
+
+    @property
+    def observable(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(T_z, C_z, Q_z) = (Vᵀ Φ V, C V, Vᵀ Q_h V)``: the model of ``z = Vᵀ x`` alone
+        (``Vᵀ Φ U = 0``, so ``z`` is Markov on its own and carries all the data)."""
+        V = self.observable_basis
+        return V.T @ self.transition @ V, self.observation @ V, V.T @ self.process @ V
+
+    @property
+    def n_state(self) -> int:
+        """Length of the state ``{y, ẏ, w}``."""
+        return self.transition.shape[0]
+
+    def roughness(self, lam: np.ndarray | float, noise_variance: np.ndarray | float) -> np.ndarray:
+        """``G_d(n0) = σ² / (2π² n0² λ k_ref² v h)`` [m³] (module docstring)."""
+        n0 = ISO8608_REFERENCE_FREQUENCY
+        return np.asarray(noise_variance) / (
+            2.0 * math.pi**2 * n0**2 * np.asarray(lam) * self.reference_stiffness**2
+            * self.speed * self.time_step)
+
+    def lam_of(self, roughness: float, noise_variance: float) -> float:
+        """λ [(m/s²)² / N²] of a roughness ``G_d(n0)`` [m³] at noise variance σ²."""
+        return float(self.roughness(1.0, noise_variance)) / roughness
+
+
+def road_model(vehicle: Vehicle, sensors: Sequence[str], fs: float, speed: float) -> RoadModel:
+    """The road-driven model of ``vehicle`` measured by ``sensors`` at ``fs``, driven at ``speed``.
+
+    Raises
+    ------
+    ParameterError
+        If a contact element is damped (``ẇ`` is white noise, so a damped tyre's force has
+        no finite variance under this prior), or on bad ``fs`` / ``speed`` / sensors.
+    """
+    fs = _checks.positive("fs", fs)
+    sensors = vehicle.check_sensors(sensors)
+    return _build(vehicle, vehicle.sensor_matrix(sensors), 1.0 / fs, speed)
+
+
+def _build(vehicle: Vehicle, sensor_matrix: np.ndarray, h: float, speed: float) -> RoadModel:
+    """:func:`road_model` from the sensor matrix ``S`` (``a = S ÿ``) and the step ``h`` [s]."""
+    speed = _checks.positive("speed", speed)
+    if np.any(vehicle.contact_damping != 0.0):
+        raise ParameterError(
+            f"the road prior needs undamped contact elements (tyres), but vehicle "
+            f"{vehicle.name!r} has contact damping {vehicle.contact_damping.tolist()} N s/m: "
+            "use method='smoother' or 'dp'")
+    n, n_a = vehicle.n_dof, vehicle.n_axles
+    mass_inverse = np.linalg.inv(vehicle.mass_matrix)
+    L, k = vehicle.contact_matrix, vehicle.contact_stiffness
+    size = 2 * n + n_a
+    generator = np.zeros((size, size))
+    generator[:n, n : 2 * n] = np.eye(n)  # ẏ
+    generator[n : 2 * n, :n] = -mass_inverse @ vehicle.grounded_stiffness()  # −M⁻¹(K + L K_t Lᵀ)
+    generator[n : 2 * n, n : 2 * n] = -mass_inverse @ vehicle.damping_matrix  # −M⁻¹ C
+    generator[n : 2 * n, 2 * n :] = mass_inverse @ L * k  # M⁻¹ L K_t w
+    noise_input = np.zeros((size, n_a))
+    noise_input[2 * n :] = np.eye(n_a)  # dw = √(q v) dW
+    # Van Loan (1978): expm([[−A, B Bᵀ], [0, Aᵀ]] h) = [[·, Φ⁻¹ Q_h], [0, Φᵀ]]
+    block = np.zeros((2 * size, 2 * size))
+    block[:size, :size] = -generator
+    block[:size, size:] = noise_input @ noise_input.T
+    block[size:, size:] = generator.T
+    exponential = scipy.linalg.expm(block * h)
+    transition = exponential[size:, size:].T  # Φ = e^{A h}
+    process = transition @ exponential[:size, size:]  # Q_h = Φ (Φ⁻¹ Q_h)
+    process = 0.5 * (process + process.T)
+    observation = sensor_matrix @ generator[n : 2 * n]  # d = S ÿ
+    force_rows = np.zeros((n_a, size))
+    force_rows[:, :n] = k[:, None] * L.T  # Eq. (3): F = K_t (Lᵀ y − w)
+    force_rows[:, 2 * n :] = -np.diag(k)
+    displacement_rows = np.zeros((n_a, size))
+    displacement_rows[:, 2 * n :] = np.eye(n_a)
+    # rigid-body modes of the free vehicle (K_v φ = C_v φ = 0), standing on the road: y = φ,
+    # ẏ = 0, w = Lᵀ φ (tyres undeflected): no acceleration, Φ-invariant
+    modes = scipy.linalg.null_space(np.vstack([vehicle.stiffness_matrix,
+                                               vehicle.damping_matrix]), rcond=1e-12)
+    rigid = np.zeros((size, modes.shape[1]))
+    rigid[:n] = modes
+    rigid[2 * n :] = L.T @ modes
+    rigid = scipy.linalg.orth(rigid) if modes.shape[1] else rigid
+    observable = scipy.linalg.null_space(rigid.T) if modes.shape[1] else np.eye(size)
+    return RoadModel(transition=transition, process=process, observation=observation,
+                     force_rows=force_rows, displacement_rows=displacement_rows,
+                     time_step=h, speed=speed,
+                     reference_stiffness=float(np.sqrt(np.mean(k**2))), n_dof=n,
+                     observable_basis=observable, rigid_basis=rigid)
+
+
+@dataclass(frozen=True)
+class _Gains:
+    """Filter quantities of ``z`` for steps ``0 .. first`` (``first`` onward: stationary),
+    batched over λ (σ² = 1)."""
+
+    predicted: np.ndarray  # P_j, (n_steps, n_lam, n_z, n_z)
+    innovation_inverse: np.ndarray  # F_j⁻¹, (n_steps, n_lam, m, m)
+    gain: np.ndarray  # K_j, (n_steps, n_lam, n_z, m)
+    closed: np.ndarray  # L_j, (n_steps, n_lam, n_z, n_z)
+    log_det: np.ndarray  # log det F_j, (n_steps, n_lam)
+    scale: np.ndarray  # q v / σ², (n_lam,)
+    first: int
+
+    def index(self, n_samples: int) -> np.ndarray:
+        return np.minimum(np.arange(n_samples), self.first)
+
+
+def _scale(model: RoadModel, lam: np.ndarray) -> np.ndarray:
+    """``q v / σ² = 1 / (λ k_ref² h)`` [1/s per (m/s²)²] (module docstring)."""
+    return 1.0 / (lam * model.reference_stiffness**2 * model.time_step)
+
+
+def _gains(model: RoadModel, lam: np.ndarray, n_samples: int) -> _Gains:
+    """``F_j = C P_j Cᵀ + I``, ``K_j = T P_j Cᵀ F_j⁻¹``, ``L_j = T − K_j C``,
+    ``P_{j+1} = L_j P_j L_jᵀ + K_j K_jᵀ + Q_z q v / σ²`` from ``P_1 = 0``, for ``z``."""
+    T, Cm, Qz = model.observable
+    scale = _scale(model, lam)
+    process = Qz[None] * scale[:, None, None]
+    identity = np.eye(Cm.shape[0])
+    P = np.zeros((lam.size, T.shape[0], T.shape[0]))
+    frozen = np.zeros(lam.size, dtype=bool)
+    stored: list[tuple[np.ndarray, ...]] = []
+    first = n_samples - 1
+    for j in range(n_samples):
+        F = Cm @ P @ Cm.T + identity
+        F_inv = np.linalg.inv(F)
+        F_inv = 0.5 * (F_inv + np.swapaxes(F_inv, 1, 2))
+        K = T @ P @ Cm.T @ F_inv
+        L = T - K @ Cm
+        stored.append((P, F_inv, K, L, F))
+        P_next = L @ P @ np.swapaxes(L, 1, 2) + K @ np.swapaxes(K, 1, 2) + process  # Joseph
+        P_next = 0.5 * (P_next + np.swapaxes(P_next, 1, 2))
+        P_next[frozen] = P[frozen]
+        frozen |= _lti.converged(P_next, P, STEADY_TOL)
+        P = P_next
+        if frozen.all():
+            first = j
+            break
+    predicted, inverse, gain, closed, innovation = (
+        np.stack(column) for column in zip(*stored, strict=True))
+    log_det = np.linalg.slogdet(innovation)[1]
+    return _Gains(predicted, inverse, gain, closed, log_det, scale, first)
+
+
+def _filter(gains: _Gains, model: RoadModel, data: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Predicted means ``a_j`` of ``z`` and innovations ``v_j`` from ``a_1 = 0``.
+
+    ``data``: shape (n_samples, n_rhs, m); returns (n_samples, n_lam, n_rhs, n_z | m).
+    """
+    T, Cm, _ = model.observable
+    n_samples, n_rhs = data.shape[:2]
+    n_lam = gains.predicted.shape[1]
+    a = np.zeros((n_samples, n_lam, n_rhs, T.shape[0]))
+    first = gains.first
+    for j in range(min(first, n_samples - 1)):  # a_{j+1} = T a_j + K_j (d_j − C a_j)
+        v = data[j][None] - a[j] @ Cm.T
+        a[j + 1] = a[j] @ T.T + np.einsum("lzm,lrm->lrz", gains.gain[j], v)
+    if first < n_samples - 1:  # stationary: a_{j+1} = L a_j + K d_j
+        forcing = np.einsum("lzm,jrm->jlrz", gains.gain[first], data[first:-1])
+        a[first + 1:] = _lti.stationary_recursion(gains.closed[first], forcing, a[first])
+    return a, data[:, None] - a @ Cm.T
+
+
+def _cumulants(gains: _Gains, model: RoadModel, v: np.ndarray) -> np.ndarray:
+    """``r[j] = Cᵀ F_j⁻¹ v_j + L_jᵀ r[j+1]``, ``r[N] = 0`` (D&K's ``r_{j−1}``); shape of ``a``."""
+    _, Cm, _ = model.observable
+    n_samples = v.shape[0]
+    first = gains.first
+    weighted = np.einsum("jlmn,jlrn->jlrm", gains.innovation_inverse[gains.index(n_samples)],
+                         v) @ Cm
+    r = np.empty(weighted.shape)
+    later = np.zeros(weighted.shape[1:])
+    stop = n_samples
+    if first < n_samples - 1:
+        closed_t = np.swapaxes(gains.closed[first], 1, 2)
+        r[first:] = _lti.stationary_recursion(closed_t, weighted[first:][::-1], later)[::-1]
+        later, stop = r[first], first
+    for j in range(stop - 1, -1, -1):
+        later = weighted[j] + np.einsum("lzy,lrz->lry", gains.closed[j], later)
+        r[j] = later
+    return r
+
+
+def _smoothed(gains: _Gains, model: RoadModel, a: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Posterior means of the full state ``x = V z + U u`` (shape (n_samples, n_lam, n_rhs, n)).
+
+    ``ẑ_j = a_j + P_j r_{j−1}`` (D&K §4.4.2); ``u`` from ``u_1 = 0`` and
+    ``u_{j+1} = u_j + Uᵀ Φ V z_j + Uᵀ η_j``: ``E[Uᵀ η_j | d] = Uᵀ Q_h V r_j q v / σ²`` (the
+    smoothed disturbance ``E[Vᵀ η_j | d] = Q_z r_j``, D&K §4.5.3, regressed on, as the data
+    see ``η`` only through ``Vᵀ η``).
+    """
+    r = _cumulants(gains, model, v)
+    P = gains.predicted[gains.index(a.shape[0])]
+    z = a + np.einsum("jlzy,jlry->jlrz", P, r)
+    V, U = model.observable_basis, model.rigid_basis
+    states = z @ V.T
+    if U.shape[1]:
+        coupling = U.T @ model.transition @ V  # Uᵀ Φ V
+        noise = U.T @ model.process @ V  # Uᵀ Q_h V
+        increment = z[:-1] @ coupling.T
+        increment += gains.scale[None, :, None, None] * (r[1:] @ noise.T)
+        u = np.concatenate([np.zeros((1, *increment.shape[1:])),
+                            np.cumsum(increment, axis=0)])
+        states = states + u @ U.T
+    return states
+
+
+def _information(gains: _Gains, model: RoadModel, n_samples: int) -> np.ndarray:
+    """``N_{j−1} = Cᵀ F_j⁻¹ C + L_jᵀ N_j L_j`` backward from ``N_N = 0``, for ``z``;
+    shape (n_samples, n_lam, n_z, n_z)."""
+    _, Cm, _ = model.observable
+    first = gains.first
+    N = np.zeros(gains.predicted.shape[1:])
+    out = np.empty((n_samples, *N.shape))
+    steady = False
+    for j in range(n_samples - 1, -1, -1):
+        i = min(j, first)
+        if not (steady and j > first):
+            L = gains.closed[i]
+            N_new = Cm.T @ gains.innovation_inverse[i] @ Cm + np.swapaxes(L, 1, 2) @ N @ L
+            N_new = 0.5 * (N_new + np.swapaxes(N_new, 1, 2))
+            if j > first and _lti.converged(N_new, N, STEADY_TOL).all():
+                steady = True
+            N = N_new
+        out[j] = N
+    return out
+
+
+def log_likelihood(model: RoadModel, data: np.ndarray, lam_grid: np.ndarray,
+                   noise_variance: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Log marginal likelihood ``log p(d | λ, σ²)`` on a grid, and σ² at each λ.
+
+    ``log p = −½ [N m log 2πσ² + Σ log det F_j + Σ v_jᵀ F_j⁻¹ v_j / σ²]`` (prediction-error
+    decomposition, D&K §7.2); σ² profiled out (``σ̂² = Σ vᵀF⁻¹v / (N m)``) unless given.
+
+    Parameters
+    ----------
+    model : RoadModel
+    data : ndarray, shape (n_samples, n_sensors) [m/s²]
+    lam_grid : ndarray, shape (n_lam,) [(m/s²)² / N²]
+    noise_variance : float, optional [(m/s²)²]
+
+    Returns
+    -------
+    log_likelihood : ndarray, shape (n_lam,)
+    noise_variance : ndarray, shape (n_lam,) [(m/s²)²]
+    """
+    lam = np.asarray(lam_grid, dtype=float)
+    gains = _gains(model, lam, data.shape[0])
+    _, v = _filter(gains, model, data[:, None])
+    index = gains.index(data.shape[0])
+    quadratic = np.einsum("jlm,jlmn,jln->l", v[:, :, 0], gains.innovation_inverse[index],
+                          v[:, :, 0])
+    log_det = gains.log_det[index].sum(axis=0)
+    n = data.size
+    sigma2 = quadratic / n if noise_variance is None else np.full(lam.size, noise_variance)
+    value = -0.5 * (n * np.log(2.0 * np.pi * sigma2) + log_det + quadratic / sigma2)
+    return value, sigma2
+
+
+@dataclass(frozen=True)
+class RoadPosterior:
+    """Posterior under the road prior for one λ.
+
+    Attributes
+    ----------
+    lam : float [(m/s²)² / N²]
+    states : ndarray, shape (n_samples, n_state)
+        Posterior mean of ``{y, ẏ, w}``.
+    observable_covariance : ndarray, shape (n_samples, n_z, n_z)
+        Posterior covariance of each ``z_j = Vᵀ x_j`` (σ² included); the forces are maps of
+        ``z`` (``F U = 0``). That of ``u`` (and so of ``w``) comes from
+        :func:`posterior_draws`.
+    noise_variance : float [(m/s²)²]
+        Given, or the maximum-likelihood ``σ̂²``.
+    log_likelihood : float
+    """
+
+    lam: float
+    states: np.ndarray
+    observable_covariance: np.ndarray
+    noise_variance: float
+    log_likelihood: float
+
+
+def posterior_draws(model: RoadModel, data: np.ndarray, lam: float, noise_variance: float,
+                    n_draws: int, seed: int | np.random.Generator | None) -> np.ndarray:
+    """Draws of ``x_1 .. x_N`` from the posterior: the simulation smoother of Durbin & Koopman
+    (2002, Biometrika 89, §2.3).
+
+    Draw ``x⁺`` and ``d⁺`` from the model itself (``x⁺_1 = 0``), smooth ``d⁺`` with the same
+    filter, and return ``x̂ + x⁺ − x̂⁺``: the posterior mean plus an error with the posterior
+    covariance, using only mean smoothing (one right-hand side per draw).
+
+    Parameters
+    ----------
+    model : RoadModel
+    data : ndarray, shape (n_samples, n_sensors) [m/s²]
+    lam : float [(m/s²)² / N²]
+    noise_variance : float [(m/s²)²]
+    n_draws : int
+    seed : int, Generator or None
+
+    Returns
+    -------
+    ndarray, shape (n_draws, n_samples, n_state)
+    """
+    n_draws = _checks.positive_int("n_draws", n_draws)
+    sigma2 = _checks.positive("noise_variance", noise_variance)
+    rng = np.random.default_rng(seed)
+    n_samples, m = data.shape
+    gains = _gains(model, np.array([float(lam)]), n_samples)
+    # x⁺_{j+1} = Φ x⁺_j + η_j, η_j ~ N(0, σ² (q v / σ²) Q_h); Q_h = E diag(μ) Eᵀ (PSD)
+    mu, vectors = np.linalg.eigh(model.process)
+    factor = vectors * np.sqrt(np.maximum(mu, 0.0) * sigma2 * gains.scale[0])
+    eta = rng.standard_normal((n_samples - 1, n_draws, model.n_state)) @ factor.T
+    simulated = np.zeros((n_samples, n_draws, model.n_state))
+    simulated[1:] = _lti.stationary_recursion(model.transition[None], eta[:, None],
+                                              simulated[0][None])[:, 0]
+    noise = np.sqrt(sigma2) * rng.standard_normal((n_samples, n_draws, m))
+    rhs = np.concatenate([data[:, None], simulated @ model.observation.T + noise], axis=1)
+    a, v = _filter(gains, model, rhs)
+    smoothed = _smoothed(gains, model, a, v)[:, 0]  # (n_samples, 1 + n_draws, n)
+    draws = smoothed[:, :1] + simulated - smoothed[:, 1:]  # x̂ + x⁺ − x̂⁺
+    return np.swapaxes(draws, 0, 1)
+
+
+def smooth(model: RoadModel, data: np.ndarray, lam: float,
+           noise_variance: float | None = None) -> RoadPosterior:
+    """Posterior mean and covariance of ``{y, ẏ, w}`` for one λ (module docstring).
+
+    ``V_j = P_j − P_j N_{j−1} P_j`` (D&K §4.4.3) for ``z``, times σ².
+
+    Parameters
+    ----------
+    model : RoadModel
+    data : ndarray, shape (n_samples, n_sensors) [m/s²]
+    lam : float [(m/s²)² / N²]
+    noise_variance : float, optional [(m/s²)²]
+        σ²; default its maximum-likelihood value.
+    """
+    data = _checks.finite_array("data", data, ndim=2)
+    if data.shape[1] != model.observation.shape[0]:
+        raise ParameterError(
+            f"data must have {model.observation.shape[0]} columns (sensors), got {data.shape}")
+    lam_value = _checks.positive("lam", lam)
+    gains = _gains(model, np.array([lam_value]), data.shape[0])
+    a, v = _filter(gains, model, data[:, None])
+    states = _smoothed(gains, model, a, v)[:, 0, 0]
+    P = gains.predicted[gains.index(data.shape[0]), 0]
+    N = _information(gains, model, data.shape[0])[:, 0]
+    covariance = P - P @ N @ P
+    covariance = 0.5 * (covariance + np.swapaxes(covariance, 1, 2))
+    index = gains.index(data.shape[0])
+    quadratic = float(np.einsum("jm,jmn,jn->", v[:, 0, 0], gains.innovation_inverse[index, 0],
+                                v[:, 0, 0]))
+    n = data.size
+    sigma2 = quadratic / n if noise_variance is None else _checks.positive(
+        "noise_variance", noise_variance)
+    value = -0.5 * (n * math.log(2.0 * math.pi * sigma2) + gains.log_det[index, 0].sum()
+                    + quadratic / sigma2)
+    return RoadPosterior(lam=lam_value, states=states,
+                         observable_covariance=sigma2 * covariance,
+                         noise_variance=float(sigma2), log_likelihood=float(value))
+
+
+@dataclass(frozen=True)
+class Roughness:
+    """``G_d(n0)`` estimated from the accelerations, with its interval and class.
+
+    Attributes
+    ----------
+    estimate : float [m³]
+        Maximum-likelihood ``G_d(n0)``.
+    interval : (float, float) [m³]
+        95 % interval (posterior of ``log G_d`` under a flat prior, from the likelihood).
+    road_class : str
+        The ISO 8608 class of largest probability.
+    class_probability : dict of str to float
+        Probability of each class (sums to 1 over the classes listed).
+    """
+
+    estimate: float
+    interval: tuple[float, float]
+    road_class: str
+    class_probability: dict[str, float]
+
+
+def roughness(model: RoadModel, data: np.ndarray, lam_best: float,
+              noise_variance: float | None = None) -> Roughness:
+    """The roughness ``G_d(n0)`` and its uncertainty from a fine λ grid around ``lam_best``.
+
+    The likelihood (σ² profiled or given) is evaluated on :data:`_FINE_POINTS_PER_DECADE`
+    points a decade over ±:data:`_FINE_HALF_WIDTH` decades; ``exp(log p)`` normalised over
+    ``log G_d`` is its posterior under a flat prior in ``log G_d`` (σ² held at its profile
+    value at each λ), from which the 2.5 % / 97.5 % quantiles and the mass of each ISO 8608
+    class (limits of :data:`vbi.profiles.ISO8608_CLASSES`) are read.
+    """
+    count = int(2 * _FINE_HALF_WIDTH * _FINE_POINTS_PER_DECADE) + 1
+    fine = lam_best * np.logspace(-_FINE_HALF_WIDTH, _FINE_HALF_WIDTH, count)
+    value, sigma2 = log_likelihood(model, data, fine, noise_variance)
+    g = model.roughness(fine, sigma2)
+    order = np.argsort(g)
+    g, value = g[order], value[order]
+    weight = np.exp(value - value.max())
+    log_g = np.log(g)
+    # trapezoidal cumulative mass over log G_d
+    mass = np.concatenate([[0.0], np.cumsum(0.5 * (weight[1:] + weight[:-1]) * np.diff(log_g))])
+    cdf = mass / mass[-1]
+    low, high = np.exp(np.interp([0.025, 0.975], cdf, log_g))
+    probability = {}
+    for letter, (lower, _, upper) in ISO8608_CLASSES.items():
+        lo = -np.inf if letter == "A" else math.log(lower)
+        hi = np.inf if letter == "H" else math.log(upper)
+        probability[letter] = float(np.interp(hi, log_g, cdf, right=1.0)
+                                    - np.interp(lo, log_g, cdf, left=0.0))
+    best = float(g[np.argmax(value)])
+    return Roughness(estimate=best, interval=(float(low), float(high)),
+                     road_class=max(probability, key=probability.get),
+                     class_probability=probability)
+
+
+def _model_of(problem: Problem) -> RoadModel:
+    if problem.initial_state is None or not problem.initial_force_known or np.any(
+            problem.initial_state != 0.0):
+        raise ParameterError(
+            "the road prior supports initial_state='rest' only (the vehicle at rest at the "
+            "first sample); use method='smoother' for initial_state='unknown'")
+    if problem.speed is None:
+        raise ParameterError("the road prior needs the vehicle speed (Problem.speed) [m/s]")
+    vehicle, system = problem.vehicle, problem.system
+    # Q = S M⁻¹ [−K_v, −C_v, L] (statespace module): recover S from it, exactly to rounding
+    blocks = np.hstack([-vehicle.stiffness_matrix, -vehicle.damping_matrix,
+                        vehicle.contact_matrix])
+    sensor_matrix = system.observation @ np.linalg.pinv(blocks) @ vehicle.mass_matrix
+    return _build(vehicle, sensor_matrix, system.time_step, problem.speed)
+
+
+def choose(problem: Problem, lam_grid: np.ndarray) -> LamChoice:
+    """λ rule ``"road-ml"``: maximum marginal likelihood of ``G_d(n0)`` under the road prior.
+
+    Returns the grid point of largest :func:`log_likelihood` (σ² from
+    ``problem.noise_variance``, profiled out if None), with ``log p`` on the grid as scores.
+    """
+    model = _model_of(problem)
+    grid = np.asarray(lam_grid, dtype=float)
+    scores, _ = log_likelihood(model, problem.data, grid, problem.noise_variance)
+    return LamChoice(lam=float(grid[np.argmax(scores)]), scores=scores)
+
+
+def estimate(problem: Problem, lam: float) -> Estimate:
+    """Method ``"road"`` of :data:`vbi.identification.registry.METHODS` (its contract).
+
+    The posterior under the road prior at λ: states ``X̂ = {y, ẏ, g}`` with ``g = −F`` at the
+    sample times, the standard deviations of the forces and of ``w`` (relative to the start),
+    and in ``info``: ``noise_variance``, ``log_likelihood``, ``roughness`` (G_d(n0) [m³] at
+    this λ), ``roughness_interval``, ``roughness_class``, ``roughness_class_probability``.
+    """
+    model = _model_of(problem)
+    posterior = smooth(model, problem.data, lam, problem.noise_variance)
+    n = model.n_dof
+    forces = posterior.states @ model.force_rows.T
+    states = np.hstack([posterior.states[:, : 2 * n], -forces])  # X̂ = {y, ẏ, g = −F}
+    force_maps = model.force_rows @ model.observable_basis  # F = K_t (Lᵀ y − w) = (F V) z
+    force_std = np.sqrt(np.maximum(np.einsum(
+        "ai,jik,ak->ja", force_maps, posterior.observable_covariance, force_maps), 0.0))
+    draws = posterior_draws(model, problem.data, lam, posterior.noise_variance,
+                            DEFAULT_DRAWS, derived_seed("posterior draws", *problem.data.shape))
+    w_draws = draws @ model.displacement_rows.T  # (n_draws, n_samples, n_axles)
+    w_std = np.std(w_draws, axis=0, ddof=1)
+    rough = roughness(model, problem.data, lam, problem.noise_variance)
+    return Estimate(states=states, force_std=force_std, contact_displacement_std=w_std, info={
+        "noise_variance": posterior.noise_variance,
+        "log_likelihood": posterior.log_likelihood,
+        "roughness": float(model.roughness(lam, posterior.noise_variance)),
+        "roughness_interval": rough.interval,
+        "roughness_class": rough.road_class,
+        "roughness_class_probability": rough.class_probability,
+        "forces_at_samples": True,
+        "contact_displacement_draws": w_draws,
+    })
