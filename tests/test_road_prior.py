@@ -31,8 +31,10 @@ def model():
 def _simulate(model, n_samples, n_records, rng):
     """States and data drawn from the model: x_1 = 0, η ~ N(0, q v Q_h), e ~ N(0, σ² I)."""
     scale = float(road._scale(model, np.array([LAM]))[0]) * SIGMA2  # q v [m²/s]
-    factor = np.linalg.cholesky(model.process * scale + 1e-30 * np.eye(model.n_state))
+    factor = road._square_root(model.process * scale)
     x = np.zeros((n_samples, n_records, model.n_state))
+    x[0] = rng.standard_normal((n_records, model.n_state)) @ road._square_root(
+        _start_covariance(model)).T
     for j in range(n_samples - 1):
         x[j + 1] = x[j] @ model.transition.T + rng.standard_normal(
             (n_records, model.n_state)) @ factor.T
@@ -41,17 +43,24 @@ def _simulate(model, n_samples, n_records, rng):
     return x, d
 
 
+def _start_covariance(model):
+    """Cov(x_1) = V σ² P_∞ Vᵀ (z_1 ~ N(0, σ² P_∞), u_1 = 0: the module's prior)."""
+    V = model.observable_basis
+    return SIGMA2 * V @ road.stationary_covariance(model, LAM) @ V.T
+
+
 def _dense(model, n_samples):
     """Covariance of the stacked states (N n) and of the stacked data, σ² included."""
     n = model.n_state
     q = model.process * float(road._scale(model, np.array([LAM]))[0]) * SIGMA2
+    start = _start_covariance(model)
     powers = [np.eye(n)]
     for _ in range(n_samples):
         powers.append(model.transition @ powers[-1])
     cov = np.zeros((n_samples * n, n_samples * n))
     for j in range(n_samples):
         for k in range(n_samples):
-            block = np.zeros((n, n))
+            block = powers[j] @ start @ powers[k].T
             for i in range(min(j, k)):  # η_i enters x_j with Φ^{j−1−i}
                 block += powers[j - 1 - i] @ q @ powers[k - 1 - i].T
             cov[j * n:(j + 1) * n, k * n:(k + 1) * n] = block
@@ -130,7 +139,7 @@ def test_posterior_draws_have_the_smoother_mean_and_covariance(model):
     assert draws.shape == (4000, n_samples, model.n_state)
     flat = draws.reshape(4000, -1)
     std = np.sqrt(np.maximum(np.diag(posterior), 0.0))
-    used = std > 1e-6 * std.max()  # x_1 = 0 is known exactly
+    used = std > 1e-6 * std.max()  # u_1 = 0 is known exactly
     error = (flat.mean(axis=0) - mean.ravel())[used] / std[used]
     assert np.abs(error).max() < 0.08
     sample_cov = np.cov(flat[:, used].T)

@@ -39,12 +39,20 @@ linearly in time (the filter's ``P_j`` grows in that subspace ``U`` only). The g
 therefore given relative to the start (``x_1 = 0``, the vehicle at rest), and relative to the
 chord of :func:`vbi.profiles.remove_chord` by :mod:`vbi.identification.posterior`.
 
-Algorithm: the Kalman filter and the disturbance smoother of Durbin & Koopman (2012, §4.3–4.5)
-with ``σ² = 1`` (means do not depend on σ², covariances scale with it), batched over λ; once
-the gains ``K_j`` and ``F_j`` have stopped changing (to :data:`STEADY_TOL`), the mean recursions
-run as LTI recursions in compiled code (:func:`vbi._lti.stationary_recursion`). Only the start
-``initial_state="rest"`` (``x_1 = 0`` known) is supported: an unknown observable start would
-need the diffuse treatment of :mod:`~vbi.identification.smoother`.
+Start. The rigid-body part starts at ``u_1 = 0`` (the reference of ``w``); the observable
+part at ``z_1 ~ N(0, σ² P_∞)``, ``P_∞`` the stationary predicted covariance of the filter (the
+solution of its algebraic Riccati equation): the record is read as a window of a longer drive
+whose state before the first sample is known as well as a long-running filter would know it.
+This makes the filter stationary from the first sample. Starting from a known state instead
+(``P_1 = 0``) is exact for a vehicle at rest but not cheaper to get right: the lightly damped
+body modes (``|μ| ≈ 0.9996`` a step at 1 kHz) make the Riccati recursion converge over more
+steps than a record holds.
+
+Algorithm: the stationary Kalman filter and the smoothers of Durbin & Koopman (2012, §4.3–4.5)
+with ``σ² = 1`` (means do not depend on σ², covariances scale with it), batched over λ; the
+mean recursions run as LTI recursions in compiled code (:func:`vbi._lti.stationary_recursion`)
+and the smoothed covariance is one cumulative sum (:func:`_reduction`). The initial-state
+options of :func:`vbi.identify` do not change this prior.
 """
 
 from __future__ import annotations
@@ -76,8 +84,6 @@ __all__ = [
     "smooth",
 ]
 
-#: Relative change of the gains below which the stationary filter is used.
-STEADY_TOL = 1e-10
 #: Posterior draws that :func:`estimate` takes (the std of ``w`` from them has a relative
 #: standard error of ``1/√(2 (n − 1))`` ≈ 5 %).
 DEFAULT_DRAWS = 200
@@ -236,35 +242,32 @@ def _scale(model: RoadModel, lam: np.ndarray) -> np.ndarray:
 
 
 def _gains(model: RoadModel, lam: np.ndarray, n_samples: int) -> _Gains:
-    """``F_j = C P_j Cᵀ + I``, ``K_j = T P_j Cᵀ F_j⁻¹``, ``L_j = T − K_j C``,
-    ``P_{j+1} = L_j P_j L_jᵀ + K_j K_jᵀ + Q_z q v / σ²`` from ``P_1 = 0``, for ``z``."""
+    """Stationary filter of ``z`` for each λ (σ² = 1), from ``z_1 ~ N(0, P_∞)``.
+
+    ``P_∞`` solves the filter's algebraic Riccati equation
+    ``P = T P Tᵀ − T P Cᵀ (C P Cᵀ + I)⁻¹ C P Tᵀ + Q_z q v / σ²``; then ``F = C P Cᵀ + I``,
+    ``K = T P Cᵀ F⁻¹``, ``L = T − K C`` hold at every step (the module docstring says why the
+    start is ``P_∞``).
+    """
     T, Cm, Qz = model.observable
     scale = _scale(model, lam)
-    process = Qz[None] * scale[:, None, None]
     identity = np.eye(Cm.shape[0])
-    P = np.zeros((lam.size, T.shape[0], T.shape[0]))
-    frozen = np.zeros(lam.size, dtype=bool)
-    stored: list[tuple[np.ndarray, ...]] = []
-    first = n_samples - 1
-    for j in range(n_samples):
-        F = Cm @ P @ Cm.T + identity
-        F_inv = np.linalg.inv(F)
-        F_inv = 0.5 * (F_inv + np.swapaxes(F_inv, 1, 2))
-        K = T @ P @ Cm.T @ F_inv
-        L = T - K @ Cm
-        stored.append((P, F_inv, K, L, F))
-        P_next = L @ P @ np.swapaxes(L, 1, 2) + K @ np.swapaxes(K, 1, 2) + process  # Joseph
-        P_next = 0.5 * (P_next + np.swapaxes(P_next, 1, 2))
-        P_next[frozen] = P[frozen]
-        frozen |= _lti.converged(P_next, P, STEADY_TOL)
-        P = P_next
-        if frozen.all():
-            first = j
-            break
-    predicted, inverse, gain, closed, innovation = (
-        np.stack(column) for column in zip(*stored, strict=True))
-    log_det = np.linalg.slogdet(innovation)[1]
-    return _Gains(predicted, inverse, gain, closed, log_det, scale, first)
+    predicted = np.stack([stationary_covariance(model, value) for value in lam])
+    F = Cm @ predicted @ Cm.T + identity
+    F_inv = np.linalg.inv(F)
+    F_inv = 0.5 * (F_inv + np.swapaxes(F_inv, 1, 2))
+    K = T @ predicted @ Cm.T @ F_inv
+    L = T - K @ Cm
+    log_det = np.linalg.slogdet(F)[1]
+    return _Gains(predicted[None], F_inv[None], K[None], L[None], log_det[None], scale, 0)
+
+
+def stationary_covariance(model: RoadModel, lam: float) -> np.ndarray:
+    """``P_∞`` of the observable part for one λ, σ² = 1 (see :func:`_gains`); (n_z, n_z)."""
+    T, Cm, Qz = model.observable
+    process = Qz * float(_scale(model, np.array([lam]))[0])
+    P = scipy.linalg.solve_discrete_are(T.T, Cm.T, process, np.eye(Cm.shape[0]))
+    return 0.5 * (P + P.T)
 
 
 def _filter(gains: _Gains, model: RoadModel, data: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -330,25 +333,26 @@ def _smoothed(gains: _Gains, model: RoadModel, a: np.ndarray, v: np.ndarray) -> 
     return states
 
 
-def _information(gains: _Gains, model: RoadModel, n_samples: int) -> np.ndarray:
-    """``N_{j−1} = Cᵀ F_j⁻¹ C + L_jᵀ N_j L_j`` backward from ``N_N = 0``, for ``z``;
-    shape (n_samples, n_lam, n_z, n_z)."""
+def _reduction(gains: _Gains, model: RoadModel, n_samples: int) -> np.ndarray:
+    """``P N_{j−1} P`` for every sample of the first λ, shape (n_samples, n_z, n_z).
+
+    With stationary gains ``N_{j−1} = Σ_{k=0}^{N−1−j} (Lᵀ)^k Cᵀ F⁻¹ C L^k`` (the backward
+    recursion ``N_{j−1} = Cᵀ F⁻¹ C + Lᵀ N_j L`` from ``N_N = 0`` unrolled), so
+    ``P N_{j−1} P = Σ_{k<N−j} G_kᵀ F⁻¹ G_k`` with ``G_k = C L^k P``: one cumulative sum.
+    """
     _, Cm, _ = model.observable
-    first = gains.first
-    N = np.zeros(gains.predicted.shape[1:])
-    out = np.empty((n_samples, *N.shape))
-    steady = False
-    for j in range(n_samples - 1, -1, -1):
-        i = min(j, first)
-        if not (steady and j > first):
-            L = gains.closed[i]
-            N_new = Cm.T @ gains.innovation_inverse[i] @ Cm + np.swapaxes(L, 1, 2) @ N @ L
-            N_new = 0.5 * (N_new + np.swapaxes(N_new, 1, 2))
-            if j > first and _lti.converged(N_new, N, STEADY_TOL).all():
-                steady = True
-            N = N_new
-        out[j] = N
-    return out
+    P, L, F_inv = gains.predicted[0, 0], gains.closed[0, 0], gains.innovation_inverse[0, 0]
+    m = Cm.shape[0]
+    # rows of H_k = C L^k: h_kᵀ = Lᵀ h_{k−1}ᵀ, an LTI recursion without forcing
+    H = np.empty((n_samples, m, P.shape[0]))
+    H[0] = Cm
+    if n_samples > 1:
+        H[1:] = _lti.stationary_recursion(L.T[None], np.zeros((n_samples - 1, 1, m, P.shape[0])),
+                                          Cm[None])[:, 0]
+    G = H @ P  # G_k = C L^k P
+    terms = np.swapaxes(G, 1, 2) @ F_inv @ G
+    cumulative = np.cumsum(terms, axis=0)  # S_K = Σ_{k<K}, at K − 1
+    return cumulative[::-1]  # sample j takes S_{N−j}
 
 
 def log_likelihood(model: RoadModel, data: np.ndarray, lam_grid: np.ndarray,
@@ -408,12 +412,19 @@ class RoadPosterior:
     log_likelihood: float
 
 
+def _square_root(covariance: np.ndarray) -> np.ndarray:
+    """``R`` with ``R Rᵀ = covariance`` for a symmetric PSD matrix (eigenvalues below 0 from
+    rounding set to 0)."""
+    mu, vectors = np.linalg.eigh(covariance)
+    return vectors * np.sqrt(np.maximum(mu, 0.0))
+
+
 def posterior_draws(model: RoadModel, data: np.ndarray, lam: float, noise_variance: float,
                     n_draws: int, seed: int | np.random.Generator | None) -> np.ndarray:
     """Draws of ``x_1 .. x_N`` from the posterior: the simulation smoother of Durbin & Koopman
     (2002, Biometrika 89, §2.3).
 
-    Draw ``x⁺`` and ``d⁺`` from the model itself (``x⁺_1 = 0``), smooth ``d⁺`` with the same
+    Draw ``x⁺`` and ``d⁺`` from the model itself (``z⁺_1 ~ N(0, σ² P_∞)``, ``u⁺_1 = 0``), smooth ``d⁺`` with the same
     filter, and return ``x̂ + x⁺ − x̂⁺``: the posterior mean plus an error with the posterior
     covariance, using only mean smoothing (one right-hand side per draw).
 
@@ -436,12 +447,22 @@ def posterior_draws(model: RoadModel, data: np.ndarray, lam: float, noise_varian
     n_samples, m = data.shape
     gains = _gains(model, np.array([float(lam)]), n_samples)
     # x⁺_{j+1} = Φ x⁺_j + η_j, η_j ~ N(0, σ² (q v / σ²) Q_h); Q_h = E diag(μ) Eᵀ (PSD)
-    mu, vectors = np.linalg.eigh(model.process)
-    factor = vectors * np.sqrt(np.maximum(mu, 0.0) * sigma2 * gains.scale[0])
+    factor = _square_root(model.process * sigma2 * gains.scale[0])
     eta = rng.standard_normal((n_samples - 1, n_draws, model.n_state)) @ factor.T
-    simulated = np.zeros((n_samples, n_draws, model.n_state))
-    simulated[1:] = _lti.stationary_recursion(model.transition[None], eta[:, None],
-                                              simulated[0][None])[:, 0]
+    # in (z, u): z⁺_{j+1} = T_z z⁺_j + Vᵀ η_j (stable: compiled LTI recursion), and
+    # u⁺_{j+1} = u⁺_j + Uᵀ Φ V z⁺_j + Uᵀ η_j (a cumulative sum; Φ itself has the repeated
+    # eigenvalue 1 of the random walks, whose modal form is ill-conditioned)
+    V, U = model.observable_basis, model.rigid_basis
+    z = np.empty((n_samples, n_draws, V.shape[1]))
+    z[0] = rng.standard_normal((n_draws, V.shape[1])) @ _square_root(
+        sigma2 * gains.predicted[0, 0]).T
+    z[1:] = _lti.stationary_recursion(model.observable[0][None], (eta @ V)[:, None],
+                                      z[0][None])[:, 0]
+    simulated = z @ V.T
+    if U.shape[1]:
+        increment = z[:-1] @ (U.T @ model.transition @ V).T + eta @ U
+        u = np.concatenate([np.zeros((1, n_draws, U.shape[1])), np.cumsum(increment, axis=0)])
+        simulated = simulated + u @ U.T
     noise = np.sqrt(sigma2) * rng.standard_normal((n_samples, n_draws, m))
     rhs = np.concatenate([data[:, None], simulated @ model.observation.T + noise], axis=1)
     a, v = _filter(gains, model, rhs)
@@ -472,9 +493,7 @@ def smooth(model: RoadModel, data: np.ndarray, lam: float,
     gains = _gains(model, np.array([lam_value]), data.shape[0])
     a, v = _filter(gains, model, data[:, None])
     states = _smoothed(gains, model, a, v)[:, 0, 0]
-    P = gains.predicted[gains.index(data.shape[0]), 0]
-    N = _information(gains, model, data.shape[0])[:, 0]
-    covariance = P - P @ N @ P
+    covariance = gains.predicted[0, 0][None] - _reduction(gains, model, data.shape[0])
     covariance = 0.5 * (covariance + np.swapaxes(covariance, 1, 2))
     index = gains.index(data.shape[0])
     quadratic = float(np.einsum("jm,jmn,jn->", v[:, 0, 0], gains.innovation_inverse[index, 0],
@@ -546,11 +565,6 @@ def roughness(model: RoadModel, data: np.ndarray, lam_best: float,
 
 
 def _model_of(problem: Problem) -> RoadModel:
-    if problem.initial_state is None or not problem.initial_force_known or np.any(
-            problem.initial_state != 0.0):
-        raise ParameterError(
-            "the road prior supports initial_state='rest' only (the vehicle at rest at the "
-            "first sample); use method='smoother' for initial_state='unknown'")
     if problem.speed is None:
         raise ParameterError("the road prior needs the vehicle speed (Problem.speed) [m/s]")
     vehicle, system = problem.vehicle, problem.system
