@@ -34,8 +34,8 @@ from vbi.errors import ParameterTypeError
 from vbi.identification.registry import LAM_RULES
 from vbi.study.cache import CaseResult
 
-__all__ = ["LAMBDA_RULES", "CrossingCase", "LabCase", "LambdaRulesCase", "compute",
-           "crossing_of", "lab_profile"]
+__all__ = ["LAMBDA_RULES", "UNCERTAINTY_VARIANTS", "CrossingCase", "LabCase",
+           "LambdaRulesCase", "UncertaintyCase", "compute", "crossing_of", "lab_profile"]
 
 #: An output flag, not a parameter: it stays out of the cache key (:mod:`vbi.study.cache`).
 _OUTPUT_FLAG = {"key": False}
@@ -157,8 +157,39 @@ class LambdaRulesCase:
     approach_length: float = 100.0
 
 
-def compute(case: CrossingCase | LabCase | LambdaRulesCase) -> CaseResult:
+#: The priors and λ rules compared by :class:`UncertaintyCase`: name -> (lam, method) of
+#: :func:`vbi.identify` (the random-walk prior of Eq. 11 with each λ rule, and the road prior).
+UNCERTAINTY_VARIANTS = {
+    "lcurve": ("lcurve", "smoother"),
+    "gcv": ("gcv", "smoother"),
+    "ml": ("ml", "smoother"),
+    "road": ("road-ml", "road"),
+}
+#: Nominal probability of the force and profile bands, and of the IRI intervals.
+BAND_LEVEL = 0.95
+IRI_LEVEL = 0.90
+
+
+@dataclass(frozen=True)
+class UncertaintyCase:
+    """One half-car crossing identified with every prior and rule of :data:`UNCERTAINTY_VARIANTS`.
+
+    The scenario of :class:`LambdaRulesCase` (half-car, Wilson-θ data); parameters likewise.
+    """
+
+    bridge: str = "span25"
+    road_class: str = "A"
+    profile_seed: int = 0
+    noise_seed: int = 0
+    speed: float = 22.0
+    snr_db: float = 20.0
+    approach_length: float = 100.0
+
+
+def compute(case: CrossingCase | LabCase | LambdaRulesCase | UncertaintyCase) -> CaseResult:
     """Compute one case (dispatch on its type)."""
+    if isinstance(case, UncertaintyCase):
+        return _uncertainty(case)
     if isinstance(case, CrossingCase):
         return _crossing(case)
     if isinstance(case, LabCase):
@@ -200,7 +231,7 @@ def crossing_of(case: CrossingCase | LabCase | LambdaRulesCase):
             crossing = dataclasses.replace(
                 crossing, model=_scaled_tyres(crossing.scenario.vehicle, case.tyre_factor))
         return crossing
-    if isinstance(case, LambdaRulesCase):
+    if isinstance(case, (LambdaRulesCase, UncertaintyCase)):
         return Crossing.from_names(
             "halfcar", case.bridge, road_class=case.road_class, seed=case.profile_seed,
             speed=case.speed, approach_length=case.approach_length,
@@ -400,5 +431,91 @@ def _lambda_rules(case: LambdaRulesCase) -> CaseResult:
             ),
             f"{rule}_noise_variance": float(identified.info["noise_variance"]),
             f"{rule}_time": elapsed,
+        }
+    return CaseResult(metrics=metrics)
+
+
+def _uncertainty(case: UncertaintyCase) -> CaseResult:
+    """Metrics of every prior/rule for one crossing (``<v>`` a key of UNCERTAINTY_VARIANTS).
+
+    ``iri_true`` [m/km] (wheel 2, approach), ``gd_true`` [m³] (the class's G_d(n0) the road
+    was generated with); per variant ``<v>_force_rmse`` [%] (mean of the axles, Table 4
+    measure), ``<v>_iri_error`` [%] (signed, wheel 2), ``<v>_coverage_force`` (share of
+    samples whose true force is inside the nominal 95 % band, ±1.96 σ), ``<v>_coverage_profile``
+    (share of the approach samples of both wheels inside the 95 % profile band: for the road
+    prior the band of the chord-referenced draws against the chord-referenced truth; for the
+    random-walk prior, which has no draws, ±1.96 σ of the raw ``w_v`` against the raw truth),
+    ``<v>_profile_rmse`` [m] (chord-referenced, mean of the wheels), ``<v>_time`` [s]. Road
+    prior only: ``road_profile_std`` [m] (rms posterior std of the chord-referenced profile), ``road_iri_covered`` (1 if the 90 % IRI interval holds
+    the true IRI), ``road_iri_lower``, ``road_iri_upper``, ``road_gd`` [m³] and its 95 %
+    interval ``road_gd_low``, ``road_gd_high``, ``road_gd_covered``, ``road_class_correct``,
+    ``road_class_probability`` (of the true class).
+    """
+    from vbi.crossing import CrossingResult
+    from vbi.identification.posterior import draws_of, profile_bands
+    from vbi.metrics import iri
+    from vbi.profiles import ISO8608_CLASSES, Profile, remove_chord
+
+    crossing = crossing_of(case)
+    response = crossing.simulate()
+    measurement = crossing.measure(response)
+    n_axles = measurement.axle_positions.shape[1]
+    rear = n_axles - 1
+    z_band = 1.959963984540054  # Φ⁻¹(0.975)
+    metrics: dict[str, float] = {"gd_true": ISO8608_CLASSES[case.road_class][1]}
+    for name, (lam, method) in UNCERTAINTY_VARIANTS.items():
+        started = time.perf_counter()
+        identified = crossing.identify(measurement, lam=lam, method=method)
+        elapsed = time.perf_counter() - started
+        result = CrossingResult(crossing, response, measurement, identified,
+                                {"identify": elapsed})
+        scores = result.scores()
+        metrics["iri_true"] = float(scores.iri_true[rear])
+        true_force = result.truth("tyre_force")
+        force_inside = np.abs(identified.forces - true_force) <= z_band * identified.force_std
+        x_a, x_b = result.scored_range()
+        inside_profile, band_std = [], []
+        if method == "road":
+            draws = draws_of(identified)
+            for axle in range(n_axles):
+                x = measurement.axle_positions[:, axle]
+                bands = profile_bands(x, draws[:, :, axle], x_a, x_b, level=BAND_LEVEL)
+                truth = remove_chord(x, result.truth("contact_displacement")[:, axle],
+                                     *bands.reference)[(x >= x_a) & (x <= x_b)]
+                inside_profile.append((truth >= bands.lower) & (truth <= bands.upper))
+                band_std.append(bands.std)
+            metrics["road_profile_std"] = float(np.sqrt(np.mean(np.concatenate(band_std)**2)))
+            x = measurement.axle_positions[:, rear]
+            on = (x >= x_a) & (x <= x_b)
+            values = np.array([iri(Profile(x[on], draw[on])) for draw in draws[:, :, rear]])
+            tail = 0.5 * (1.0 - IRI_LEVEL)
+            low, high = np.quantile(values, [tail, 1.0 - tail])
+            g_low, g_high = identified.info["roughness_interval"]
+            probability = identified.info["roughness_class_probability"]
+            metrics |= {
+                "road_iri_covered": float(low <= metrics["iri_true"] <= high),
+                "road_iri_lower": float(low), "road_iri_upper": float(high),
+                "road_gd": float(identified.info["roughness"]),
+                "road_gd_low": float(g_low), "road_gd_high": float(g_high),
+                "road_gd_covered": float(g_low <= metrics["gd_true"] <= g_high),
+                "road_class_correct": float(identified.info["roughness_class"]
+                                            == case.road_class),
+                "road_class_probability": float(probability[case.road_class]),
+            }
+        else:
+            for axle in range(n_axles):
+                x = measurement.axle_positions[:, axle]
+                on = (x >= x_a) & (x <= x_b)
+                error = (identified.contact_displacement[on, axle]
+                         - result.truth("contact_displacement")[on, axle])
+                inside_profile.append(np.abs(error)
+                                      <= z_band * identified.contact_displacement_std[on, axle])
+        metrics |= {
+            f"{name}_force_rmse": float(np.mean(scores.force_rmse_percent)),
+            f"{name}_iri_error": float(scores.iri_error_percent[rear]),
+            f"{name}_coverage_force": float(force_inside[1:].mean()),  # sample 1 is known
+            f"{name}_coverage_profile": float(np.concatenate(inside_profile).mean()),
+            f"{name}_profile_rmse": float(np.nanmean(scores.profile_rmse)),
+            f"{name}_time": elapsed,
         }
     return CaseResult(metrics=metrics)

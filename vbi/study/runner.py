@@ -24,7 +24,7 @@ from typing import Any
 
 from vbi import _checks
 from vbi.errors import ParameterTypeError
-from vbi.study import figures, grid, lab, lambda_rules, sweeps
+from vbi.study import figures, grid, lab, lambda_rules, sweeps, uncertainty
 from vbi.study.cache import CaseResult, ResultCache, source_fingerprint
 from vbi.study.executor import ProgressFactory, open_executor, run_cases
 from vbi.study.report import runs_csv, write_text
@@ -75,6 +75,9 @@ STUDIES: Mapping[str, Study] = MappingProxyType({
         Study("lambda_rules",
               "λ rules: L-curve, GCV and marginal likelihood, with ±2σ coverage (issue 8)",
               lambda_rules.lambda_rules_cases, lambda_rules.lambda_rules_report),
+        Study("uncertainty",
+              "Uncertainty: priors and λ rules, calibration of force, profile and IRI bands "
+              "(issue 16)", uncertainty.uncertainty_cases, uncertainty.uncertainty_report),
     )
 })
 
@@ -178,7 +181,7 @@ def run_study(name: str, out: str | os.PathLike, *, quick: bool = False,
 #: left out of the source fingerprint, so that editing them does not recompute the cases.
 _REPORT_ONLY = tuple(f"study/{name}.py" for name in (
     "__init__", "executor", "figures", "grid", "lab", "lambda_rules", "paper", "report",
-    "runner", "script", "sweeps")) + ("cli/", "io.py", "plotting.py")
+    "runner", "script", "sweeps", "uncertainty")) + ("cli/", "io.py", "plotting.py")
 
 
 def _version() -> str:
