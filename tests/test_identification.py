@@ -27,7 +27,8 @@ def test_force_rmse_span25_wilson(road_class, profile_seed, noise_seed):
     scenario = vbi.Scenario.from_names("halfcar", "span25", road_class=road_class,
                                        seed=profile_seed)
     response = vbi.simulate(scenario, solver="wilson")
-    ident = vbi.identify(response.measure(snr_db=20.0, seed=noise_seed), scenario.vehicle)
+    ident = vbi.identify(response.measure(snr_db=20.0, seed=noise_seed), scenario.vehicle,
+                         lam="lcurve")
     rmse = vbi.force_rmse_percent(ident.forces, response.tyre_force)
     # issue 4: <= 10 % per axle (paper Table 4 mean 7.77 %); measured 5–6.5 % over 8 seeds
     assert np.all(rmse <= 10.0), rmse
@@ -42,7 +43,8 @@ def test_force_rmse_span25_exudyn(road_class, profile_seed, noise_seed):
     scenario = vbi.Scenario.from_names("halfcar", "span25", road_class=road_class,
                                        seed=profile_seed)
     response = vbi.simulate(scenario, solver="exudyn")
-    ident = vbi.identify(response.measure(snr_db=20.0, seed=noise_seed), scenario.vehicle)
+    ident = vbi.identify(response.measure(snr_db=20.0, seed=noise_seed), scenario.vehicle,
+                         lam="lcurve")
     rmse = vbi.force_rmse_percent(ident.forces, response.tyre_force)
     assert np.all(rmse <= 10.0), rmse  # issue 4; measured as with Wilson-θ data, 5–6.5 %
 
@@ -112,7 +114,7 @@ def test_tyre_profile_on_the_approach_after_detrending(default_crossing):
     SNR 20 dB is measured at 6 % (axle 1) and 14 % (axle 2) of the profile rms, tolerance 25 %.
     """
     scenario, response = default_crossing
-    ident = vbi.identify(response.measure(snr_db=20.0, seed=1), scenario.vehicle)
+    ident = vbi.identify(response.measure(snr_db=20.0, seed=1), scenario.vehicle, lam="lcurve")
     for axle in range(2):
         x = ident.axle_positions[:, axle]
         on = x <= scenario.approach_length
@@ -146,7 +148,7 @@ def test_lam_grid_gives_the_l_curve_on_it(default_crossing):
     measurement = response.measure(snr_db=20.0, seed=4)
     grid = default_lam_grid(scenario.vehicle)
     assert grid.size >= 40 and np.allclose(np.diff(np.log(grid)), np.log(grid[1] / grid[0]))
-    by_rule = vbi.identify(measurement, scenario.vehicle)
+    by_rule = vbi.identify(measurement, scenario.vehicle, lam="lcurve")
     by_grid = vbi.identify(measurement, scenario.vehicle, lam=grid)
     assert by_grid.lam_rule == "lcurve"
     assert_allclose(by_grid.lcurve.residual_norm, by_rule.lcurve.residual_norm, rtol=1e-12)
@@ -206,7 +208,7 @@ def test_suspension_law_is_exact_for_linear_forces():
     "options, message",
     [
         ({"method": "kalman"}, "method must be one of 'dp', 'smoother'; got 'kalman'"),
-        ({"lam": "aic"}, "lam must be one of 'lcurve', 'gcv', 'ml'; got 'aic'"),
+        ({"lam": "aic"}, "lam must be one of 'lcurve', 'gcv', 'ml', 'road-ml'; got 'aic'"),
     ],
 )
 def test_unknown_names_list_the_registry(default_crossing, options, message):
@@ -221,8 +223,8 @@ def test_unknown_names_list_the_registry(default_crossing, options, message):
 
 
 def test_registry_entries_load_their_implementations():
-    """Every registered name imports; the λ rules are in report order (lcurve, gcv, ml)."""
-    assert tuple(vbi.identification.LAM_RULES) == ("lcurve", "gcv", "ml")
+    """Every registered name imports; the λ rules are in report order (lcurve, gcv, ml, ...)."""
+    assert tuple(vbi.identification.LAM_RULES) == ("lcurve", "gcv", "ml", "road-ml")
     assert tuple(vbi.identification.METHODS) == ("dp", "smoother")
     for name in registry.METHODS:
         assert callable(registry.get_method(name))

@@ -9,6 +9,7 @@ from typing import Any
 
 import vbi
 from vbi import io
+from vbi.cli import iri_uncertainty
 from vbi.cli.common import (
     InputError,
     identify,
@@ -62,6 +63,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
                             "(default: 0)")
     ident.add_argument("--segment-length", type=positive, default=SEGMENT_LENGTH, metavar="L",
                        help=f"length of the IRI segments [m] (default: {SEGMENT_LENGTH:g})")
+    iri_uncertainty.add_option(ident)
     add_identification_options(ident, defaults=True)
     add_outputs(ident, "vbi-identify")
     ident.set_defaults(handler=command_identify)
@@ -73,6 +75,8 @@ def command_identify(args: argparse.Namespace, stages: Stages) -> dict[str, Any]
     names = ["summary.json", "forces.csv", "iri_segments.csv", "results.npz", "forces.png",
              "profiles.png", "lcurve.png"]
     names += [f"profile_axle{i + 1}.csv" for i in range(vehicle.n_axles)]
+    if args.iri_threshold:
+        names += list(iri_uncertainty.FILES)
     paths = planned(args.out, names, args.force)
     delimiter = "\t" if args.delimiter == "\\t" else args.delimiter
     mapped = [sensor for sensor, _ in args.columns or ()]
@@ -130,6 +134,11 @@ def command_identify(args: argparse.Namespace, stages: Stages) -> dict[str, Any]
                                  for i, p in enumerate(profiles)],
                            paths["profiles.png"], args.force)
         lcurve_figure(plt, identification, paths["lcurve.png"], args.force)
+    exceedance = None
+    if args.iri_threshold:
+        with stages.stage("IRI intervals", "posterior draws"):
+            exceedance = iri_uncertainty.iri_exceedance(identification, measurement, vehicle,
+                                                        args, paths)
     return {
         "command": "identify", "file": str(args.file), "vehicle": args.vehicle,
         "speed": args.speed, "fs": record.fs, "sensors": list(sensors),
@@ -139,6 +148,8 @@ def command_identify(args: argparse.Namespace, stages: Stages) -> dict[str, Any]
         "method": args.method, "segment_length": args.segment_length,
         "axles": [{**axle, "segments": segments_json(axle["segments"])} for axle in axles],
         "times": dict(stages.times), "vbi_version": vbi.__version__,
+        **({} if exceedance is None else {"iri_thresholds": list(args.iri_threshold),
+                                          "iri_exceedance": exceedance}),
     }
 
 
@@ -148,4 +159,7 @@ def print_identify(summary: dict[str, Any], total: float, out: Path) -> None:
           f"{summary['fs']:g} Hz, {summary['speed']:g} m/s, vehicle {summary['vehicle']}")
     print(lam_text(summary["lam"], summary["lam_rule"], summary["lcurve_fallback"]))
     print_profiles(summary["axles"], "axle")
+    if "iri_exceedance" in summary:
+        iri_uncertainty.print_exceedance(summary["iri_exceedance"],
+                                         tuple(summary["iri_thresholds"]))
     print(f"time: {total:.2f} s; outputs in {out}{os.sep}")

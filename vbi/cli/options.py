@@ -12,7 +12,7 @@ from vbi.cli.common import EXIT_INPUT
 from vbi.identification.registry import LAM_RULES, METHODS, describe
 
 #: Default λ rule and identification method (``vbi run`` and ``vbi identify``).
-DEFAULT_LAM = "lcurve"
+DEFAULT_LAM = "gcv"  # vbi.identification.orchestrator.DEFAULT_LAM_RULE (measured best)
 DEFAULT_METHOD = "dp"
 #: Default length of the IRI segments [m].
 SEGMENT_LENGTH = 10.0

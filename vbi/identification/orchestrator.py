@@ -45,6 +45,12 @@ logger = logging.getLogger(__name__)
 
 #: Initial states accepted by :func:`identify` (see the module docstring).
 INITIAL_STATES = ("rest", "unknown")
+#: The λ rule of :func:`identify` when none is named: generalised cross-validation, the best
+#: measured over the Table 4 grid (``vbi study lambda_rules``, 150 crossings: force RMSE
+#: 4.74 % against the L-curve's 5.54 %, IRI error 0.83 % against 3.32 %, better than the
+#: L-curve on every crossing; docs/identification.md). The studies that reproduce the paper
+#: name ``lam="lcurve"`` (its Eq. 12–13) explicitly.
+DEFAULT_LAM_RULE = "gcv"
 #: Fewest samples accepted in a record.
 MIN_SAMPLES = 4
 #: Default grid: log-uniform, 4 values a decade from 10^-6 to 10^4 times λ_ref.
@@ -79,7 +85,7 @@ def identify(
     measurement: Measurement,
     vehicle: Vehicle | str | os.PathLike,
     *,
-    lam: str | float | Any = "lcurve",
+    lam: str | float | Any = DEFAULT_LAM_RULE,
     lam_grid: Any = None,
     method: str = "dp",
     initial_state: str = "rest",
@@ -99,14 +105,18 @@ def identify(
         ``sensors``, ``axle_positions``); at least as many channels as axles.
     vehicle : Vehicle, str or path
         The vehicle model, or a shipped name / TOML file for :func:`vbi.load_vehicle`.
-    lam : {"lcurve", "gcv", "ml"}, float or array_like
-        λ [(m/s²)² / N²]: a rule, one value (> 0), or an increasing grid on which the L-curve
+    lam : str, float or array_like
+        λ [(m/s²)² / N²]: a rule of :data:`vbi.identification.LAM_RULES` (``"lcurve"``: the
+        paper's, ``"gcv"``, ``"ml"``, ``"road-ml"`` for ``method="road"``; default
+        :data:`DEFAULT_LAM_RULE`), one value (> 0), or an increasing grid on which the L-curve
         chooses.
     lam_grid : array_like, optional
         Increasing grid (> 0) for the rules; default :func:`default_lam_grid`. Only with a rule.
-    method : {"dp", "smoother"}
+    method : {"dp", "smoother", "road"}
         Dynamic programming, or the equivalent Rauch–Tung–Striebel smoother, which also gives
-        the posterior standard deviations.
+        the posterior standard deviations (random-walk force prior of Eq. 11); or the
+        road-driven prior (:mod:`vbi.identification.road`), which also estimates the
+        roughness G_d(n0) and keeps posterior draws of the profiles (``info``).
     initial_state : {"rest", "unknown"}
         See the module docstring.
     drift_correction : (float, float), optional

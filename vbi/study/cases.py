@@ -123,8 +123,9 @@ class LabCase:
 
 
 #: The λ rules compared by :class:`LambdaRulesCase`, in report order (L-curve first: the
-#: reference the others are compared with).
-LAMBDA_RULES = tuple(LAM_RULES)
+#: reference the others are compared with): those of the random-walk prior of Eq. (11)
+#: (``"road-ml"`` belongs to the road prior, compared in :class:`UncertaintyCase`).
+LAMBDA_RULES = tuple(rule for rule in LAM_RULES if rule != "road-ml")
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,127 @@
+"""``--iri-threshold T1,T2,...`` of ``vbi identify``: IRI per segment with a 90 % interval and
+the probability of exceeding each threshold, from posterior draws of the profile.
+
+The draws come from the road-driven prior (:func:`vbi.identification.road.posterior_draws`):
+the identification's own when it used ``--method road``, otherwise a second identification
+with ``--lam road-ml --method road`` on the same record (its mean profile is reported beside).
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from vbi.errors import ParameterError
+
+__all__ = ["FILES", "LEVEL", "add_option", "iri_exceedance", "print_exceedance",
+           "threshold_list"]
+
+#: Probability of the central IRI interval.
+LEVEL = 0.90
+#: Files written when the option is given.
+FILES = ("iri_exceedance.csv", "iri_exceedance.png")
+
+
+def threshold_list(text: str) -> tuple[float, ...]:
+    """``"2.7,3.5"`` -> (2.7, 3.5) [m/km]; every value > 0."""
+    try:
+        values = tuple(float(part) for part in str(text).split(",") if part.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected IRI thresholds [m/km] separated by commas (e.g. 2.7,3.5), got {text!r}"
+        ) from None
+    if not values or not all(np.isfinite(v) and v > 0.0 for v in values):
+        raise argparse.ArgumentTypeError(
+            f"IRI thresholds must be finite and > 0 m/km, got {text!r}")
+    return values
+
+
+def add_option(parser: argparse.ArgumentParser) -> None:
+    """Add ``--iri-threshold`` to ``parser``."""
+    parser.add_argument(
+        "--iri-threshold", type=threshold_list, metavar="T1,T2",
+        help="IRI thresholds [m/km]: report per segment the IRI's posterior mean, its "
+             f"{100 * LEVEL:.0f} %% interval and P(IRI > T) from posterior draws of the "
+             "profile (road prior), in iri_exceedance.csv and .png")
+
+
+def _draws(identification: Any, measurement: Any, vehicle: Any, args: Any) -> np.ndarray:
+    import vbi
+    from vbi.identification.posterior import draws_of
+
+    try:
+        return draws_of(identification)
+    except ParameterError:
+        road = vbi.identify(measurement, vehicle, lam="road-ml", method="road",
+                            initial_state=args.initial_state)
+        return draws_of(road)
+
+
+def iri_exceedance(identification: Any, measurement: Any, vehicle: Any, args: Any,
+                   paths: dict[str, Path]) -> list[dict[str, Any]]:
+    """Write ``iri_exceedance.csv`` and ``.png``; return one row per axle and segment."""
+    from vbi import io
+    from vbi.cli.figures import pyplot
+    from vbi.identification.posterior import iri_uncertainty
+
+    draws = _draws(identification, measurement, vehicle, args)
+    thresholds = args.iri_threshold
+    rows: list[dict[str, Any]] = []
+    results = []
+    for axle in range(vehicle.n_axles):
+        x = measurement.axle_positions[:, axle]
+        try:
+            result = iri_uncertainty(x, draws[:, :, axle], args.segment_length, thresholds,
+                                     level=LEVEL)
+        except ParameterError:
+            continue  # the profile is shorter than one segment: nothing to report
+        results.append((axle, result))
+        for k in range(result.mean.size):
+            rows.append({"axle": axle + 1, "start": float(result.starts[k]),
+                         "end": float(result.ends[k]), "mean": float(result.mean[k]),
+                         "lower": float(result.lower[k]), "upper": float(result.upper[k]),
+                         **{f"p_above_{t:g}": float(result.exceedance[k, i])
+                            for i, t in enumerate(thresholds)}})
+    columns = {name: [row[name] for row in rows] for name in (rows[0] if rows else
+                                                              {"axle": 0, "start": 0})}
+    io.write_csv(paths["iri_exceedance.csv"], columns, force=args.force,
+                 comments=[f"IRI [m/km] per {args.segment_length:g} m segment [start, end) [m]:"
+                           f" posterior mean, {100 * LEVEL:.0f} % interval (lower, upper) and "
+                           "P(IRI > T) for each threshold T, from posterior draws of the "
+                           "profile (road prior)"])
+    plt = pyplot()
+    figure, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for axle, result in results:
+        middle = 0.5 * (result.starts + result.ends)
+        axes[0].errorbar(middle, result.mean, yerr=[result.mean - result.lower,
+                                                    result.upper - result.mean],
+                         fmt="o", capsize=3, label=f"axle {axle + 1}")
+        for i, t in enumerate(thresholds):
+            axes[1].plot(middle, result.exceedance[:, i], "o-",
+                         label=f"axle {axle + 1}, P(IRI > {t:g})")
+    for t in thresholds:
+        axes[0].axhline(t, color="0.5", linestyle="--", linewidth=0.8)
+    axes[0].set_ylabel(f"IRI [m/km], {100 * LEVEL:.0f} % interval")
+    axes[1].set_ylabel("exceedance probability")
+    axes[1].set_xlabel("road coordinate of the segment's middle [m]")
+    axes[1].set_ylim(-0.02, 1.02)
+    for ax in axes:
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8)
+    figure.tight_layout()
+    figure.savefig(paths["iri_exceedance.png"], dpi=110)
+    plt.close(figure)
+    return rows
+
+
+def print_exceedance(rows: list[dict[str, Any]], thresholds: tuple[float, ...]) -> None:
+    """One line per axle and segment."""
+    print(f"IRI per segment, {100 * LEVEL:.0f} % interval and exceedance probability "
+          "(posterior draws, road prior):")
+    for row in rows:
+        probabilities = ", ".join(f"P(>{t:g}) = {row[f'p_above_{t:g}']:.2f}" for t in thresholds)
+        print(f"  axle {row['axle']} [{row['start']:7.1f}, {row['end']:7.1f}) m: IRI "
+              f"{row['mean']:.2f} m/km [{row['lower']:.2f}, {row['upper']:.2f}]; {probabilities}")
