@@ -97,13 +97,13 @@ def profile_bands(x: np.ndarray, draws: np.ndarray, x_a: float, x_b: float, *,
     level = _checks.in_range("level", level, 0.0, 1.0)
     if draws.shape[1] != x.size:
         raise ParameterError(f"draws must have {x.size} columns (samples), got {draws.shape}")
-    low, high = max(float(x_a), float(x[0])), min(float(x_b), float(x[-1]))
-    referenced = remove_chord(x, draws.T, low, high).T  # every draw to its own chord
     inside = (x >= x_a) & (x <= x_b)
     if inside.sum() < 2:
         raise ParameterError(
             f"the wheel has fewer than 2 samples in [{x_a}, {x_b}] m (it covers "
             f"{x[0]:.6g} to {x[-1]:.6g} m)")
+    low, high = max(float(x_a), float(x[0])), min(float(x_b), float(x[-1]))
+    referenced = remove_chord(x, draws.T, low, high).T  # every draw to its own chord
     kept = referenced[:, inside]
     tail = 0.5 * (1.0 - level)
     lower, upper = np.quantile(kept, [tail, 1.0 - tail], axis=0)
