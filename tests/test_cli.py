@@ -21,7 +21,7 @@ from vbi.cli.progress import Stages
 #: A short crossing that runs in about a second: rigid road, 25 m, Wilson-θ.
 SHORT = ["--bridge", "none", "--approach", "25", "--solver", "wilson"]
 RUN_FILES = {"summary.json", "measurement.csv", "forces.csv", "profiles.csv", "results.npz",
-             "accelerations.png", "forces.png", "profiles.png", "lcurve.png"}
+             "accelerations.png", "forces.png", "profiles.png"}  # lcurve.png with --lam lcurve
 
 
 def vbi_command(*args: str | Path, cwd: Path) -> subprocess.CompletedProcess:
@@ -178,12 +178,21 @@ def test_bad_scenario_files_exit_2(tmp_path, capsys, toml, fragments):
 # ----------------------------------------------------------------------------- identify
 def test_identify_the_run_measurement_reproduces_the_run(run_folder, tmp_path):
     result = vbi_command("identify", run_folder / "measurement.csv", "--vehicle", "halfcar",
-                         "--speed", "22", cwd=tmp_path)
+                         "--speed", "22", "--iri-threshold", "2.7,3.5", cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     out = tmp_path / "vbi-identify"
+    assert "P(>2.7)" in result.stdout and "P(>3.5)" in result.stdout
+    exceedance = read_columns(out / "iri_exceedance.csv")
+    # interval around the mean, probabilities in [0, 1] and falling with the threshold
+    assert np.all(exceedance["lower"] <= exceedance["mean"])
+    assert np.all(exceedance["mean"] <= exceedance["upper"])
+    assert np.all((0.0 <= exceedance["p_above_3.5"])
+                  & (exceedance["p_above_3.5"] <= exceedance["p_above_2.7"])
+                  & (exceedance["p_above_2.7"] <= 1.0))
+    assert (out / "iri_exceedance.png").stat().st_size > 0
     summary = json.loads((out / "summary.json").read_text())
     run = json.loads((run_folder / "summary.json").read_text())
-    # Same data (to 12 digits) and the same λ grid: the L-curve picks the same λ.
+    # Same data (to 12 digits) and the same λ grid: the default rule picks the same λ.
     assert summary["lam"] == run["lam"]
     forces = read_columns(out / "forces.csv")
     truth = read_columns(run_folder / "forces.csv")
@@ -199,7 +208,7 @@ def test_identify_the_run_measurement_reproduces_the_run(run_folder, tmp_path):
     assert_allclose([s["iri"] for s in summary["axles"][1]["segments"]], segments.values,
                     rtol=1e-9)
     assert summary["axles"][1]["iso_class_note"] is not None  # 25 m is too short for a class
-    assert {"forces.png", "profiles.png", "lcurve.png", "iri_segments.csv"} <= {
+    assert {"forces.png", "profiles.png", "iri_segments.csv"} <= {
         path.name for path in out.iterdir()}
 
 
