@@ -15,7 +15,8 @@ with the vehicle on its tyres, ``M ÿ + C ẏ + (K + L K_t Lᵀ) y = L K_t w``. 
 ``x = {y, ẏ, w}`` (``2 n_dof + n_axles``) obeys the SDE ``dx = A x dt + B √(q v) dW`` with
 ``B = [0; 0; I]``; its exact discretisation over one sample step ``h`` is (Van Loan 1978)
 
-    x_{j+1} = Φ x_j + η_j,   η_j ~ N(0, q v Q_h),   Φ = e^{A h},  Q_h = ∫_0^h e^{A s} B Bᵀ e^{Aᵀ s} ds
+    x_{j+1} = Φ x_j + η_j,   η_j ~ N(0, q v Q_h),   Φ = e^{A h},
+    Q_h = ∫_0^h e^{A s} B Bᵀ e^{Aᵀ s} ds
     d_j = C x_j + e_j,       e_j ~ N(0, σ² I),       C = S M⁻¹ [−(K + L K_t Lᵀ), −C_v, L K_t]
 
 The one hyperparameter is ``G_d(n0)`` (with σ²). To share the λ grid and the contract of the
@@ -424,7 +425,8 @@ def posterior_draws(model: RoadModel, data: np.ndarray, lam: float, noise_varian
     """Draws of ``x_1 .. x_N`` from the posterior: the simulation smoother of Durbin & Koopman
     (2002, Biometrika 89, §2.3).
 
-    Draw ``x⁺`` and ``d⁺`` from the model itself (``z⁺_1 ~ N(0, σ² P_∞)``, ``u⁺_1 = 0``), smooth ``d⁺`` with the same
+    Draw ``x⁺`` and ``d⁺`` from the model itself (``z⁺_1 ~ N(0, σ² P_∞)``, ``u⁺_1 = 0``),
+    smooth ``d⁺`` with the same
     filter, and return ``x̂ + x⁺ − x̂⁺``: the posterior mean plus an error with the posterior
     covariance, using only mean smoothing (one right-hand side per draw).
 
