@@ -448,7 +448,8 @@ def _uncertainty(case: UncertaintyCase) -> CaseResult:
     random-walk prior, which has no draws, ±1.96 σ of the raw ``w_v`` against the raw truth),
     ``<v>_profile_rmse`` [m] (chord-referenced, mean of the wheels), ``<v>_time`` [s]. Road
     prior only: ``road_profile_std`` [m] (rms posterior std of the chord-referenced profile),
-    ``road_iri_covered`` (1 if the 90 % IRI interval holds the true IRI), ``road_iri_lower``, ``road_iri_upper``, ``road_gd`` [m³] and its 95 %
+    ``road_iri_covered`` (1 if the 90 % IRI interval holds the true IRI),
+    ``road_iri_lower``, ``road_iri_upper``, ``road_gd`` [m³] and its 95 %
     interval ``road_gd_low``, ``road_gd_high``, ``road_gd_covered``, ``road_class_correct``,
     ``road_class_probability`` (of the true class).
     """
