@@ -268,7 +268,7 @@ def test_run_study_rejects_bad_arguments(tmp_path):
 
 def test_registry_lists_the_studies():
     assert set(STUDIES) == {"table4", "table5", "identify_accuracy", "figures", "lab",
-                            "speed", "vehicles", "lambda_rules"}
+                            "speed", "vehicles", "lambda_rules", "uncertainty"}
     for study in STUDIES.values():
         quick, full = study.cases(True), study.cases(False)
         assert 0 < len(quick) <= len(full)
@@ -282,6 +282,11 @@ def test_registry_lists_the_studies():
                     for c in STUDIES["table4"].cases(False)}
     assert {(c.bridge, c.road_class, c.profile_seed, c.noise_seed)
             for c in lambda_cases} <= table4_seeds
+    # uncertainty (issue 16): the Table 4 grid x 10 seeds, then the speed sweep (A, C x 3 x 10)
+    uncertainty_cases = STUDIES["uncertainty"].cases(False)
+    assert len(set(uncertainty_cases)) == 3 * 5 * 10 + 2 * 3 * 10
+    assert {(c.bridge, c.road_class, c.profile_seed, c.noise_seed)
+            for c in uncertainty_cases if c.speed == 22.0} <= table4_seeds
 
 
 def _tiny_cases(quick):
