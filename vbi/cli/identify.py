@@ -13,6 +13,7 @@ import numpy as np
 
 import vbi
 from vbi import io
+from vbi.cli import iri_uncertainty
 from vbi.cli.common import (
     InputError,
     identify,
@@ -108,6 +109,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     ident.add_argument("--raw", action="store_true",
                        help="plot the identified profiles as identified, not relative to their "
                             "chord between their ends")
+    iri_uncertainty.add_option(ident)
     add_identification_options(ident, defaults=True)
     add_outputs(ident, "vbi-identify")
     ident.set_defaults(handler=command_identify)
@@ -119,6 +121,8 @@ def command_identify(args: argparse.Namespace, stages: Stages) -> dict[str, Any]
     names = ["summary.json", "forces.csv", "iri_segments.csv", "results.npz", "forces.png",
              "profiles.png", "lcurve.png"]
     names += [f"profile_axle{i + 1}.csv" for i in range(vehicle.n_axles)]
+    if args.iri_threshold:
+        names += list(iri_uncertainty.FILES)
     paths = args.outputs.plan(names)
     delimiter = "\t" if args.delimiter == "\\t" else args.delimiter
     mapped = [sensor for sensor, _ in args.columns or ()]
@@ -201,6 +205,11 @@ def command_identify(args: argparse.Namespace, stages: Stages) -> dict[str, Any]
                                  for i, p in enumerate(profiles)],
                            paths["profiles.png"], args.force, raw=args.raw)
         lcurve_figure(plt, identification, paths["lcurve.png"], args.force)
+    exceedance = None
+    if args.iri_threshold:
+        with stages.stage("IRI intervals", "posterior draws"):
+            exceedance = iri_uncertainty.iri_exceedance(identification, measurement, vehicle,
+                                                        args, paths)
     return {
         "command": "identify", "file": str(args.file), "vehicle": args.vehicle,
         "speed": mean_speed, "speed_source": source,
@@ -216,6 +225,8 @@ def command_identify(args: argparse.Namespace, stages: Stages) -> dict[str, Any]
         "method": args.method, "segment_length": args.segment_length, "record_notes": notes,
         "axles": [_jsonable_axle(axle) for axle in axles],
         "times": dict(stages.times), "vbi_version": vbi.__version__,
+        **({} if exceedance is None else {"iri_thresholds": list(args.iri_threshold),
+                                          "iri_exceedance": exceedance}),
     }
 
 
@@ -398,4 +409,7 @@ def print_identify(summary: dict[str, Any], total: float, out: Path) -> None:
     if parts:
         print("approach and bridge separately:")
         print_profiles(parts, "axle")
+    if "iri_exceedance" in summary:
+        iri_uncertainty.print_exceedance(summary["iri_exceedance"],
+                                         tuple(summary["iri_thresholds"]))
     print(f"time: {total:.2f} s; outputs in {out}{os.sep}")

@@ -46,6 +46,12 @@ logger = logging.getLogger(__name__)
 
 #: Initial states accepted by :func:`identify` (see the module docstring).
 INITIAL_STATES = ("rest", "unknown")
+#: The λ rule of :func:`identify` when none is named: generalised cross-validation, the best
+#: measured over the Table 4 grid (``vbi study lambda_rules``, 150 crossings: force RMSE
+#: 4.74 % against the L-curve's 5.54 %, IRI error 0.83 % against 3.32 %, better than the
+#: L-curve on every crossing; docs/identification.md). The studies that reproduce the paper
+#: name ``lam="lcurve"`` (its Eq. 12–13) explicitly.
+DEFAULT_LAM_RULE = "gcv"
 #: Fewest samples accepted in a record.
 MIN_SAMPLES = 4
 #: Default grid: log-uniform, 4 values a decade from 10^-6 to 10^4 times λ_ref.
@@ -80,7 +86,7 @@ def identify(
     measurement: Measurement,
     vehicle: Vehicle | str | os.PathLike,
     *,
-    lam: str | float | Any = "lcurve",
+    lam: str | float | Any = DEFAULT_LAM_RULE,
     lam_grid: Any = None,
     method: str = "dp",
     initial_state: str = "rest",
@@ -100,14 +106,18 @@ def identify(
         ``sensors``, ``axle_positions``); at least as many channels as axles.
     vehicle : Vehicle, str or path
         The vehicle model, or a shipped name / TOML file for :func:`vbi.load_vehicle`.
-    lam : {"lcurve", "gcv", "ml"}, float or array_like
-        λ [(m/s²)² / N²]: a rule, one value (> 0), or an increasing grid on which the L-curve
+    lam : str, float or array_like
+        λ [(m/s²)² / N²]: a rule of :data:`vbi.identification.LAM_RULES` (``"lcurve"``: the
+        paper's, ``"gcv"``, ``"ml"``, ``"road-ml"`` for ``method="road"``; default
+        :data:`DEFAULT_LAM_RULE`), one value (> 0), or an increasing grid on which the L-curve
         chooses.
     lam_grid : array_like, optional
         Increasing grid (> 0) for the rules; default :func:`default_lam_grid`. Only with a rule.
-    method : {"dp", "smoother"}
+    method : {"dp", "smoother", "road"}
         Dynamic programming, or the equivalent Rauch–Tung–Striebel smoother, which also gives
-        the posterior standard deviations.
+        the posterior standard deviations (random-walk force prior of Eq. 11); or the
+        road-driven prior (:mod:`vbi.identification.road`), which also estimates the
+        roughness G_d(n0) and keeps posterior draws of the profiles (``info``).
     initial_state : {"rest", "unknown"}
         See the module docstring.
     drift_correction : (float, float), optional
@@ -166,7 +176,8 @@ def identify(
                             "indeterminate_forces": indeterminate}
 
     problem = registry.Problem(system=system, data=data, vehicle=vehicle, initial_state=start,
-                               initial_force_known=force_known, noise_variance=noise_variance)
+                               initial_force_known=force_known, noise_variance=noise_variance,
+                               speed=measurement.speed)
     curve, scores = None, {}
     if rule != "given":  # a λ rule of the registry chooses λ on the grid
         choice = registry.get_lam_rule(rule)(problem, grid)
@@ -178,11 +189,14 @@ def identify(
     info["time_lam"] = _time.perf_counter() - started
 
     estimate = estimator(problem, lam_value)
+    at_samples = bool(estimate.info.pop("forces_at_samples", False))  # else held over steps
     info.update(estimate.info)
     n_dof = system.n_dof
-    forces = sample_forces(system, -estimate.states[:, system.force_slice])  # g = −F (§2.3)
+    forces = -estimate.states[:, system.force_slice]  # g = −F (§2.3)
+    if not at_samples:  # step-held forces of Eq. (9)
+        forces = sample_forces(system, forces)
     force_std = estimate.force_std
-    if force_std is not None:
+    if force_std is not None and not at_samples:
         force_std = sample_forces(system, force_std)  # upper bound, see sample_forces
     states = estimate.states[:, : 2 * n_dof]
     contact = contact_displacement(vehicle, states[:, :n_dof], forces, measurement.fs)

@@ -58,7 +58,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from vbi import _checks, _lti
-from vbi.errors import ParameterError, SolverError
+from vbi.errors import ParameterError, ParameterTypeError, SolverError
 from vbi.identification.registry import Estimate, Problem
 from vbi.identification.statespace import (
     AugmentedStateSpace,
@@ -419,7 +419,7 @@ def _check_common(
 ) -> tuple[np.ndarray, np.ndarray | None]:
     """Validate the arguments that :func:`smooth` and the λ rules share."""
     if not isinstance(system, AugmentedStateSpace):
-        raise TypeError(
+        raise ParameterTypeError(
             f"system must be an AugmentedStateSpace, got {type(system).__name__}"
         )
     data = _checks.finite_array("data", data, ndim=2)
@@ -430,7 +430,7 @@ def _check_common(
     if data.shape[0] < 3:
         raise ParameterError(f"data must have at least 3 samples, got {data.shape[0]}")
     if not isinstance(initial_force_known, (bool, np.bool_)):
-        raise TypeError(f"initial_force_known must be a bool, got {initial_force_known!r}")
+        raise ParameterTypeError(f"initial_force_known must be a bool, got {initial_force_known!r}")
     if initial_state is not None:
         initial_state = _checks.finite_array("initial_state", initial_state, ndim=1)
         if initial_state.size != system.n_state:

@@ -24,7 +24,7 @@ from typing import Any
 
 from vbi import _checks
 from vbi.errors import ParameterTypeError
-from vbi.study import driveby, figures, grid, lab, lambda_rules, sweeps
+from vbi.study import driveby, figures, grid, lab, lambda_rules, sweeps, uncertainty
 from vbi.study.cache import CaseResult, ResultCache, source_fingerprint
 from vbi.study.executor import ProgressFactory, open_executor, run_case, run_cases
 from vbi.study.report import runs_csv, write_text
@@ -81,6 +81,9 @@ STUDIES: Mapping[str, Study] = MappingProxyType({
               lambda_rules.lambda_rules_cases, lambda_rules.lambda_rules_report),
         Study("driveby", "Drive-by: bridge frequency per estimator, coverage, damage (issue 14)",
               driveby.driveby_cases, driveby.driveby_report, driveby.compute_driveby),
+        Study("uncertainty",
+              "Uncertainty: priors and λ rules, calibration of force, profile and IRI bands "
+              "(issue 16)", uncertainty.uncertainty_cases, uncertainty.uncertainty_report),
     )
 })
 
@@ -185,7 +188,7 @@ def run_study(name: str, out: str | os.PathLike, *, quick: bool = False,
 #: left out of the source fingerprint, so that editing them does not recompute the cases.
 _REPORT_ONLY = tuple(f"study/{name}.py" for name in (
     "__init__", "executor", "figures", "grid", "lab", "lambda_rules", "paper", "report",
-    "runner", "script", "sweeps")) + ("cli/", "io.py", "plotting.py")
+    "runner", "script", "sweeps", "uncertainty")) + ("cli/", "io.py", "plotting.py")
 
 
 def _version() -> str:
