@@ -227,12 +227,13 @@ def load_vehicle(name_or_path: str | Path) -> Vehicle:
         Missing key, wrong unit or non-physical value (the message names the key).
     """
     table, label = _read(name_or_path, "vehicle")
-    top_level = ("kind", "name", "description", "body", "axle", "reference")
+    top_level = ("kind", "name", "description", "body", "axle", "trailer", "group", "reference")
     unknown = [key for key in table if key not in top_level]
     if unknown:
         raise ParameterError(
             f"vehicle {label!r}: unknown top-level key(s) {', '.join(unknown)}; accepted: "
-            f"{', '.join(top_level)} (axle values belong in [[axle]] tables)"
+            f"{', '.join(top_level)} (axle values belong in [[axle]] tables, trailers in "
+            "[[trailer]], axle groups in [[group]])"
         )
     if "body" not in table or not isinstance(table["body"], dict):
         raise ParameterError(f"vehicle {label!r}: missing required table [body]")
