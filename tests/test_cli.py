@@ -814,3 +814,14 @@ def test_profile_plots_show_the_detrended_profile_unless_raw(tmp_path, monkeypat
     read = vbi_io.read_profile(tmp_path / "road.csv")
     expected = read if raw else read.drift_corrected()
     assert_allclose(drawn[0].z, expected.z, atol=1e-15)
+
+
+def test_building_the_command_line_imports_no_heavy_scipy_module():
+    # Issue 18: every `vbi` command builds the whole parser; the drive-by command's modules
+    # once pulled in scipy.stats and scipy.signal (about 3 s) for every command.
+    code = ("import sys; from vbi.cli import build_parser; build_parser(); "
+            "print(sorted(m for m in ('scipy.stats', 'scipy.signal', 'matplotlib') "
+            "if m in sys.modules))")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            check=True)
+    assert result.stdout.strip() == "[]"

@@ -22,7 +22,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.stats
+from scipy.special import ndtr, ndtri  # the standard normal cdf and its inverse
 
 from vbi.driveby.estimate import FrequencyEstimate
 from vbi.errors import ParameterError
@@ -53,7 +53,7 @@ class PooledEstimate:
 
     def interval(self, probability: float = 0.9) -> tuple[float, float]:
         """Central normal interval of the pooled frequency [Hz]."""
-        z = scipy.stats.norm.ppf(0.5 + 0.5 * probability)
+        z = ndtri(0.5 + 0.5 * probability)
         return self.frequency - z * self.std, self.frequency + z * self.std
 
 
@@ -127,4 +127,4 @@ def compare_campaigns(healthy: Sequence, later: Sequence, mode: int = 0) -> Camp
     se = math.hypot(a.std, b.std)
     z = drop / se
     return CampaignComparison(a, b, drop, se, drop / a.frequency,
-                              float(scipy.stats.norm.sf(z)), float(scipy.stats.norm.cdf(z)))
+                              float(ndtr(-z)), float(ndtr(z)))

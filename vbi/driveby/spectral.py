@@ -30,7 +30,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.signal
 
 from vbi import _checks
 from vbi.driveby.estimate import FrequencyEstimate
@@ -62,6 +61,8 @@ def spectrum(segment: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray]:
     frequency : ndarray, shape (n_freq,) [Hz]
     power : ndarray, shape (n_freq,) [1/Hz] (each channel normalised to unit total power)
     """
+    import scipy.signal  # here, not at import: it costs about 2 s and most commands never need it
+
     segment = scipy.signal.detrend(np.asarray(segment, dtype=float), axis=0, type="linear")
     n = segment.shape[0]
     n_fft = 1 << int(math.ceil(math.log2(PADDING * n)))
@@ -101,6 +102,8 @@ def _pick(method: str, frequency: np.ndarray, power: np.ndarray, duration: float
             f"{method}: {duration:.3g} s on the bridge resolve {resolution:.3g} Hz, so the band "
             f"[{low:.3g}, {high:.3g}] Hz holds {cells:.1f} resolution cells; {n_modes} mode(s) "
             f"need at least {2 * n_modes + 1}")
+    import scipy.signal
+
     peaks, _ = scipy.signal.find_peaks(power)
     peaks = peaks[(frequency[peaks] >= low) & (frequency[peaks] <= high)]
     if excluded.size:
