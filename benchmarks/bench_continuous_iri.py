@@ -22,25 +22,15 @@ from __future__ import annotations
 import argparse
 import platform
 import time
-from collections.abc import Callable
 
 import numpy as np
+from _timing import best_and_median
 
 import vbi
 
 SPACING = 0.05  # [m]
 LENGTHS = (1250.0, 2500.0, 5000.0, 10000.0)  # [m]
 BASES = (7.62, 160.9)  # [m]
-
-
-def _times(function: Callable[[], object], repeats: int) -> tuple[float, float]:
-    """Best and median wall time of ``function`` over ``repeats`` calls [s]."""
-    elapsed = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        function()
-        elapsed.append(time.perf_counter() - start)
-    return min(elapsed), float(np.median(elapsed))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -58,7 +48,7 @@ def main(argv: list[str] | None = None) -> int:
         previous = None
         for length in LENGTHS:
             profile = profiles[length]
-            best, median = _times(lambda p=profile, b=base: vbi.continuous_iri(p, b),
+            best, median = best_and_median(lambda p=profile, b=base: vbi.continuous_iri(p, b),
                                   args.repeats)
             windows = len(vbi.continuous_iri(profile, base))
             ratio = "" if previous is None else f"{best / previous:.2f}"

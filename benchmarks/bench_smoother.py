@@ -17,25 +17,14 @@ from __future__ import annotations
 
 import argparse
 import platform
-import time
-from collections.abc import Callable
 
 import numpy as np
+from _timing import best_and_median
 
 import vbi
 from vbi.identification import LAM_RULES, dp, lam_rules, smoother
 from vbi.identification.orchestrator import default_lam_grid
 from vbi.identification.statespace import vehicle_state_space
-
-
-def _times(function: Callable[[], object], repeats: int) -> tuple[float, float]:
-    """Best and median wall time of ``function`` over ``repeats`` calls [s]."""
-    elapsed = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        function()
-        elapsed.append(time.perf_counter() - start)
-    return min(elapsed), float(np.median(elapsed))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -82,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
           f"[{grid[0]:.3g}, {grid[-1]:.3g}], L-curve λ {lam:.3g}")
     print(f"{'':48s} {'best [s]':>9s} {'median [s]':>11s}")
     for label, function in rows:
-        best, median = _times(function, args.repeats)
+        best, median = best_and_median(function, args.repeats)
         print(f"{label:48s} {best:9.4f} {median:11.4f}")
     return 0
 

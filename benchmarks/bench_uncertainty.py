@@ -21,19 +21,11 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import time
+
+from _timing import best_and_median
 
 import vbi
 from vbi.identification.orchestrator import DEFAULT_LAM_RULE
-
-
-def _best(function, repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        started = time.perf_counter()
-        function()
-        times.append(time.perf_counter() - started)
-    return min(times)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -59,7 +51,7 @@ def main(argv: list[str] | None = None) -> int:
           f"{measurement.n_samples} samples; best of {args.repeats}")
     reference = None
     for label, function in cases.items():
-        elapsed = _best(function, args.repeats)
+        elapsed = best_and_median(function, args.repeats)[0]
         reference = reference or elapsed
         print(f"{label:58s} {elapsed:8.3f} s   x{elapsed / reference:6.1f} DP only")
     return 0

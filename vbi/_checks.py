@@ -118,6 +118,21 @@ def choice(name: str, value: Any, accepted: Iterable[str]) -> str:
     return value
 
 
+def frequency_band(name: str, band: Any) -> tuple[float, float]:
+    """Return ``band`` as ``(low, high)`` [cycle/m] with ``0 < low < high``, or raise naming it."""
+    try:
+        low, high = band
+    except (TypeError, ValueError) as exc:
+        raise ParameterTypeError(
+            f"{name} must be a pair (low, high) in cycle/m, got {band!r}"
+        ) from exc
+    low, high = positive(f"{name}[0]", low), positive(f"{name}[1]", high)
+    if not low < high:
+        raise ParameterError(
+            f"{name} must be increasing ({name}[0] < {name}[1]), got {band!r}")
+    return low, high
+
+
 def reject_unknown_kwargs(function: str, kwargs: dict[str, Any]) -> None:
     """Raise ``TypeError`` if ``kwargs`` is not empty."""
     if kwargs:

@@ -29,7 +29,8 @@ from __future__ import annotations
 import dataclasses
 import math
 import time as _time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
+from contextlib import AbstractContextManager, nullcontext
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from types import MappingProxyType
@@ -241,18 +242,28 @@ class Crossing:
         options = {**self.identification, **overrides}
         return identify(measurement, self.model or self.scenario.vehicle, **options)
 
-    def run(self) -> CrossingResult:
-        """Simulate, measure and identify; the result with the stage timings [s]."""
+    def run(self, stage: Callable[[str, str], AbstractContextManager[Any]] | None = None
+            ) -> CrossingResult:
+        """Simulate, measure and identify; the result with the stage timings [s].
+
+        ``stage(name, detail)``, if given, is entered around each stage (``"simulate"``,
+        ``"measure"``, ``"identify"``), e.g. the command line's progress display
+        (:meth:`vbi.cli.progress.Stages.stage`); library code itself draws nothing.
+        """
+        stage = stage or (lambda name, detail: nullcontext())
         times: dict[str, float] = {}
-        started = _time.perf_counter()
-        response = self.simulate()
-        times["simulate"] = _time.perf_counter() - started
-        started = _time.perf_counter()
-        measurement = self.measure(response)
-        times["measure"] = _time.perf_counter() - started
-        started = _time.perf_counter()
-        identification = self.identify(measurement)
-        times["identify"] = _time.perf_counter() - started
+
+        def timed(name: str, detail: str, work: Callable[[], Any]) -> Any:
+            started = _time.perf_counter()
+            with stage(name, detail):
+                value = work()
+            times[name] = _time.perf_counter() - started
+            return value
+
+        response = timed("simulate", self.solver_label, self.simulate)
+        measurement = timed("measure", "", lambda: self.measure(response))
+        identification = timed("identify", f"{measurement.n_samples} samples",
+                               lambda: self.identify(measurement))
         return CrossingResult(self, response, measurement, identification, times)
 
     @property

@@ -23,7 +23,7 @@ from types import MappingProxyType
 
 import numpy as np
 
-from vbi._checks import finite_array, positive, random_seed, real
+from vbi._checks import finite_array, frequency_band, positive, random_seed, real
 from vbi.errors import ParameterError, ParameterTypeError
 
 __all__ = [
@@ -468,7 +468,7 @@ def iso8608_profile(
     start = real("start", start)
     waviness = positive("waviness", waviness)
     gd_n0 = ISO8608_CLASSES[road_class][1] if gd_n0 is None else positive("gd_n0", gd_n0)
-    low, high = _frequency_band(band)
+    low, high = frequency_band("band", band)
     nyquist = 0.5 / spacing
     if not high < nyquist:
         raise ParameterError(
@@ -516,20 +516,6 @@ def iso8608_profile(
         return profile
     smoothed = moving_average(profile, tyre_patch)
     return Profile(x[pad : pad + count], smoothed.z[pad : pad + count], name=profile.name)
-
-
-def _frequency_band(band) -> tuple[float, float]:
-    try:
-        low, high = band
-    except (TypeError, ValueError) as exc:
-        raise ParameterTypeError(
-            f"band must be a pair (low, high) in cycle/m, got {band!r}"
-        ) from exc
-    low = positive("band[0]", low)
-    high = positive("band[1]", high)
-    if not low < high:
-        raise ParameterError(f"band must be increasing (band[0] < band[1]), got {band!r}")
-    return low, high
 
 
 # ---------------------------------------------------------------------- deterministic road inputs

@@ -279,12 +279,8 @@ def command_run(args: argparse.Namespace, stages: Stages) -> dict[str, Any]:
     with stages.stage("scenario"):
         chain = crossing(settings)
     scenario = chain.scenario
-    with stages.stage("simulate", chain.solver_label):
-        response = chain.simulate()
-    measurement = chain.measure(response)
-    with stages.stage("identify", f"{measurement.n_samples} samples"):
-        identification = chain.identify(measurement)
-    result = CrossingResult(chain, response, measurement, identification, {})
+    result = chain.run(stage=stages.stage)  # the one chain, its stages on the progress line
+    measurement, identification = result.measurement, result.identification
     scores = result.scores()
     axles = []
     for i in range(scenario.vehicle.n_axles):

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vbi._checks import choice, positive, positive_int, reject_unknown_kwargs
-from vbi.errors import ParameterError, ParameterTypeError
+from vbi._checks import choice, frequency_band, positive, positive_int, reject_unknown_kwargs
+from vbi.errors import ParameterError
 from vbi.profiles import (
     ISO8608_CLASSES,
     ISO8608_REFERENCE_FREQUENCY,
@@ -208,15 +208,7 @@ def iso_class(profile: Profile, *, band: tuple[float, float] = ISO_CLASS_BAND) -
     ISOClassFit
     """
     profile = uniform_profile(profile)
-    try:
-        low, high = band
-    except (TypeError, ValueError) as exc:
-        raise ParameterTypeError(
-            f"band must be a pair (low, high) in cycle/m, got {band!r}"
-        ) from exc
-    low, high = positive("band[0]", low), positive("band[1]", high)
-    if not low < high:
-        raise ParameterError(f"band must be increasing (band[0] < band[1]), got {band!r}")
+    low, high = frequency_band("band", band)
     if low * profile.length < _MIN_LINES_BELOW_BAND:
         raise ParameterError(
             f"profile of {profile.length!r} m is too short for band {band!r}: band[0] must be "

@@ -376,14 +376,12 @@ def _lambda_rules(case: LambdaRulesCase) -> CaseResult:
     sample times), ``<rule>_noise_variance`` [(m/s²)²] estimated by the smoother,
     ``<rule>_time`` [s] of the identification.
     """
-    from vbi.crossing import CrossingResult
     from vbi.identification import default_lam_grid, smoother
     from vbi.identification.statespace import vehicle_state_space
 
-    crossing = crossing_of(case)
-    response = crossing.simulate()
-    measurement = crossing.measure(response)
-    vehicle = crossing.scenario.vehicle
+    first = crossing_of(case).run()  # the L-curve (LAMBDA_RULES[0]) with the smoother
+    response, measurement = first.response, first.measurement
+    vehicle = first.crossing.scenario.vehicle
     grid = default_lam_grid(vehicle)
     system = vehicle_state_space(vehicle, measurement.sensors, measurement.fs)
     rows, _ = smoother.output_rows(system, vehicle)  # F then w_v (undamped tyres)
@@ -396,11 +394,10 @@ def _lambda_rules(case: LambdaRulesCase) -> CaseResult:
         "noise_variance_true": float(np.mean(measurement.noise_std**2)),
     }
     for rule in LAMBDA_RULES:
-        started = time.perf_counter()
-        identified = crossing.identify(measurement, lam=rule)
-        elapsed = time.perf_counter() - started
-        scores = CrossingResult(crossing, response, measurement, identified,
-                                {"identify": elapsed}).scores()
+        result = first if rule == first.crossing.identification["lam"] else (
+            first.with_identification(lam=rule))
+        identified, elapsed = result.identification, result.times["identify"]
+        scores = result.scores()
         rmse = scores.force_rmse_percent
         iri_true, iri_identified = scores.iri_true[rear], scores.iri_identified[rear]
         metrics["iri_true"] = float(iri_true)
