@@ -96,3 +96,27 @@ def test_plot_profiles_and_psd_label_and_scale():
     assert len(grey) == 9
     with pytest.raises(ParameterError, match="one label per profile"):
         plot_psd([profile], ["a", "b"])
+
+
+@pytest.mark.parametrize(("limits", "expected"), [
+    # decades only (matplotlib labels only the decades over many of them)
+    ((1e-3, 1e3), ["10⁻³", "10⁻²", "10⁻¹", "10⁰", "10¹", "10²", "10³"]),
+    # less than a decade: matplotlib also labels chosen minor ticks, as c×10ᵉ
+    ((0.02, 0.5), ["2×10⁻²", "3×10⁻²", "4×10⁻²", "6×10⁻²", "10⁻¹", "2×10⁻¹", "3×10⁻¹",
+                   "4×10⁻¹"]),
+])
+def test_log_axes_label_like_matplotlib_without_mathtext(limits, expected):
+    # The same ticks as matplotlib's LogFormatterSciNotation labels (its labels for these
+    # limits, read off matplotlib 3.11 as mathtext, e.g. $\mathdefault{2\times10^{-2}}$), as
+    # plain text: no label is left to the mathtext parser (figures/bench_run.py say why).
+    figure, ax = plt.subplots()
+    ax.loglog([limits[0], limits[1]], [1.0, 2.0])
+    ax.set_xlim(*limits)
+    plot_lcurve(np.array([limits[0], limits[1]]), np.array([1.0, 2.0]), ax=ax)
+    ax.set_xlim(*limits)
+    figure.canvas.draw()
+    labels = [(tick.get_loc(), tick.label1.get_text())
+              for tick in ax.xaxis.get_major_ticks() + ax.xaxis.get_minor_ticks()]
+    shown = [text for loc, text in sorted(labels) if text and limits[0] <= loc <= limits[1]]
+    assert shown == expected
+    assert not any("$" in text for _, text in labels)

@@ -6,6 +6,7 @@ the axes it drew on.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Sequence
 
 import numpy as np
@@ -35,6 +36,59 @@ def _axes(ax):
 
     _, ax = plt.subplots()
     return ax
+
+
+#: Superscript forms of the characters of an exponent (DejaVu Sans, matplotlib's default
+#: font, has them all).
+_SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
+#: The label strings of matplotlib's log formatter: ``$\mathdefault{...}$`` around ``%g``,
+#: ``b^{e}`` or ``c\times b^{e}``.
+_MATHTEXT_LABEL = re.compile(
+    r"^\$\\mathdefault\{(?P<sign>-?)(?:(?P<coeff>[0-9.]+)\\times)?(?P<base>[0-9.]+)"
+    r"(?:\^\{(?P<exponent>-?[0-9]+)\})?\}\$$")
+
+
+def _log_tick_formatter():
+    """A log-axis tick formatter with matplotlib's choice of labels, as plain Unicode text.
+
+    :class:`matplotlib.ticker.LogFormatterSciNotation` (the default of a log axis) writes its
+    labels as mathtext (``10^{-3}`` in ``$...$``), whose parser costs about 0.3 s to build
+    in each process and a few ms per label (``benchmarks/bench_run.py``). The labels here are
+    the same ticks and the same text, ``10⁻³`` and ``2×10⁻³``, as ordinary strings; a label of
+    another form is returned as mathtext, unchanged.
+    """
+    from matplotlib.ticker import LogFormatterSciNotation
+
+    class UnicodeLogFormatter(LogFormatterSciNotation):
+        def __call__(self, x, pos=None):
+            label = super().__call__(x, pos)
+            match = _MATHTEXT_LABEL.match(label)
+            if match is None:
+                return label
+            sign, coeff, base, exponent = match.group("sign", "coeff", "base", "exponent")
+            sign = "−" if sign else ""
+            if exponent is None:
+                return sign + base
+            power = base + exponent.translate(_SUPERSCRIPT)
+            return f"{sign}{coeff}×{power}" if coeff else sign + power
+
+    return UnicodeLogFormatter
+
+
+def _unicode_log_ticks(ax) -> None:
+    """Label the log axes of ``ax`` by :func:`_log_tick_formatter`, major and minor ticks, with
+    the settings of the formatters they replace."""
+    from matplotlib.ticker import LogFormatterSciNotation
+
+    unicode_formatter = _log_tick_formatter()
+    for axis in (ax.xaxis, ax.yaxis):
+        for get, set_ in ((axis.get_major_formatter, axis.set_major_formatter),
+                          (axis.get_minor_formatter, axis.set_minor_formatter)):
+            old = get()
+            if type(old) is LogFormatterSciNotation:
+                set_(unicode_formatter(base=old._base, labelOnlyBase=old.labelOnlyBase,
+                                       minor_thresholds=old.minor_thresholds,
+                                       linthresh=old._linthresh))
 
 
 def _labelled(profiles: Sequence[Profile], labels: Sequence[str] | None):
@@ -116,6 +170,7 @@ def plot_psd(
     spectra = [psd(profile, method=method) for profile in profiles]
     ax.set_xscale("log")  # once: each ax.loglog call would set both scales again
     ax.set_yscale("log")
+    _unicode_log_ticks(ax)
     for spectrum, label in zip(spectra, labels, strict=True):
         ax.plot(spectrum.n, spectrum.G_d, label=label, linewidth=1.0)
     if iso_limits:
@@ -258,8 +313,9 @@ def plot_lcurve(residual_norm, solution_norm, *, corner: int | None = None,
             )
         ax.loglog(residual[index], solution[index], marker, color="C3", markersize=8,
                   fillstyle="none", label=label)
-    ax.set_xlabel("residual norm $E$ [m/s²]")
-    ax.set_ylabel("increment norm $F$ [N]")
+    _unicode_log_ticks(ax)
+    ax.set_xlabel("residual norm E [m/s²]")
+    ax.set_ylabel("increment norm F [N]")
     if corner is not None or chosen is not None:
         ax.legend()
     return ax
