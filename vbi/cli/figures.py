@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+import os
+import pickle
+import sys
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +25,87 @@ def pyplot():
     import matplotlib.pyplot as plt
 
     return plt
+
+
+#: Bytes of a child's error report that :func:`render` reads (a pickled exception).
+_REPORT_BYTES = 1 << 20
+
+
+def _single_threaded() -> bool:
+    """True if this process runs one thread (Linux: ``/proc/self/status``), so that a fork
+    copies no lock another thread may hold; False where that cannot be read."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as status:
+            for line in status:
+                if line.startswith("Threads:"):
+                    return int(line.split()[1]) == 1
+    except (OSError, ValueError):
+        pass
+    return False
+
+
+def render(jobs: Sequence[Callable[[], None]], *, parallel: bool | None = None) -> None:
+    """Run the figure jobs, each drawing and writing one figure, on two processes if it pays.
+
+    matplotlib draws in one thread (the GIL is held while Agg renders), and a figure of
+    ``vbi run`` takes 0.3–0.6 s to draw, so on a machine with two or more cores the jobs are
+    shared with one forked child: it runs every other job from the second on (the first,
+    the largest by the caller's order, stays here), writes its files (atomically, as every job
+    does) and exits; this process runs the rest and waits for it. A job that fails in the
+    child raises its exception here, after both have finished. Without ``fork``, on one core,
+    with other threads running (a fork would copy their locks), or for fewer than two jobs the
+    jobs run here, in order.
+
+    Parameters
+    ----------
+    jobs : sequence of callables
+        Each takes no argument and writes its figure.
+    parallel : bool, optional
+        Force (True) or forbid (False) the child; default decide as above. True still
+        runs serially where ``os.fork`` does not exist.
+    """
+    jobs = list(jobs)
+    if parallel is None:
+        parallel = (sys.platform.startswith("linux") and (os.cpu_count() or 1) > 1
+                    and len(jobs) > 1 and _single_threaded())
+    if not parallel or not hasattr(os, "fork") or len(jobs) < 2:
+        for job in jobs:
+            job()
+        return
+    mine, theirs = jobs[0::2], jobs[1::2]
+    read_end, write_end = os.pipe()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    pid = os.fork()
+    if pid == 0:  # the child: its jobs, a report of the first failure, and out (no cleanup)
+        os.close(read_end)
+        status = 0
+        try:
+            for job in theirs:
+                job()
+        except BaseException as error:  # reported to the parent, which raises it
+            status = 1
+            try:
+                report = pickle.dumps(error)
+            except Exception:
+                report = pickle.dumps(RuntimeError(f"{type(error).__name__}: {error}"))
+            os.write(write_end, report[:_REPORT_BYTES])
+        finally:
+            os._exit(status)
+    os.close(write_end)
+    try:
+        for job in mine:
+            job()
+    finally:
+        with os.fdopen(read_end, "rb") as reader:
+            report = reader.read(_REPORT_BYTES)
+        _, status = os.waitpid(pid, 0)
+    if status != 0:
+        try:
+            error = pickle.loads(report)
+        except Exception:
+            error = RuntimeError(f"a figure process failed (exit status {status})")
+        raise error
 
 
 #: Margins [inch] of the fixed layout: room for the tick labels, an axis label and a title.

@@ -58,8 +58,12 @@ class Stages:
         return self.enabled and bool(isatty and isatty())
 
     @contextmanager
-    def stage(self, name: str, detail: str = "") -> Iterator[None]:
-        """Run the block as stage ``name`` (``detail`` is shown beside it) and time it."""
+    def stage(self, name: str, detail: str = "", *, ticking: bool = True) -> Iterator[None]:
+        """Run the block as stage ``name`` (``detail`` is shown beside it) and time it.
+
+        ``ticking=False`` shows the stage's line without counting its seconds: no drawing
+        thread runs during the block, so that the block may fork (:func:`vbi.cli.figures.render`).
+        """
         label = f"{name} ({detail})" if detail else name
         started = time.perf_counter()
         stop = threading.Event()
@@ -73,8 +77,9 @@ class Stages:
 
             self.stream.write(f"  {label} ...")
             self.stream.flush()
-            painter = threading.Thread(target=paint, daemon=True)
-            painter.start()
+            if ticking:
+                painter = threading.Thread(target=paint, daemon=True)
+                painter.start()
         outcome = "failed"
         try:
             yield
@@ -87,7 +92,7 @@ class Stages:
             if outcome == "done":
                 self.times[name] = elapsed
             logger.info("%s: %s, %.2f s", label, outcome, elapsed)
-            if painter is not None:
+            if self.live:
                 # \033[K clears what is left of the longer running line.
                 self.stream.write(f"\r  {label} ... {outcome}, {elapsed:.2f} s\033[K\n")
                 self.stream.flush()

@@ -16,7 +16,14 @@ import numpy as np
 import vbi
 from vbi.cli.bridge_report import bridge_summary, moment_envelope_figure, print_bridge
 from vbi.cli.common import InputError, lcurve_fallback
-from vbi.cli.figures import force_figure, lcurve_figure, profile_psd_figure, pyplot, save
+from vbi.cli.figures import (
+    force_figure,
+    lcurve_figure,
+    profile_psd_figure,
+    pyplot,
+    render,
+    save,
+)
 from vbi.cli.options import (
     DEFAULT_LAM,
     DEFAULT_METHOD,
@@ -364,8 +371,10 @@ def command_run(args: argparse.Namespace, stages: Stages) -> dict[str, Any]:
         bridge = bridge_summary(result, args.effects_at)
     with stages.stage("write", str(args.out)):
         result.write(paths["summary.json"].parent, force=args.force)
-        if not args.no_plots:
-            _write_run_figures(paths, result, args.force)
+    if not args.no_plots:
+        jobs = _run_figures(paths, result, args.force)
+        with stages.stage("figures", ticking=False):  # it may fork: no drawing thread
+            render(jobs)
     summary = {
         "command": "run",
         "settings": {**vars(settings), "substeps": scenario.substeps,
@@ -388,34 +397,42 @@ def _number(value: float) -> float | None:
     return None if np.isnan(value) else float(value)
 
 
-def _write_run_figures(paths, result: CrossingResult, force: bool) -> None:
-    """Write accelerations.png, forces.png, profiles.png (if a wheel is on the scored
-    stretch) and lcurve.png (if there is an L-curve)."""
-    from vbi.plotting import plot_acceleration
-
+def _run_figures(paths, result: CrossingResult, force: bool) -> list[Callable[[], None]]:
+    """The figure jobs of ``vbi run`` (for :func:`vbi.cli.figures.render`), largest first:
+    profiles.png (if a wheel is on the scored stretch of a rough road), accelerations.png,
+    forces.png, moment_envelope.png (with a bridge) and lcurve.png (if there is an L-curve)."""
     plt = pyplot()
     measurement, identification = result.measurement, result.identification
-    clean = result.truth_arrays()["true_signals"]
-    n = len(measurement.sensors)
-    figure, axes = plt.subplots(n, 1, sharex=True, figsize=(8, 2.6 * n), squeeze=False)
-    for k, ax in enumerate(axes[:, 0]):
-        plot_acceleration(measurement.time, measurement.signals[:, k], clean[:, k],
-                          sensor=measurement.sensors[k], ax=ax)
-    snr = "no noise" if measurement.snr_db is None else f"SNR {measurement.snr_db:g} dB"
-    axes[0, 0].set_title(snr, fontsize=9)
-    save(plt, figure, paths["accelerations.png"], force, layout="fixed")
-    force_figure(plt, identification, paths["forces.png"], force,
-                 true=result.truth("tyre_force"))
+
+    def accelerations() -> None:
+        from vbi.plotting import plot_acceleration
+
+        clean = result.truth_arrays()["true_signals"]
+        n = len(measurement.sensors)
+        figure, axes = plt.subplots(n, 1, sharex=True, figsize=(8, 2.6 * n), squeeze=False)
+        for k, ax in enumerate(axes[:, 0]):
+            plot_acceleration(measurement.time, measurement.signals[:, k], clean[:, k],
+                              sensor=measurement.sensors[k], ax=ax)
+        snr = "no noise" if measurement.snr_db is None else f"SNR {measurement.snr_db:g} dB"
+        axes[0, 0].set_title(snr, fontsize=9)
+        save(plt, figure, paths["accelerations.png"], force, layout="fixed")
+
+    jobs = []
     pairs = []
     for i in range(measurement.axle_positions.shape[1]):
         scored = result.scored_profiles(i)
         if scored is not None:
             pairs += [(profile, profile.name) for profile in scored]
     if any(np.any(profile.z != 0.0) for profile, _ in pairs):  # a PSD needs a rough road
-        profile_psd_figure(plt, pairs, paths["profiles.png"], force)
-    lcurve_figure(plt, identification, paths["lcurve.png"], force)
+        jobs.append(lambda: profile_psd_figure(plt, pairs, paths["profiles.png"], force))
+    jobs.append(accelerations)
+    jobs.append(lambda: force_figure(plt, identification, paths["forces.png"], force,
+                                     true=result.truth("tyre_force")))
     if result.crossing.scenario.bridge is not None:
-        moment_envelope_figure(plt, result, paths["moment_envelope.png"], force)
+        jobs.append(lambda: moment_envelope_figure(plt, result, paths["moment_envelope.png"],
+                                                   force))
+    jobs.append(lambda: lcurve_figure(plt, identification, paths["lcurve.png"], force))
+    return jobs
 
 
 def print_run(summary: dict[str, Any], total: float, out: Path) -> None:
