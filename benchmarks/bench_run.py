@@ -16,6 +16,12 @@ loaded machine the wall times grow with the load and the CPU times much less. Th
 in ``summary.json`` are wall times, so the CPU floor takes the CPU time
 (``time.process_time``) of the same simulate + identify run in a child process instead.
 
+The children run without ``PYTHONDONTWRITEBYTECODE`` (this benchmark removes it from their
+environment and says so): with it set, every module of an editable install is compiled from
+source in every run (about 0.25 s for vbi's modules here), while the floor's numpy, SciPy and
+matplotlib load the byte code their installation wrote; an installed vbi has its byte code
+too. The warm-up run writes it.
+
     python benchmarks/bench_run.py [--repeats N]
 """
 
@@ -76,11 +82,18 @@ def _compute_cpu(repeats: int, env: dict[str, str]) -> float:
     return float(result.stdout)
 
 
+def _byte_code_environment() -> dict[str, str]:
+    """The environment with the Agg backend and without ``PYTHONDONTWRITEBYTECODE``."""
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    return env
+
+
 def _cli_environment() -> dict[str, str]:
     """The environment with the BLAS thread variables ``vbi run`` sets for itself."""
     from vbi.cli import BLAS_THREAD_VARIABLES
 
-    env = {**os.environ, "MPLBACKEND": "Agg"}
+    env = _byte_code_environment()
     if not any(name in env for name in BLAS_THREAD_VARIABLES):
         env.update(dict.fromkeys(BLAS_THREAD_VARIABLES, "1"))
     return env
@@ -90,7 +103,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5, help="runs of each command")
     args = parser.parse_args(argv)
-    env = {**os.environ, "MPLBACKEND": "Agg"}
+    env = _byte_code_environment()
     probe_env = _cli_environment()
     load_before = os.getloadavg()
     rows = {}
@@ -113,7 +126,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"load average (1, 5, 15 min): before {load_before[0]:.2f} {load_before[1]:.2f} "
           f"{load_before[2]:.2f}, after {load_after[0]:.2f} {load_after[1]:.2f} "
           f"{load_after[2]:.2f}; {os.cpu_count()} cores; medians of {args.repeats} runs; "
-          f"floor with OPENBLAS_NUM_THREADS={probe_env.get('OPENBLAS_NUM_THREADS', 'unset')}")
+          f"floor with OPENBLAS_NUM_THREADS={probe_env.get('OPENBLAS_NUM_THREADS', 'unset')}"
+          + ("; PYTHONDONTWRITEBYTECODE removed from the children's environment"
+             if "PYTHONDONTWRITEBYTECODE" in os.environ else ""))
     for case, ((wall, cpu), (probe_wall, probe_cpu), compute, imports) in rows.items():
         label = "vbi run" if case == "figures" else "vbi run --no-plots"
         target = 1.5 if case == "figures" else 1.3
