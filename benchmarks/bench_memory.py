@@ -29,8 +29,10 @@ For each stage this prints
 Not run in CI (many minutes at 20 km). The machine is shared: CPU times are printed, with the
 load average.
 
+``--time-only`` skips the traced run (the exponents alone, in a fraction of the time).
+
     python benchmarks/bench_memory.py [--min-length M] [--max-length M] [--crossing-only]
-        [--stages NAME ...] [--solver wilson|exudyn] [--resident]
+        [--stages NAME ...] [--solver wilson|exudyn] [--resident] [--time-only]
 """
 
 from __future__ import annotations
@@ -147,6 +149,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--resident", action="store_true",
                         help="also the resident peak of each simulation in a fresh process "
                              "(always with --solver exudyn)")
+    parser.add_argument("--time-only", action="store_true",
+                        help="CPU times and exponents only (no traced run, no memory slopes)")
     args = parser.parse_args(argv)
     stages = tuple(args.stages or STAGES)
     if args.crossing_only:
@@ -154,8 +158,9 @@ def main(argv: list[str] | None = None) -> int:
     lengths = np.geomspace(args.min_length, args.max_length, 4)
     load_before = os.getloadavg()
     measure(lengths[0], stages, args.solver, traced=False)  # warm-up: imports
-    memory = [measure(length, stages, args.solver, traced=True) for length in lengths]
     timing = [measure(length, stages, args.solver, traced=False) for length in lengths]
+    memory = timing if args.time_only else [measure(length, stages, args.solver, traced=True)
+                                            for length in lengths]
     print(f"load average (1 min): before {load_before[0]:.2f}, after {os.getloadavg()[0]:.2f} "
           f"on {os.cpu_count()} cores; lengths {', '.join(f'{x:.0f}' for x in lengths)} m; "
           f"solver {args.solver}")
@@ -167,8 +172,10 @@ def main(argv: list[str] | None = None) -> int:
         exponent = np.polyfit(np.log(n), np.log(cpu), 1)[0]
         peaks = ", ".join(f"{p / 2**20:.1f}" for p in peak)
         times = ", ".join(f"{t:.2f}" for t in cpu)
-        print(f"{stage:22s} samples {int(n[0])}..{int(n[-1])}: peak beyond in/out [MiB] "
-              f"{peaks}; slope {slope / 1024:.3f} KiB/sample (target <= 1); CPU [s] "
+        memory_text = "" if args.time_only else (
+            f"peak beyond in/out [MiB] {peaks}; slope {slope / 1024:.3f} KiB/sample "
+            "(target <= 1); ")
+        print(f"{stage:22s} samples {int(n[0])}..{int(n[-1])}: {memory_text}CPU [s] "
               f"{times}; exponent p = {exponent:.3f} (target <= 1.05)")
     if args.resident or args.solver == "exudyn":
         for name, bridge in BRIDGES.items():
