@@ -7,6 +7,8 @@ IRI (:mod:`vbi.metrics.iri`) share:
   constant over each step, from one matrix exponential of a block matrix (Van Loan 1978);
 * :func:`stationary_recursion`: ``x_{i+1} = A x_i + f_i`` with a constant ``A``, run mode by
   mode as scalar recursions (:func:`first_order_recursion`, vectorised in blocks);
+* :func:`stationary_response`: the outputs ``y_i = C x_i`` of many such recursions (a grid of
+  ``A``) driven through their own ``B`` by one shared input sequence, without the states;
 * :func:`double_integrator`: the same recursion for the Jordan block ``[[I, h I], [0, I]]``
   of free rigid-body modes, by cumulative sums;
 
@@ -30,6 +32,7 @@ __all__ = [
     "double_integrator",
     "first_order_recursion",
     "stationary_recursion",
+    "stationary_response",
     "zero_order_hold",
 ]
 
@@ -39,6 +42,10 @@ MAX_MODAL_CONDITION = 1e6
 #: Bytes of work arrays of the modal recursion per group of batch entries (a few λ at a time
 #: keeps the memory per sample small and the arrays near the caches).
 _CHUNK_BYTES = 8 * 2**20
+#: Bytes of the complex modal work array of :func:`stationary_response` per group of batch
+#: entries (measured fastest at 4 MiB for 5 700 steps, against 1 and 64 MiB: fewer groups
+#: save Python-level steps of :func:`first_order_recursion`, smaller ones stay in cache).
+_RESPONSE_CHUNK_BYTES = 4 * 2**20
 
 
 def zero_order_hold(
@@ -230,6 +237,97 @@ def stationary_recursion(
             x = x @ A.T + f[i]
             result[i, index] = x if output is None else x @ output.T
     return result.reshape(*forcing.shape[:-1], n_out)
+
+
+def stationary_response(
+    matrix: np.ndarray,
+    input_matrix: np.ndarray,
+    inputs: np.ndarray,
+    output: np.ndarray,
+) -> np.ndarray:
+    """Outputs of ``x_{i+1} = A_b x_i + B_b u_i``, ``x_0 = 0``, ``y_i = C_b x_i``, for a batch
+    of systems ``b`` driven by one shared input sequence ``u``.
+
+    As :func:`stationary_recursion` (balanced modal form, conjugate modes counted once), but
+    the input enters each system's modes through ``E_b⁻¹ B_b`` (shape n × m_in) and leaves
+    through ``C_b E_b`` (n_out × n): neither the states nor the forcing ``B_b u_i`` of every
+    batch entry is formed, and all entries share each step of :func:`first_order_recursion`.
+    Each entry's kept modes (``Im μ ≥ 0``) come first, so the work array holds at most the
+    largest count of kept modes per entry. A nearly defective ``A_b`` (eigenvector condition
+    above :data:`MAX_MODAL_CONDITION`) is stepped directly. The result equals direct stepping
+    to rounding times the condition number of ``E_b``.
+
+    Parameters
+    ----------
+    matrix : ndarray, shape (n_batch, n, n)
+        ``A_b``.
+    input_matrix : ndarray, shape (n_batch, n, m_in)
+        ``B_b``.
+    inputs : ndarray, shape (n_steps, m_in)
+        ``u_0 .. u_{n_steps−1}``, the same for every batch entry.
+    output : ndarray, shape (n_batch, n_out, n) or (n_out, n)
+        ``C_b``.
+
+    Returns
+    -------
+    ndarray, shape (n_steps, n_batch, n_out)
+        ``y_1 .. y_{n_steps}``.
+    """
+    n_batch, n = matrix.shape[0], matrix.shape[-1]
+    n_steps = inputs.shape[0]
+    output = np.broadcast_to(output, (n_batch, *output.shape[-2:]))
+    n_out = output.shape[1]
+    balanced, scale = np.empty_like(matrix), np.empty((n_batch, n))
+    for index, A in enumerate(matrix):
+        balanced[index], (scale[index], _) = scipy.linalg.matrix_balance(
+            A, permute=False, separate=True
+        )
+    eigenvalues, vectors = np.linalg.eig(balanced)  # balanced = V Λ V⁻¹
+    modal_ok = np.linalg.cond(vectors) <= MAX_MODAL_CONDITION
+    result = np.empty((n_steps, n_batch, n_out))
+    ok = np.flatnonzero(modal_ok)
+    if ok.size:
+        mu = eigenvalues[ok].astype(complex)  # (n_ok, n)
+        modes = scale[ok, :, None] * vectors[ok]  # E = D V
+        left = np.linalg.inv(vectors[ok]) / scale[ok, None, :]  # E⁻¹ = V⁻¹ D⁻¹
+        weight = np.where(mu.imag > 0.0, 2.0, np.where(mu.imag == 0.0, 1.0, 0.0))
+        order = np.argsort(weight == 0.0, axis=1, kind="stable")  # kept modes first
+        n_kept = int((weight > 0.0).sum(axis=1).max())
+        order = order[:, :n_kept]
+        mu = np.take_along_axis(mu, order, axis=1)
+        weight = np.take_along_axis(weight, order, axis=1)
+        mu = np.where(weight > 0.0, mu, 0.0)  # padding modes: ω stays 0
+        # modal input E⁻¹ B as real columns (Re, Im, ...) of u @ them; output rows of
+        # (w C E)ᵀ as (Re, −Im, ...): y = Re Σ w_m (C E)_m ω_m
+        modal_input = np.take_along_axis(left, order[:, :, None], axis=1) @ input_matrix[ok]
+        modal_input = np.swapaxes(modal_input, 1, 2)  # (n_ok, m_in, n_kept)
+        interleaved = np.empty((ok.size, inputs.shape[1], 2 * n_kept))
+        interleaved[..., 0::2], interleaved[..., 1::2] = modal_input.real, modal_input.imag
+        right = output[ok] @ np.take_along_axis(modes, order[:, None, :], axis=2)
+        right = right * weight[:, None, :]  # (n_ok, n_out, n_kept)
+        right_t = np.swapaxes(right, 1, 2)
+        stacked = np.empty((ok.size, 2 * n_kept, n_out))
+        stacked[:, 0::2], stacked[:, 1::2] = right_t.real, -right_t.imag
+        chunk = max(1, min(ok.size, _RESPONSE_CHUNK_BYTES // max(n_steps * n_kept * 16, 1)))
+        for first in range(0, ok.size, chunk):
+            part = slice(first, first + chunk)
+            entries = ok[part]
+            # time first and contiguous throughout: one product for the modal inputs of the
+            # whole group, E⁻¹ B u_i of shape (n_steps, n_group, n_kept)
+            columns = np.moveaxis(interleaved[part], 0, 1).reshape(inputs.shape[1], -1)
+            modal = (inputs @ columns).reshape(n_steps, entries.size, 2 * n_kept).view(complex)
+            modal = first_order_recursion(mu[part], modal, 0.0)
+            result[:, entries] = np.einsum("jbk,bko->jbo", modal.view(float), stacked[part],
+                                           optimize=True)
+    for index in np.flatnonzero(~modal_ok):
+        A_t, forcing = matrix[index].T, inputs @ input_matrix[index].T
+        states = np.empty((n_steps, n))
+        x = np.zeros(n)
+        for i in range(n_steps):  # ill-conditioned modes: step the recursion directly
+            x = x @ A_t + forcing[i]
+            states[i] = x
+        result[:, index] = states @ output[index].T
+    return result
 
 
 def double_integrator(

@@ -276,8 +276,8 @@ def log_likelihood(model: LatentForceModel, data: np.ndarray, lam_grid: np.ndarr
 
 def _choose(problem: Problem, lam_grid: np.ndarray, family: str) -> LamChoice:
     grid = np.asarray(lam_grid, dtype=float)
-    scores = np.max([log_likelihood(model, problem.data, grid, problem.noise_variance)[0]
-                     for model in _models(problem, family)], axis=0)
+    scores = road.log_likelihoods(_models(problem, family), problem.data, grid,
+                                  problem.noise_variance)[0].max(axis=0)
     return LamChoice(lam=float(grid[np.argmax(scores)]), scores=scores)
 
 
@@ -299,8 +299,8 @@ def choose_matern(problem: Problem, lam_grid: np.ndarray) -> LamChoice:
 def _estimate(problem: Problem, lam: float, family: str) -> Estimate:
     lam = _checks.positive("lam", lam)
     models = _models(problem, family)
-    values = [float(log_likelihood(model, problem.data, np.array([lam]),
-                                   problem.noise_variance)[0][0]) for model in models]
+    values = road.log_likelihoods(models, problem.data, np.array([lam]),
+                                  problem.noise_variance)[0][:, 0]
     model = models[int(np.argmax(values))]
     posterior = road.smooth(model, problem.data, lam, problem.noise_variance)
     n, n_a = model.n_dof, model.force_rows.shape[0]
@@ -316,10 +316,11 @@ def _estimate(problem: Problem, lam: float, family: str) -> Estimate:
     }
     w_std = None
     if model.displacement_rows is not None:
-        draws = road.posterior_draws(model, problem.data, lam, posterior.noise_variance,
-                                     road.DEFAULT_DRAWS,
-                                     derived_seed("latent draws", *problem.data.shape))
-        w_draws = draws @ model.displacement_rows.T  # (n_draws, n_samples, n_axles)
+        w_draws = road.posterior_draws(model, problem.data, lam, posterior.noise_variance,
+                                       road.DEFAULT_DRAWS,
+                                       derived_seed("latent draws", *problem.data.shape),
+                                       rows=model.displacement_rows)
+        # w_draws: (n_draws, n_samples, n_axles)
         w_std = np.std(w_draws, axis=0, ddof=1)
         info["contact_displacement_draws"] = w_draws
     return Estimate(states=states, force_std=force_std, contact_displacement_std=w_std,

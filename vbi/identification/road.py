@@ -66,7 +66,8 @@ import numpy as np
 import scipy.linalg
 
 from vbi import _checks, _lti
-from vbi.errors import ParameterError
+from vbi.errors import ParameterError, SolverError
+from vbi.identification import _kernels, _road_kernels
 from vbi.identification.registry import Estimate, LamChoice, Problem
 from vbi.profiles import ISO8608_CLASSES, ISO8608_REFERENCE_FREQUENCY
 from vbi.seeds import derived_seed
@@ -79,6 +80,7 @@ __all__ = [
     "choose",
     "estimate",
     "log_likelihood",
+    "log_likelihoods",
     "posterior_draws",
     "roughness",
     "road_model",
@@ -448,17 +450,61 @@ def log_likelihood(model: RoadModel, data: np.ndarray, lam_grid: np.ndarray,
     log_likelihood : ndarray, shape (n_lam,)
     noise_variance : ndarray, shape (n_lam,) [(m/s²)²]
     """
+    value, sigma2 = log_likelihoods([model], data, lam_grid, noise_variance)
+    return value[0], sigma2[0]
+
+
+def log_likelihoods(models: Sequence[RoadModel], data: np.ndarray, lam_grid: np.ndarray,
+                    noise_variance: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`log_likelihood` of several models of one state size on one λ grid at once.
+
+    Only the innovations are formed: with stationary gains ``v_j = d_j − C a_j`` and
+    ``a_{j+1} = L a_j + K d_j`` from ``a_1 = 0``, so ``C a_j`` is the output of an LTI system
+    driven by the data, the same input for every (model, λ) pair
+    (:func:`vbi._lti.stationary_response`); the predicted means themselves are not stored.
+
+    Parameters
+    ----------
+    models : sequence of RoadModel (or any model of its form, e.g. the latent-force models)
+    data : ndarray, shape (n_samples, n_sensors) [m/s²]
+    lam_grid : ndarray, shape (n_lam,) [(m/s²)² / N²]
+    noise_variance : float, optional [(m/s²)²]
+
+    Returns
+    -------
+    log_likelihood, noise_variance : ndarray, shape (n_models, n_lam)
+    """
     lam = np.asarray(lam_grid, dtype=float)
-    gains = _gains(model, lam, data.shape[0])
-    _, v = _filter(gains, model, data[:, None])
-    index = gains.index(data.shape[0])
-    quadratic = np.einsum("jlm,jlmn,jln->l", v[:, :, 0], gains.innovation_inverse[index],
-                          v[:, :, 0])
-    log_det = gains.log_det[index].sum(axis=0)
+    n_samples = data.shape[0]
+    closed, gain, observation, inverse, log_det = [], [], [], [], []
+    for model in models:
+        gains = _gains(model, lam, n_samples)
+        closed.append(gains.closed[0])
+        gain.append(gains.gain[0])
+        inverse.append(gains.innovation_inverse[0])
+        log_det.append(gains.log_det[0])
+        observation.append(np.broadcast_to(model.observable[1], (lam.size,
+                                                                 *model.observable[1].shape)))
+    closed, gain = np.concatenate(closed), np.concatenate(gain)
+    inverse, log_det = np.concatenate(inverse), np.concatenate(log_det)
+    observation = np.concatenate(observation)
+    if _kernels.enabled():
+        quadratic = _road_kernels.kernel("innovation_quadratics")(
+            closed, gain, observation, inverse, np.ascontiguousarray(data, dtype=float))
+    else:
+        innovations = np.broadcast_to(data[:, None], (n_samples, closed.shape[0],
+                                                      data.shape[1])).copy()
+        if n_samples > 1:  # v_j = d_j − C a_j, C a_1 = 0
+            innovations[1:] -= _lti.stationary_response(closed, gain, data[:-1], observation)
+        # Σ_j v_jᵀ F⁻¹ v_j = Σ_mn F⁻¹_mn Σ_j v_jm v_jn
+        quadratic = np.einsum("bmn,jbm,jbn->b", inverse, innovations, innovations,
+                              optimize=True)
     n = data.size
-    sigma2 = quadratic / n if noise_variance is None else np.full(lam.size, noise_variance)
-    value = -0.5 * (n * np.log(2.0 * np.pi * sigma2) + log_det + quadratic / sigma2)
-    return value, sigma2
+    sigma2 = quadratic / n if noise_variance is None else np.full(quadratic.size,
+                                                                  noise_variance)
+    value = -0.5 * (n * np.log(2.0 * np.pi * sigma2) + n_samples * log_det + quadratic / sigma2)
+    shape = (len(models), lam.size)
+    return value.reshape(shape), sigma2.reshape(shape)
 
 
 @dataclass(frozen=True)
@@ -503,14 +549,16 @@ def _square_root(covariance: np.ndarray) -> np.ndarray:
 
 
 def posterior_draws(model: RoadModel, data: np.ndarray, lam: float, noise_variance: float,
-                    n_draws: int, seed: int | np.random.Generator | None) -> np.ndarray:
-    """Draws of ``x_1 .. x_N`` from the posterior: the simulation smoother of Durbin & Koopman
-    (2002, Biometrika 89, §2.3).
+                    n_draws: int, seed: int | np.random.Generator | None,
+                    rows: np.ndarray | None = None) -> np.ndarray:
+    """Draws of ``x_1 .. x_N`` (or of ``R x_1 .. R x_N``) from the posterior: the simulation
+    smoother of Durbin & Koopman (2002, Biometrika 89, §2.3).
 
     Draw ``x⁺`` and ``d⁺`` from the model itself (``z⁺_1 ~ N(0, σ² P_∞)``, ``u⁺_1 = 0``),
-    smooth ``d⁺`` with the same
-    filter, and return ``x̂ + x⁺ − x̂⁺``: the posterior mean plus an error with the posterior
-    covariance, using only mean smoothing (one right-hand side per draw).
+    smooth ``d⁺`` with the same filter, and return ``x̂ + x⁺ − x̂⁺``: the posterior mean plus
+    an error with the posterior covariance, using only mean smoothing (one right-hand side
+    per draw). Only the outputs ``R x`` are carried through the smoother (``R z`` and ``R u``
+    separately: ``x = V z + U u``), never the full states of every draw.
 
     Parameters
     ----------
@@ -520,18 +568,26 @@ def posterior_draws(model: RoadModel, data: np.ndarray, lam: float, noise_varian
     noise_variance : float [(m/s²)²]
     n_draws : int
     seed : int, Generator or None
+    rows : ndarray, shape (k, n_state), optional
+        ``R``: draw ``R x`` only (e.g. ``model.displacement_rows``); default the identity.
 
     Returns
     -------
-    ndarray, shape (n_draws, n_samples, n_state)
+    ndarray, shape (n_draws, n_samples, k)
+        ``k = n_state`` without ``rows``.
     """
     n_draws = _checks.positive_int("n_draws", n_draws)
     sigma2 = _checks.positive("noise_variance", noise_variance)
+    rows = np.eye(model.n_state) if rows is None else np.atleast_2d(np.asarray(rows, float))
+    if rows.ndim != 2 or rows.shape[1] != model.n_state:
+        raise ParameterError(f"rows must have shape (k, {model.n_state}), got {rows.shape}")
     rng = np.random.default_rng(seed)
     n_samples, m = data.shape
     gains = _gains(model, np.array([float(lam)]), n_samples)
     # x⁺_{j+1} = Φ x⁺_j + η_j, η_j ~ N(0, σ² (q v / σ²) Q_h); Q_h = E diag(μ) Eᵀ (PSD)
     factor = _square_root(model.process * sigma2 * gains.scale[0])
+    if _kernels.enabled():
+        return _compiled_draws(model, gains, data, sigma2, rng, factor, rows, n_draws)
     eta = rng.standard_normal((n_samples - 1, n_draws, model.n_state)) @ factor.T
     # in (z, u): z⁺_{j+1} = T_z z⁺_j + Vᵀ η_j (stable: compiled LTI recursion), and
     # u⁺_{j+1} = T_u u⁺_j + Uᵀ Φ V z⁺_j + Uᵀ η_j (:func:`_rigid_path`; Φ itself has the repeated
@@ -542,16 +598,93 @@ def posterior_draws(model: RoadModel, data: np.ndarray, lam: float, noise_varian
         sigma2 * gains.predicted[0, 0]).T
     z[1:] = _lti.stationary_recursion(model.observable[0][None], (eta @ V)[:, None],
                                       z[0][None])[:, 0]
-    simulated = z @ V.T
+    maps = np.vstack([model.observation, rows])  # [C; R]: the data and the drawn outputs
+    simulated = z @ (maps @ V).T  # (n_samples, n_draws, m + k)
     if U.shape[1]:
         increment = z[:-1] @ (U.T @ model.transition @ V).T + eta @ U
-        simulated = simulated + _rigid_path(model, increment) @ U.T
+        simulated += _rigid_path(model, increment) @ (maps @ U).T
+    del z, eta
     noise = np.sqrt(sigma2) * rng.standard_normal((n_samples, n_draws, m))
-    rhs = np.concatenate([data[:, None], simulated @ model.observation.T + noise], axis=1)
-    a, v = _filter(gains, model, rhs)
-    smoothed = _smoothed(gains, model, a, v)[:, 0]  # (n_samples, 1 + n_draws, n)
-    draws = smoothed[:, :1] + simulated - smoothed[:, 1:]  # x̂ + x⁺ − x̂⁺
-    return np.swapaxes(draws, 0, 1)
+    # the smoother is linear in the data (a_1 = 0, u_1 = 0): x̂ − x̂⁺ = x̂(d − d⁺)
+    difference = data[:, None] - (simulated[..., :m] + noise)
+    return np.swapaxes(simulated[..., m:] + _smoothed_rows(gains, model, difference, rows), 0, 1)
+
+
+def _compiled_draws(model: RoadModel, gains: _Gains, data: np.ndarray, sigma2: float,
+                    rng: np.random.Generator, factor: np.ndarray, rows: np.ndarray,
+                    n_draws: int) -> np.ndarray:
+    """:func:`posterior_draws` by the compiled simulation smoother
+    (:func:`vbi.identification._road_kernels.draw_outputs`), from the same random numbers
+    drawn in the same order."""
+    n_samples, m = data.shape
+    V, U = model.observable_basis, model.rigid_basis
+    T, Cm, _ = model.observable
+    normals = rng.standard_normal((n_samples - 1, n_draws, model.n_state))
+    start = rng.standard_normal((n_draws, V.shape[1])) @ _square_root(
+        sigma2 * gains.predicted[0, 0]).T
+    noise = np.sqrt(sigma2) * rng.standard_normal((n_samples, n_draws, m))
+    forcing = normals @ (np.hstack([V, U]).T @ factor).T  # {Vᵀ η_j, Uᵀ η_j}
+    del normals
+    return _road_kernels.kernel("draw_outputs")(
+        forcing, start, noise, np.ascontiguousarray(data, dtype=float), T,
+        _rigid_transition(model), U.T @ model.transition @ V, Cm, model.observation @ U,
+        rows @ V, rows @ U, gains.closed[0, 0], gains.gain[0, 0],
+        gains.innovation_inverse[0, 0] @ Cm, gains.predicted[0, 0],
+        gains.scale[0] * (U.T @ model.process @ V))
+
+
+def _rigid_transition(model: RoadModel) -> np.ndarray:
+    """``T_u = Uᵀ Φ U`` in the exact form that :func:`_rigid_path` assumes: the identity or
+    the Jordan block ``[[I, h I], [0, I]]`` (checked to 1e-12)."""
+    U = model.rigid_basis
+    rigid_transition = U.T @ model.transition @ U
+    n_u = U.shape[1]
+    identity = np.eye(n_u)
+    if np.allclose(rigid_transition, identity, rtol=0.0, atol=1e-12):
+        return identity
+    k = n_u // 2
+    jordan = identity.copy()
+    jordan[:k, k:] = model.time_step * np.eye(k)
+    if not np.allclose(rigid_transition, jordan, rtol=0.0, atol=1e-12):
+        raise SolverError(
+            "the rigid-body block of the transition matrix is neither I nor [[I, hI], [0, I]]; "
+            "the vehicle's rigid-body modes are not free (check K_v and C_v)")
+    return jordan
+
+
+def _smoothed_rows(gains: _Gains, model: RoadModel, data: np.ndarray,
+                   rows: np.ndarray) -> np.ndarray:
+    """``R x̂_j`` of the posterior means for several right-hand sides at the first λ.
+
+    As :func:`_filter` and :func:`_smoothed` (``ẑ_j = a_j + P r_{j−1}``, the rigid part from
+    :func:`_rigid_path`), carrying ``R V ẑ`` and the rigid increments (``n_u`` columns) instead
+    of the full states. ``data``: shape (n_samples, n_rhs, m); returns (n_samples, n_rhs, k).
+    """
+    T, Cm, _ = model.observable
+    P, K, L = gains.predicted[0, 0], gains.gain[0, 0], gains.closed[0, 0]
+    n_samples, n_rhs = data.shape[:2]
+    n_z = T.shape[0]
+    a = np.empty((n_samples, n_rhs, n_z))  # a_{j+1} = L a_j + K d_j from a_1 = 0
+    a[0] = 0.0
+    a[1:] = _lti.stationary_recursion(L[None], (data[:-1] @ K.T)[:, None],
+                                      np.zeros((1, n_rhs, n_z)))[:, 0]
+    v = data - a @ Cm.T
+    weighted = v @ (gains.innovation_inverse[0, 0] @ Cm)  # Cᵀ F⁻¹ v_j
+    del v
+    # r[j] = Cᵀ F⁻¹ v_j + Lᵀ r[j+1], r[N] = 0 (:func:`_cumulants`)
+    r = _lti.stationary_recursion(L.T[None], weighted[::-1][:, None],
+                                  np.zeros((1, n_rhs, n_z)))[::-1, 0]
+    del weighted
+    V, U = model.observable_basis, model.rigid_basis
+    a += r @ P  # ẑ_j = a_j + P r[j] (P symmetric)
+    smoothed = a @ (rows @ V).T
+    if U.shape[1]:
+        coupling = U.T @ model.transition @ V  # Uᵀ Φ V
+        noise = U.T @ model.process @ V  # Uᵀ Q_h V
+        increment = a[:-1] @ coupling.T
+        increment += gains.scale[0] * (r[1:] @ noise.T)
+        smoothed += _rigid_path(model, increment) @ (rows @ U).T
+    return smoothed
 
 
 def smooth(model: RoadModel, data: np.ndarray, lam: float,
@@ -694,9 +827,9 @@ def estimate(problem: Problem, lam: float) -> Estimate:
     force_maps = model.force_rows @ model.observable_basis  # F = K_t (Lᵀ y − w) = (F V) z
     force_std = np.sqrt(np.maximum(np.einsum(
         "ai,jik,ak->ja", force_maps, posterior.observable_covariance, force_maps), 0.0))
-    draws = posterior_draws(model, problem.data, lam, posterior.noise_variance,
-                            DEFAULT_DRAWS, derived_seed("posterior draws", *problem.data.shape))
-    w_draws = draws @ model.displacement_rows.T  # (n_draws, n_samples, n_axles)
+    w_draws = posterior_draws(model, problem.data, lam, posterior.noise_variance,
+                              DEFAULT_DRAWS, derived_seed("posterior draws", *problem.data.shape),
+                              rows=model.displacement_rows)  # (n_draws, n_samples, n_axles)
     w_std = np.std(w_draws, axis=0, ddof=1)
     rough = roughness(model, problem.data, lam, problem.noise_variance)
     return Estimate(states=states, force_std=force_std, contact_displacement_std=w_std, info={
