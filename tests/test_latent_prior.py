@@ -7,6 +7,7 @@ filter), as in test_road_prior.py; and data simulated from the prior by direct s
 
 from __future__ import annotations
 
+import importlib.util
 import math
 
 import numpy as np
@@ -16,6 +17,9 @@ import scipy.linalg
 import vbi
 from vbi.errors import ParameterError
 from vbi.identification import latent, road
+
+needs_numba = pytest.mark.skipif(importlib.util.find_spec("numba") is None,
+                                 reason="numba is not installed (the 'fast' extra)")
 
 FS = 200.0
 CORNER = 15.0  # Hz: the roll-off inside the record's band (Nyquist 100 Hz)
@@ -263,3 +267,56 @@ def test_doubling_solution_equals_scipy_riccati(model, vehicle):
         expected = scipy.linalg.solve_discrete_are(T.T, Cm.T, Qz * model.process_scale(lam),
                                                    np.eye(Cm.shape[0]))
         np.testing.assert_allclose(solution, expected, rtol=0, atol=1e-8 * np.abs(expected).max())
+
+
+def _corner_models(vehicle, family):
+    return [latent._build(vehicle, vehicle.sensor_matrix(vehicle.default_sensors), 1.0 / FS,
+                          f_c, latent.FAMILIES[family](f_c)) for f_c in latent.corner_grid(FS)]
+
+
+@pytest.mark.parametrize("family", ["latent", "matern"])
+def test_all_corners_in_one_call_equal_each_corner_alone(vehicle, family):
+    """The rule's 13 corner models × a λ grid in one batched call against each corner's
+    filter-state formulation (``road._filter``, the former path): rounding only, 1e-12
+    relative (the modal form in both, associated differently)."""
+    models = _corner_models(vehicle, family)
+    d = _simulate(models[6], 400, 1, np.random.default_rng(12))[1][:, 0]
+    grid = LAM * np.logspace(-2.0, 2.0, 7)
+    values, _ = road.log_likelihoods(models, d, grid)
+    for index, each in enumerate(models):
+        gains = road._gains(each, grid, d.shape[0])
+        _, v = road._filter(gains, each, d[:, None])
+        quadratic = np.einsum("jlm,lmn,jln->l", v[:, :, 0], gains.innovation_inverse[0],
+                              v[:, :, 0])
+        sigma2 = quadratic / d.size
+        expected = -0.5 * (d.size * np.log(2 * np.pi * sigma2) + d.shape[0] * gains.log_det[0]
+                           + quadratic / sigma2)
+        np.testing.assert_allclose(values[index], expected, rtol=1e-12)
+
+
+@needs_numba
+@pytest.mark.parametrize("family", ["latent", "matern"])
+def test_compiled_likelihood_equals_the_numpy_path(vehicle, family, monkeypatch):
+    """The compiled innovation recursion (direct stepping) against the numpy path (modal) for
+    the 13 corners × a λ grid: rounding of both over 400 steps, asserted at 1e-10 relative."""
+    models = _corner_models(vehicle, family)
+    d = _simulate(models[6], 400, 1, np.random.default_rng(13))[1][:, 0]
+    grid = LAM * np.logspace(-2.0, 2.0, 7)
+    monkeypatch.setenv("VBI_NUMBA", "0")
+    expected = road.log_likelihoods(models, d, grid)
+    monkeypatch.setenv("VBI_NUMBA", "1")
+    compiled = road.log_likelihoods(models, d, grid)
+    for got, want in zip(compiled, expected, strict=True):
+        np.testing.assert_allclose(got, want, rtol=1e-10)
+
+
+def test_draws_of_the_displacement_rows_are_those_of_the_full_draws(model):
+    """``posterior_draws(rows=w_v rows)`` (what the method keeps) against the rows of the
+    full draws with the same seed: the same random numbers, products associated
+    differently; 1e-10 of the largest value (60 samples)."""
+    d = _simulate(model, 60, 1, np.random.default_rng(14))[1][:, 0]
+    full = road.posterior_draws(model, d, LAM, SIGMA2, 50, seed=4)
+    part = road.posterior_draws(model, d, LAM, SIGMA2, 50, seed=4,
+                                rows=model.displacement_rows)
+    expected = full @ model.displacement_rows.T
+    np.testing.assert_allclose(part, expected, rtol=0, atol=1e-10 * np.abs(expected).max())

@@ -139,3 +139,68 @@ def test_first_order_recursion_along_another_axis():
     along_1 = _lti.first_order_recursion(mu, forcing, start, axis=1)
     along_0 = _lti.first_order_recursion(mu, np.moveaxis(forcing, 1, 0), start)
     assert_allclose(along_1, np.moveaxis(along_0, 0, 1), rtol=0.0, atol=1e-14)
+
+
+@pytest.mark.parametrize("case", ["diagonalisable", "defective"])
+def test_stationary_response_equals_direct_stepping(case):
+    """Outputs ``y = C_b x`` of ``x_{i+1} = A_b x_i + B_b u_i`` (``x_0 = 0``) for a batch of
+    systems sharing one input, against stepping each system directly; a mixed batch (one
+    defective entry steps directly, the others are modal). Stable recursions: rounding of the
+    modal transform only (condition number ≤ 1e2 here), asserted at 1e-10 of the largest
+    output."""
+    rng = np.random.default_rng(8)
+    n, m_in, n_out, n_steps = 4, 2, 3, 400
+    matrix = [0.9 * np.linalg.qr(rng.standard_normal((n, n)))[0] for _ in range(3)]
+    matrix.append(np.diag(rng.uniform(-0.9, 0.9, n)))  # real modes only
+    if case == "defective":  # a Jordan block: beyond the modal condition limit
+        matrix.append(np.diag(np.full(n, 0.95)) + np.diag(np.ones(n - 1), 1))
+    matrix = np.stack(matrix)
+    inputs = rng.standard_normal((n_steps, m_in))
+    input_matrix = rng.standard_normal((matrix.shape[0], n, m_in))
+    output = rng.standard_normal((matrix.shape[0], n_out, n))
+    expected = np.empty((n_steps, matrix.shape[0], n_out))
+    for b in range(matrix.shape[0]):
+        x = np.zeros(n)
+        for i in range(n_steps):
+            x = matrix[b] @ x + input_matrix[b] @ inputs[i]
+            expected[i, b] = output[b] @ x
+    result = _lti.stationary_response(matrix, input_matrix, inputs, output)
+    assert result.shape == expected.shape
+    assert_allclose(result, expected, rtol=0, atol=1e-10 * np.abs(expected).max())
+    shared = _lti.stationary_response(matrix, input_matrix, inputs, output[0])  # one C for all
+    assert_allclose(shared[:, 0], expected[:, 0], rtol=0, atol=1e-10 * np.abs(expected).max())
+
+
+def test_stepped_recursion_equals_the_recursion():
+    """Direct stepping for many right-hand sides, with and without an input matrix, written
+    into a reversed view (``out``); against a plain loop of the same products (the same
+    arithmetic, so to rounding only) and against the modal :func:`stationary_recursion`
+    (condition number ≤ 1e2: 1e-10 of the largest state)."""
+    rng = np.random.default_rng(9)
+    n, m_in, n_steps = 4, 3, 300
+    matrix = 0.9 * np.linalg.qr(rng.standard_normal((n, n)))[0]
+    input_matrix = rng.standard_normal((n, m_in))
+    forcing = rng.standard_normal((n_steps, 5, m_in))
+    start = rng.standard_normal((5, n))
+    expected = np.empty((n_steps, 5, n))
+    x = start.copy()
+    for i in range(n_steps):
+        x = x @ matrix.T + forcing[i] @ input_matrix.T
+        expected[i] = x
+    scale = np.abs(expected).max()
+    result = _lti.stepped_recursion(matrix, forcing, start, input_matrix=input_matrix)
+    assert_allclose(result, expected, rtol=0, atol=1e-13 * scale)
+    modal = _lti.stationary_recursion(matrix[None], (forcing @ input_matrix.T)[:, None],
+                                      start[None])[:, 0]
+    assert_allclose(result, modal, rtol=0, atol=1e-10 * scale)
+    reversed_out = np.empty((n_steps, 5, n))
+    _lti.stepped_recursion(matrix, forcing[::-1], start, input_matrix=input_matrix,
+                           out=reversed_out[::-1])
+    backward = np.empty((n_steps, 5, n))
+    x = start.copy()
+    for i in range(n_steps):
+        x = x @ matrix.T + forcing[n_steps - 1 - i] @ input_matrix.T
+        backward[n_steps - 1 - i] = x
+    assert_allclose(reversed_out, backward, rtol=0, atol=1e-13 * np.abs(backward).max())
+    plain = _lti.stepped_recursion(matrix, forcing @ input_matrix.T, start)
+    assert_allclose(plain, expected, rtol=0, atol=1e-13 * scale)

@@ -6,6 +6,7 @@ directly from ``x_j = Σ_{i<j} Φ^{j−1−i} η_i`` and conditioned by a dense 
 
 from __future__ import annotations
 
+import importlib.util
 import math
 
 import numpy as np
@@ -15,6 +16,9 @@ import vbi
 from vbi.errors import ParameterError
 from vbi.identification import road
 from vbi.profiles import ISO8608_REFERENCE_FREQUENCY
+
+needs_numba = pytest.mark.skipif(importlib.util.find_spec("numba") is None,
+                                 reason="numba is not installed (the 'fast' extra)")
 
 FS = 200.0
 SPEED = 20.0
@@ -209,3 +213,74 @@ def test_bad_input():
     halfcar = vbi.load_vehicle("halfcar")
     with pytest.raises(ParameterError, match="speed"):
         road.road_model(halfcar, halfcar.default_sensors, FS, -1.0)
+
+
+def _filter_log_likelihood(model, data, lam):
+    """The prediction-error decomposition from the predicted means of the filter itself
+    (``road._filter``, states stored): the formulation that :func:`road.log_likelihoods`
+    replaces by innovations only."""
+    gains = road._gains(model, lam, data.shape[0])
+    _, v = road._filter(gains, model, data[:, None])
+    quadratic = np.einsum("jlm,lmn,jln->l", v[:, :, 0], gains.innovation_inverse[0], v[:, :, 0])
+    n = data.size
+    sigma2 = quadratic / n
+    return -0.5 * (n * np.log(2.0 * np.pi * sigma2) + data.shape[0] * gains.log_det[0]
+                   + quadratic / sigma2), sigma2
+
+
+def _record(model, n_samples, seed):
+    return _simulate(model, n_samples, 1, np.random.default_rng(seed))[1][:, 0]
+
+
+def test_batched_likelihood_equals_each_model_by_its_own_filter(model):
+    """Two models (two speeds) × a λ grid in one call against each model's filter-state
+    formulation: the same recursions, associated differently (modal in both), so rounding
+    only: 1e-12 relative. And at the true λ with σ² given, against the dense Gaussian
+    log-density of the data (40 samples, 1e-8 as the smoother's test)."""
+    vehicle = vbi.load_vehicle("halfcar")
+    models = [model, road.road_model(vehicle, vehicle.default_sensors, FS, 1.5 * SPEED)]
+    d = _record(model, 400, 6)
+    grid = LAM * np.logspace(-2.0, 2.0, 9)
+    values, sigma2 = road.log_likelihoods(models, d, grid)
+    assert values.shape == sigma2.shape == (2, grid.size)
+    for index, each in enumerate(models):
+        expected, expected_sigma2 = _filter_log_likelihood(each, d, grid)
+        np.testing.assert_allclose(values[index], expected, rtol=1e-12)
+        np.testing.assert_allclose(sigma2[index], expected_sigma2, rtol=1e-12)
+    short = d[:40]
+    _, _, data_cov = _dense(model, 40)
+    sign, log_det = np.linalg.slogdet(data_cov)
+    dense_ll = -0.5 * (short.size * math.log(2 * math.pi) + log_det
+                       + short.ravel() @ np.linalg.solve(data_cov, short.ravel()))
+    value, _ = road.log_likelihood(model, short, np.array([LAM]), noise_variance=SIGMA2)
+    assert sign > 0
+    assert value[0] == pytest.approx(dense_ll, rel=1e-8)
+
+
+@needs_numba
+def test_compiled_likelihood_equals_the_numpy_path(model, monkeypatch):
+    """The compiled innovation recursion (direct stepping) against the numpy path (modal):
+    rounding of both over 400 steps of a stable filter, asserted at 1e-10 relative."""
+    d = _record(model, 400, 7)
+    grid = LAM * np.logspace(-2.0, 2.0, 9)
+    monkeypatch.setenv("VBI_NUMBA", "0")
+    expected = road.log_likelihood(model, d, grid)
+    monkeypatch.setenv("VBI_NUMBA", "1")
+    compiled = road.log_likelihood(model, d, grid)
+    for got, want in zip(compiled, expected, strict=True):
+        np.testing.assert_allclose(got, want, rtol=1e-10)
+
+
+def test_draws_of_rows_are_the_rows_of_the_draws(model):
+    """``posterior_draws(rows=R)`` carries only ``R x`` through the smoother; with the same
+    seed it equals ``R`` applied to the full draws (the same random numbers; only the
+    association of the products differs: 1e-10 of the largest value, 60 samples)."""
+    d = _record(model, 60, 8)
+    rows = np.vstack([model.force_rows, model.displacement_rows])
+    full = road.posterior_draws(model, d, LAM, SIGMA2, 50, seed=4)
+    part = road.posterior_draws(model, d, LAM, SIGMA2, 50, seed=4, rows=rows)
+    expected = full @ rows.T
+    assert part.shape == expected.shape
+    np.testing.assert_allclose(part, expected, rtol=0, atol=1e-10 * np.abs(expected).max())
+    with pytest.raises(ParameterError, match="rows"):
+        road.posterior_draws(model, d, LAM, SIGMA2, 5, seed=4, rows=np.ones((2, 3)))

@@ -7,6 +7,8 @@ IRI (:mod:`vbi.metrics.iri`) share:
   constant over each step, from one matrix exponential of a block matrix (Van Loan 1978);
 * :func:`stationary_recursion`: ``x_{i+1} = A x_i + f_i`` with a constant ``A``, run mode by
   mode as scalar recursions (:func:`first_order_recursion`, vectorised in blocks);
+* :func:`stepped_recursion`: the same recursion stepped directly, for many right-hand sides
+  (one small matrix product a step for all of them);
 * :func:`stationary_response`: the outputs ``y_i = C x_i`` of many such recursions (a grid of
   ``A``) driven through their own ``B`` by one shared input sequence, without the states;
 * :func:`double_integrator`: the same recursion for the Jordan block ``[[I, h I], [0, I]]``
@@ -33,6 +35,7 @@ __all__ = [
     "first_order_recursion",
     "stationary_recursion",
     "stationary_response",
+    "stepped_recursion",
     "zero_order_hold",
 ]
 
@@ -237,6 +240,53 @@ def stationary_recursion(
             x = x @ A.T + f[i]
             result[i, index] = x if output is None else x @ output.T
     return result.reshape(*forcing.shape[:-1], n_out)
+
+
+def stepped_recursion(
+    matrix: np.ndarray,
+    forcing: np.ndarray,
+    start: np.ndarray,
+    input_matrix: np.ndarray | None = None,
+    out: np.ndarray | None = None,
+) -> np.ndarray:
+    """``x_{i+1} = A x_i + B f_i`` for i = 0 .. n−1, stepped directly for all right-hand sides.
+
+    Two small matrix products a step for all right-hand sides (``x_i Aᵀ`` and ``f_i Bᵀ``).
+    For a record of thousands of steps and hundreds of right-hand sides (the simulation
+    smoother's draws) this is cheaper than the modal form of :func:`stationary_recursion`,
+    whose cost is the traffic of its complex work arrays, and it needs no eigendecomposition
+    (a defective ``A`` is fine); with ``B`` the forcing ``B f_i`` of every step is never
+    stored.
+
+    Parameters
+    ----------
+    matrix : ndarray, shape (n, n)
+        ``A``.
+    forcing : ndarray, shape (n_steps, ..., n_in)
+        ``f_i``; the axes between the first and the last are independent right-hand sides.
+    start : ndarray, broadcastable to ``forcing[0]`` with n states
+        ``x_0``.
+    input_matrix : ndarray, shape (n, n_in), optional
+        ``B``; default the identity (``n_in = n``).
+    out : ndarray, shape (n_steps, ..., n), optional
+        Where to write the result (e.g. a slice of a larger array; any strides along the
+        first axis).
+
+    Returns
+    -------
+    ndarray, shape (n_steps, ..., n)
+        ``x_1 .. x_n`` (``out`` if given).
+    """
+    transpose = np.ascontiguousarray(matrix.T)
+    input_t = None if input_matrix is None else np.ascontiguousarray(input_matrix.T)
+    n = matrix.shape[0]
+    result = np.empty((*forcing.shape[:-1], n)) if out is None else out
+    state = np.broadcast_to(start, result.shape[1:])
+    for i in range(forcing.shape[0]):
+        np.matmul(state, transpose, out=result[i])
+        result[i] += forcing[i] if input_t is None else forcing[i] @ input_t
+        state = result[i]
+    return result
 
 
 def stationary_response(

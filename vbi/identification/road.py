@@ -586,51 +586,39 @@ def posterior_draws(model: RoadModel, data: np.ndarray, lam: float, noise_varian
     gains = _gains(model, np.array([float(lam)]), n_samples)
     # x⁺_{j+1} = Φ x⁺_j + η_j, η_j ~ N(0, σ² (q v / σ²) Q_h); Q_h = E diag(μ) Eᵀ (PSD)
     factor = _square_root(model.process * sigma2 * gains.scale[0])
-    if _kernels.enabled():
-        return _compiled_draws(model, gains, data, sigma2, rng, factor, rows, n_draws)
-    eta = rng.standard_normal((n_samples - 1, n_draws, model.n_state)) @ factor.T
-    # in (z, u): z⁺_{j+1} = T_z z⁺_j + Vᵀ η_j (stable: compiled LTI recursion), and
-    # u⁺_{j+1} = T_u u⁺_j + Uᵀ Φ V z⁺_j + Uᵀ η_j (:func:`_rigid_path`; Φ itself has the repeated
-    # eigenvalue 1 of the random walks, whose modal form is ill-conditioned)
+    # in (z, u): z⁺_{j+1} = T_z z⁺_j + Vᵀ η_j and u⁺_{j+1} = T_u u⁺_j + Uᵀ Φ V z⁺_j + Uᵀ η_j,
+    # stepped together (:func:`_joint_transition`; Φ itself has the repeated eigenvalue 1 of
+    # the random walks, whose modal form is ill-conditioned)
     V, U = model.observable_basis, model.rigid_basis
-    z = np.empty((n_samples, n_draws, V.shape[1]))
-    z[0] = rng.standard_normal((n_draws, V.shape[1])) @ _square_root(
+    n_z = V.shape[1]
+    normals = rng.standard_normal((n_samples - 1, n_draws, model.n_state))  # η_j = W ξ_j
+    start = np.zeros((n_draws, model.n_state))
+    start[:, :n_z] = rng.standard_normal((n_draws, n_z)) @ _square_root(
         sigma2 * gains.predicted[0, 0]).T
-    z[1:] = _lti.stationary_recursion(model.observable[0][None], (eta @ V)[:, None],
-                                      z[0][None])[:, 0]
+    states = np.empty((n_samples, n_draws, model.n_state))  # (z⁺, u⁺)
+    states[0] = start
+    _lti.stepped_recursion(_joint_transition(model), normals, start,  # {Vᵀ η_j, Uᵀ η_j}
+                           input_matrix=np.hstack([V, U]).T @ factor, out=states[1:])
+    del normals
     maps = np.vstack([model.observation, rows])  # [C; R]: the data and the drawn outputs
-    simulated = z @ (maps @ V).T  # (n_samples, n_draws, m + k)
-    if U.shape[1]:
-        increment = z[:-1] @ (U.T @ model.transition @ V).T + eta @ U
-        simulated += _rigid_path(model, increment) @ (maps @ U).T
-    del z, eta
+    simulated = _times(states, np.hstack([maps @ V, maps @ U]).T)  # (n_samples, n_draws, m + k)
+    del states
     noise = np.sqrt(sigma2) * rng.standard_normal((n_samples, n_draws, m))
     # the smoother is linear in the data (a_1 = 0, u_1 = 0): x̂ − x̂⁺ = x̂(d − d⁺)
     difference = data[:, None] - (simulated[..., :m] + noise)
     return np.swapaxes(simulated[..., m:] + _smoothed_rows(gains, model, difference, rows), 0, 1)
 
 
-def _compiled_draws(model: RoadModel, gains: _Gains, data: np.ndarray, sigma2: float,
-                    rng: np.random.Generator, factor: np.ndarray, rows: np.ndarray,
-                    n_draws: int) -> np.ndarray:
-    """:func:`posterior_draws` by the compiled simulation smoother
-    (:func:`vbi.identification._road_kernels.draw_outputs`), from the same random numbers
-    drawn in the same order."""
-    n_samples, m = data.shape
+def _joint_transition(model: RoadModel) -> np.ndarray:
+    """The transition of ``(z, u)``: ``[[T_z, 0], [Uᵀ Φ V, T_u]]`` (``Vᵀ Φ U = 0``), with
+    ``T_u`` in its exact form (:func:`_rigid_transition`)."""
     V, U = model.observable_basis, model.rigid_basis
-    T, Cm, _ = model.observable
-    normals = rng.standard_normal((n_samples - 1, n_draws, model.n_state))
-    start = rng.standard_normal((n_draws, V.shape[1])) @ _square_root(
-        sigma2 * gains.predicted[0, 0]).T
-    noise = np.sqrt(sigma2) * rng.standard_normal((n_samples, n_draws, m))
-    forcing = normals @ (np.hstack([V, U]).T @ factor).T  # {Vᵀ η_j, Uᵀ η_j}
-    del normals
-    return _road_kernels.kernel("draw_outputs")(
-        forcing, start, noise, np.ascontiguousarray(data, dtype=float), T,
-        _rigid_transition(model), U.T @ model.transition @ V, Cm, model.observation @ U,
-        rows @ V, rows @ U, gains.closed[0, 0], gains.gain[0, 0],
-        gains.innovation_inverse[0, 0] @ Cm, gains.predicted[0, 0],
-        gains.scale[0] * (U.T @ model.process @ V))
+    n_z = V.shape[1]
+    joint = np.zeros((model.n_state, model.n_state))
+    joint[:n_z, :n_z] = model.observable[0]
+    joint[n_z:, :n_z] = U.T @ model.transition @ V
+    joint[n_z:, n_z:] = _rigid_transition(model)
+    return joint
 
 
 def _rigid_transition(model: RoadModel) -> np.ndarray:
@@ -656,8 +644,9 @@ def _smoothed_rows(gains: _Gains, model: RoadModel, data: np.ndarray,
                    rows: np.ndarray) -> np.ndarray:
     """``R x̂_j`` of the posterior means for several right-hand sides at the first λ.
 
-    As :func:`_filter` and :func:`_smoothed` (``ẑ_j = a_j + P r_{j−1}``, the rigid part from
-    :func:`_rigid_path`), carrying ``R V ẑ`` and the rigid increments (``n_u`` columns) instead
+    As :func:`_filter` and :func:`_smoothed` (``ẑ_j = a_j + P r_{j−1}``, the rigid part as in
+    :func:`_rigid_path`), stepped directly (:func:`vbi._lti.stepped_recursion`: hundreds of
+    right-hand sides), carrying ``R V ẑ`` and the rigid increments (``n_u`` columns) instead
     of the full states. ``data``: shape (n_samples, n_rhs, m); returns (n_samples, n_rhs, k).
     """
     T, Cm, _ = model.observable
@@ -666,25 +655,34 @@ def _smoothed_rows(gains: _Gains, model: RoadModel, data: np.ndarray,
     n_z = T.shape[0]
     a = np.empty((n_samples, n_rhs, n_z))  # a_{j+1} = L a_j + K d_j from a_1 = 0
     a[0] = 0.0
-    a[1:] = _lti.stationary_recursion(L[None], (data[:-1] @ K.T)[:, None],
-                                      np.zeros((1, n_rhs, n_z)))[:, 0]
-    v = data - a @ Cm.T
-    weighted = v @ (gains.innovation_inverse[0, 0] @ Cm)  # Cᵀ F⁻¹ v_j
+    _lti.stepped_recursion(L, data[:-1], a[0], input_matrix=K, out=a[1:])
+    v = data - _times(a, Cm.T)
+    # r[j] = Cᵀ F⁻¹ v_j + Lᵀ r[j+1], r[N] = 0 (:func:`_cumulants`), backwards in time
+    r = np.empty((n_samples, n_rhs, n_z))
+    _lti.stepped_recursion(L.T, v[::-1], np.zeros((n_rhs, n_z)),
+                           input_matrix=(gains.innovation_inverse[0, 0] @ Cm).T, out=r[::-1])
     del v
-    # r[j] = Cᵀ F⁻¹ v_j + Lᵀ r[j+1], r[N] = 0 (:func:`_cumulants`)
-    r = _lti.stationary_recursion(L.T[None], weighted[::-1][:, None],
-                                  np.zeros((1, n_rhs, n_z)))[::-1, 0]
-    del weighted
     V, U = model.observable_basis, model.rigid_basis
-    a += r @ P  # ẑ_j = a_j + P r[j] (P symmetric)
-    smoothed = a @ (rows @ V).T
-    if U.shape[1]:
-        coupling = U.T @ model.transition @ V  # Uᵀ Φ V
-        noise = U.T @ model.process @ V  # Uᵀ Q_h V
-        increment = a[:-1] @ coupling.T
-        increment += gains.scale[0] * (r[1:] @ noise.T)
-        smoothed += _rigid_path(model, increment) @ (rows @ U).T
-    return smoothed
+    n_k, n_u = rows.shape[0], U.shape[1]
+    # O ẑ_j = O a_j + O P r[j] (P symmetric) for O = [R V; Uᵀ Φ V]: the rows drawn and the
+    # rigid increments, without forming ẑ itself
+    outputs = np.vstack([rows @ V, U.T @ model.transition @ V])
+    smoothed = _times(a, outputs.T)
+    del a
+    smoothed += _times(r, (outputs @ P).T)
+    if n_u:  # û_{j+1} = T_u û_j + Uᵀ Φ V ẑ_j + (q v / σ²) Uᵀ Q_h V r[j+1], û_1 = 0
+        increment = smoothed[:-1, :, n_k:]
+        increment += gains.scale[0] * _times(r[1:], (U.T @ model.process @ V).T)
+        rigid = np.zeros((n_samples, n_rhs, n_u))
+        rigid[1:] = _lti.stepped_recursion(_rigid_transition(model), increment, rigid[0])
+        smoothed[..., :n_k] += _times(rigid, (rows @ U).T)
+    return smoothed[..., :n_k]
+
+
+def _times(x: np.ndarray, matrix: np.ndarray) -> np.ndarray:
+    """``x @ matrix`` for a stack ``x`` (..., n) as one product of its rows (a (n, k) matrix):
+    one BLAS call instead of one per leading index."""
+    return (np.reshape(x, (-1, x.shape[-1])) @ matrix).reshape(*x.shape[:-1], matrix.shape[1])
 
 
 def smooth(model: RoadModel, data: np.ndarray, lam: float,
