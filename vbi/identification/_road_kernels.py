@@ -4,9 +4,9 @@ The prediction-error likelihood of :func:`vbi.identification.road.log_likelihood
 grid of (model, λ) pairs (the Matérn rule: 13 corner frequencies × 41 λ, 533 stationary
 filters over the record). In numpy it runs as one modal LTI response of all pairs
 (:func:`vbi._lti.stationary_response`), whose cost is the memory traffic of its complex work
-arrays; :func:`innovation_quadratics` steps each pair's filter directly, keeping a step's
-state in a few small arrays, and returns ``Σ_j v_jᵀ F⁻¹ v_j`` with ``v_j = d_j − C a_j`` and
-``a_{j+1} = L a_j + K d_j`` from ``a_1 = 0``.
+arrays; :func:`innovation_quadratics` steps every pair's filter directly, all pairs together
+(the pair index innermost, so the loops vectorise), and returns ``Σ_j v_jᵀ F⁻¹ v_j`` with
+``v_j = d_j − C a_j`` and ``a_{j+1} = L a_j + K d_j`` from ``a_1 = 0``.
 
 (The simulation smoother of the posterior draws has no kernel: its 200 right-hand sides make
 numpy's direct stepping, one small product for all draws a step, as fast as a compiled loop
@@ -49,6 +49,9 @@ def innovation_quadratics(closed: np.ndarray, gain: np.ndarray, observation: np.
                           inverse: np.ndarray, data: np.ndarray) -> np.ndarray:
     """``Σ_j v_jᵀ F⁻¹ v_j`` of the stationary filter of each batch entry.
 
+    All entries step together, the batch index innermost (contiguous, independent sums: the
+    loops vectorise across the batch); each entry's sums run in the order of the numpy path.
+
     Parameters
     ----------
     closed : ndarray, shape (n_batch, n, n)
@@ -68,34 +71,43 @@ def innovation_quadratics(closed: np.ndarray, gain: np.ndarray, observation: np.
     """
     n_batch, n = closed.shape[0], closed.shape[1]
     n_samples, m = data.shape
-    quadratic = np.zeros(n_batch)
-    state = np.zeros(n)
-    following = np.zeros(n)
-    innovation = np.zeros(m)
-    for b in range(n_batch):
-        for i in range(n):
-            state[i] = 0.0  # a_1 = 0
-        total = 0.0
-        for j in range(n_samples):
-            for i in range(m):  # v_j = d_j − C a_j
-                value = data[j, i]
+    closed_b = np.ascontiguousarray(closed.transpose(1, 2, 0))  # [i, k, b]
+    gain_b = np.ascontiguousarray(gain.transpose(1, 2, 0))
+    observation_b = np.ascontiguousarray(observation.transpose(1, 2, 0))
+    inverse_b = np.ascontiguousarray(inverse.transpose(1, 2, 0))
+    state = np.zeros((n, n_batch))  # a_1 = 0
+    following = np.zeros((n, n_batch))
+    innovation = np.zeros((m, n_batch))
+    weighted = np.zeros(n_batch)
+    total = np.zeros(n_batch)
+    for j in range(n_samples):
+        for i in range(m):  # v_j = d_j − C a_j
+            for b in range(n_batch):
+                innovation[i, b] = data[j, i]
+            for k in range(n):
+                for b in range(n_batch):
+                    innovation[i, b] -= observation_b[i, k, b] * state[k, b]
+        for i in range(m):  # v_jᵀ F⁻¹ v_j
+            for b in range(n_batch):
+                weighted[b] = 0.0
+            for k in range(m):
+                for b in range(n_batch):
+                    weighted[b] += inverse_b[i, k, b] * innovation[k, b]
+            for b in range(n_batch):
+                total[b] += innovation[i, b] * weighted[b]
+        if j + 1 < n_samples:  # a_{j+1} = L a_j + K d_j
+            for i in range(n):
+                for b in range(n_batch):
+                    following[i, b] = 0.0
                 for k in range(n):
-                    value -= observation[b, i, k] * state[k]
-                innovation[i] = value
-            for i in range(m):  # v_jᵀ F⁻¹ v_j
-                weighted = 0.0
+                    for b in range(n_batch):
+                        following[i, b] += closed_b[i, k, b] * state[k, b]
                 for k in range(m):
-                    weighted += inverse[b, i, k] * innovation[k]
-                total += innovation[i] * weighted
-            if j + 1 < n_samples:  # a_{j+1} = L a_j + K d_j
-                for i in range(n):
-                    value = 0.0
-                    for k in range(n):
-                        value += closed[b, i, k] * state[k]
-                    for k in range(m):
-                        value += gain[b, i, k] * data[j, k]
-                    following[i] = value
-                for i in range(n):
-                    state[i] = following[i]
-        quadratic[b] = total
-    return quadratic
+                    for b in range(n_batch):
+                        following[i, b] += gain_b[i, k, b] * data[j, k]
+            for i in range(n):
+                for b in range(n_batch):
+                    state[i, b] = following[i, b]
+    return total
+
+
