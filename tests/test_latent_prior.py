@@ -320,3 +320,18 @@ def test_draws_of_the_displacement_rows_are_those_of_the_full_draws(model):
                                 rows=model.displacement_rows)
     expected = full @ model.displacement_rows.T
     np.testing.assert_allclose(part, expected, rtol=0, atol=1e-10 * np.abs(expected).max())
+
+
+@needs_numba
+def test_compiled_draws_equal_the_numpy_path(model, monkeypatch):
+    """The compiled simulation smoother against the numpy path for the displacement rows, same
+    seed: the same direct recursions, sums in the same order; 1e-10 of the largest value
+    (120 samples, 40 draws; the rigid drift that the draws cancel is small over 0.6 s)."""
+    d = _simulate(model, 120, 1, np.random.default_rng(15))[1][:, 0]
+    monkeypatch.setenv("VBI_NUMBA", "0")
+    expected = road.posterior_draws(model, d, LAM, SIGMA2, 40, seed=3,
+                                    rows=model.displacement_rows)
+    monkeypatch.setenv("VBI_NUMBA", "1")
+    compiled = road.posterior_draws(model, d, LAM, SIGMA2, 40, seed=3,
+                                    rows=model.displacement_rows)
+    np.testing.assert_allclose(compiled, expected, rtol=0, atol=1e-10 * np.abs(expected).max())

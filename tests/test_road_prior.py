@@ -284,3 +284,19 @@ def test_draws_of_rows_are_the_rows_of_the_draws(model):
     np.testing.assert_allclose(part, expected, rtol=0, atol=1e-10 * np.abs(expected).max())
     with pytest.raises(ParameterError, match="rows"):
         road.posterior_draws(model, d, LAM, SIGMA2, 5, seed=4, rows=np.ones((2, 3)))
+
+
+@needs_numba
+def test_compiled_draws_equal_the_numpy_path(model, monkeypatch):
+    """The compiled simulation smoother against the numpy path, same seed, rows and full
+    states: both step the same recursions directly, with sums in the same order, so rounding
+    only; asserted at 1e-10 of the largest value (120 samples, 40 draws)."""
+    d = _record(model, 120, 9)
+    rows = np.vstack([model.force_rows, model.displacement_rows])
+    for chosen in (rows, None):
+        monkeypatch.setenv("VBI_NUMBA", "0")
+        expected = road.posterior_draws(model, d, LAM, SIGMA2, 40, seed=3, rows=chosen)
+        monkeypatch.setenv("VBI_NUMBA", "1")
+        compiled = road.posterior_draws(model, d, LAM, SIGMA2, 40, seed=3, rows=chosen)
+        np.testing.assert_allclose(compiled, expected, rtol=0,
+                                   atol=1e-10 * np.abs(expected).max())

@@ -1,21 +1,26 @@
-"""Compiled loop of the road and latent-force priors: the likelihood on a grid.
+"""Compiled loops of the road and latent-force priors: the likelihood on a grid and the draws.
 
-The prediction-error likelihood of :func:`vbi.identification.road.log_likelihoods` runs on a
-grid of (model, λ) pairs (the Matérn rule: 13 corner frequencies × 41 λ, 533 stationary
-filters over the record). In numpy it runs as one modal LTI response of all pairs
+:mod:`vbi.identification.road` (and through it :mod:`~vbi.identification.latent`) spends its
+time in two places: the prediction-error likelihood on a grid of (model, λ) pairs (the Matérn
+rule: 13 corner frequencies × 41 λ, 533 stationary filters over the record) and the
+simulation smoother of the posterior draws (200 right-hand sides, each simulated, filtered
+and smoothed). In numpy the first runs as one modal LTI response of all pairs
 (:func:`vbi._lti.stationary_response`), whose cost is the memory traffic of its complex work
-arrays; :func:`innovation_quadratics` steps every pair's filter directly, all pairs together
-(the pair index innermost, so the loops vectorise), and returns ``Σ_j v_jᵀ F⁻¹ v_j`` with
-``v_j = d_j − C a_j`` and ``a_{j+1} = L a_j + K d_j`` from ``a_1 = 0``.
+arrays, and the second steps all draws together (:func:`vbi._lti.stepped_recursion`), whose
+cost is a few small products and their Python calls at every sample. The loops here step the
+same recursions directly with the pair or draw index innermost (independent, contiguous sums:
+they vectorise across the batch):
 
-(The simulation smoother of the posterior draws has no kernel: its 200 right-hand sides make
-numpy's direct stepping, one small product for all draws a step, as fast as a compiled loop
-over the draws, measured.)
+* :func:`innovation_quadratics`: ``Σ_j v_jᵀ F⁻¹ v_j`` with ``v_j = d_j − C a_j`` and
+  ``a_{j+1} = L a_j + K d_j`` from ``a_1 = 0`` for each pair
+  (:func:`vbi.identification.road.log_likelihoods`);
+* :func:`draw_outputs`: ``R x⁺ + R x̂(d − d⁺)`` for each draw, the simulation smoother of
+  :func:`vbi.identification.road.posterior_draws` from the same random numbers.
 
-The loop keeps the equations of the numpy path and differs from it by rounding only: direct
-stepping instead of the modal form, sums in sample order, and fused multiply-adds
-(``fastmath={"contract"}``, no reassociation). The tests compare both paths to 1e-10
-(``tests/test_road_prior.py``, ``tests/test_latent_prior.py``).
+They keep the equations of the numpy path and differ from it by rounding only: direct
+stepping instead of the modal form (the likelihood), sums in the order of the numpy path's
+products, and fused multiply-adds (``fastmath={"contract"}``, no reassociation). The tests
+compare both paths to 1e-10 (``tests/test_road_prior.py``, ``tests/test_latent_prior.py``).
 
 Selection as for the identification's other kernels: :func:`vbi.identification._kernels.enabled`
 (the environment variable ``VBI_NUMBA``). numba is imported on the first call of
@@ -30,9 +35,9 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["innovation_quadratics", "kernel"]
+__all__ = ["draw_outputs", "innovation_quadratics", "kernel"]
 
-_KERNELS = ("innovation_quadratics",)
+_KERNELS = ("innovation_quadratics", "draw_outputs")
 _compiled: dict[str, Callable[..., Any]] = {}
 
 
@@ -111,3 +116,174 @@ def innovation_quadratics(closed: np.ndarray, gain: np.ndarray, observation: np.
     return total
 
 
+
+
+def draw_outputs(normals: np.ndarray, start: np.ndarray, noise: np.ndarray, data: np.ndarray,
+                 joint: np.ndarray, joint_input: np.ndarray, simulated_rows: np.ndarray,
+                 closed: np.ndarray, gain: np.ndarray, observation: np.ndarray,
+                 weight: np.ndarray, outputs: np.ndarray, outputs_p: np.ndarray,
+                 smoothed_input_u: np.ndarray, rigid_transition: np.ndarray,
+                 rows_u: np.ndarray) -> np.ndarray:
+    """Posterior draws of ``R x`` (:func:`vbi.identification.road.posterior_draws`): the
+    simulation smoother with all draws stepped together, the draw index innermost.
+
+    With ``s = (z, u)``: simulate ``s⁺_{j+1} = J s⁺_j + B ξ_j`` from ``s⁺_1 = start``;
+    ``[d⁺; R x⁺]_j = M s⁺_j`` (``+ e_j`` for ``d⁺``); filter ``e = d − d⁺``:
+    ``v_j = e_j − C a_j``, ``a_{j+1} = L a_j + K e_j`` from ``a_1 = 0``; backwards
+    ``r[j] = (F⁻¹ C)ᵀ v_j + Lᵀ r[j+1]`` and ``O ẑ_j = O a_j + (O P) r[j]`` (``O`` = the rows
+    of ``R V`` then ``Uᵀ Φ V``); forwards ``û_{j+1} = T_u û_j + Uᵀ Φ V ẑ_j + S r[j+1]``;
+    the draw is ``R x⁺_j + R V ẑ_j + R U û_j``. The same sums, in the same order, as the numpy
+    path's products.
+
+    Parameters
+    ----------
+    normals : ndarray, shape (n_samples − 1, n_draws, n_state)
+        ``ξ_j``.
+    start : ndarray, shape (n_draws, n_state)
+        ``s⁺_1``.
+    noise : ndarray, shape (n_samples, n_draws, m)
+        ``e_j`` (σ included).
+    data : ndarray, shape (n_samples, m)
+    joint, joint_input : ndarray, shape (n_state, n_state)
+        ``J`` and ``B``.
+    simulated_rows : ndarray, shape (m + k, n_state)
+        ``M = [C; R] [V, U]``.
+    closed, gain, observation, weight : ndarray, shape (n_z, n_z), (n_z, m), (m, n_z), (m, n_z)
+        ``L``, ``K``, ``C V``, ``F⁻¹ C``.
+    outputs, outputs_p : ndarray, shape (k + n_u, n_z)
+        ``O`` and ``O P``.
+    smoothed_input_u, rigid_transition, rows_u : ndarray, shape (n_u, n_z), (n_u, n_u), (k, n_u)
+        ``S = (q v / σ²) Uᵀ Q_h V``, ``T_u``, ``R U``.
+
+    Returns
+    -------
+    ndarray, shape (n_samples, k, n_draws)
+    """
+    n_samples, n_draws, m = noise.shape
+    n_state, n_z = joint.shape[0], closed.shape[0]
+    n_k = simulated_rows.shape[0] - m
+    n_o = outputs.shape[0]
+    n_u = n_o - n_k
+    draws = np.zeros((n_samples, n_k, n_draws))
+    means = np.zeros((n_samples, n_z, n_draws))  # a_j
+    innovations = np.zeros((n_samples, m, n_draws))  # v_j
+    increments = np.zeros((n_samples, n_u, n_draws))  # Uᵀ Φ V ẑ_j + S r[j+1]
+    state = np.zeros((n_state, n_draws))
+    state_next = np.zeros((n_state, n_draws))
+    normal = np.zeros((n_state, n_draws))
+    mean = np.zeros((n_z, n_draws))
+    mean_next = np.zeros((n_z, n_draws))
+    difference = np.zeros((m, n_draws))
+    smoothed = np.zeros((n_o, n_draws))
+    for p in range(n_state):
+        for d in range(n_draws):
+            state[p, d] = start[d, p]
+    for j in range(n_samples):  # x⁺, d − d⁺ and the filter of d − d⁺
+        for o in range(m + n_k):
+            for d in range(n_draws):
+                smoothed[o, d] = 0.0
+            for q in range(n_state):
+                for d in range(n_draws):
+                    smoothed[o, d] += simulated_rows[o, q] * state[q, d]
+        for d in range(n_draws):
+            for o in range(m):
+                difference[o, d] = data[j, o] - (smoothed[o, d] + noise[j, d, o])
+        for o in range(n_k):
+            for d in range(n_draws):
+                draws[j, o, d] = smoothed[m + o, d]
+        for o in range(m):  # v_j = e_j − C a_j
+            for d in range(n_draws):
+                innovations[j, o, d] = 0.0
+            for q in range(n_z):
+                for d in range(n_draws):
+                    innovations[j, o, d] += observation[o, q] * mean[q, d]
+            for d in range(n_draws):
+                innovations[j, o, d] = difference[o, d] - innovations[j, o, d]
+        for p in range(n_z):
+            for d in range(n_draws):
+                means[j, p, d] = mean[p, d]
+        if j + 1 < n_samples:
+            for d in range(n_draws):  # ξ_j, draw index innermost
+                for q in range(n_state):
+                    normal[q, d] = normals[j, d, q]
+            for p in range(n_state):
+                for d in range(n_draws):
+                    state_next[p, d] = 0.0
+                for q in range(n_state):
+                    for d in range(n_draws):
+                        state_next[p, d] += joint[p, q] * state[q, d]
+                for q in range(n_state):
+                    for d in range(n_draws):
+                        state_next[p, d] += joint_input[p, q] * normal[q, d]
+            for p in range(n_state):
+                for d in range(n_draws):
+                    state[p, d] = state_next[p, d]
+            for p in range(n_z):
+                for d in range(n_draws):
+                    mean_next[p, d] = 0.0
+                for q in range(n_z):
+                    for d in range(n_draws):
+                        mean_next[p, d] += closed[p, q] * mean[q, d]
+                for q in range(m):
+                    for d in range(n_draws):
+                        mean_next[p, d] += gain[p, q] * difference[q, d]
+            for p in range(n_z):
+                for d in range(n_draws):
+                    mean[p, d] = mean_next[p, d]
+    for p in range(n_z):  # r[N] = 0, then backwards
+        for d in range(n_draws):
+            mean[p, d] = 0.0
+    for j in range(n_samples - 1, -1, -1):
+        for o in range(n_u):  # S r[j+1] (r[N] = 0)
+            for d in range(n_draws):
+                increments[j, o, d] = 0.0
+            for q in range(n_z):
+                for d in range(n_draws):
+                    increments[j, o, d] += smoothed_input_u[o, q] * mean[q, d]
+        for p in range(n_z):  # r[j] = (F⁻¹ C)ᵀ v_j + Lᵀ r[j+1]
+            for d in range(n_draws):
+                mean_next[p, d] = 0.0
+            for q in range(n_z):
+                for d in range(n_draws):
+                    mean_next[p, d] += closed[q, p] * mean[q, d]
+            for q in range(m):
+                for d in range(n_draws):
+                    mean_next[p, d] += weight[q, p] * innovations[j, q, d]
+        for p in range(n_z):
+            for d in range(n_draws):
+                mean[p, d] = mean_next[p, d]
+        for o in range(n_o):  # O ẑ_j = O a_j + (O P) r[j]
+            for d in range(n_draws):
+                smoothed[o, d] = 0.0
+            for q in range(n_z):
+                for d in range(n_draws):
+                    smoothed[o, d] += outputs[o, q] * means[j, q, d]
+            for q in range(n_z):
+                for d in range(n_draws):
+                    smoothed[o, d] += outputs_p[o, q] * mean[q, d]
+        for o in range(n_k):
+            for d in range(n_draws):
+                draws[j, o, d] += smoothed[o, d]
+        for o in range(n_u):
+            for d in range(n_draws):
+                increments[j, o, d] += smoothed[n_k + o, d]
+    rigid = np.zeros((n_u, n_draws))  # û from û_1 = 0
+    rigid_next = np.zeros((n_u, n_draws))
+    for j in range(n_samples):
+        for o in range(n_k):
+            for q in range(n_u):
+                for d in range(n_draws):
+                    draws[j, o, d] += rows_u[o, q] * rigid[q, d]
+        if j + 1 < n_samples:
+            for p in range(n_u):
+                for d in range(n_draws):
+                    rigid_next[p, d] = 0.0
+                for q in range(n_u):
+                    for d in range(n_draws):
+                        rigid_next[p, d] += rigid_transition[p, q] * rigid[q, d]
+                for d in range(n_draws):
+                    rigid_next[p, d] += increments[j, p, d]
+            for p in range(n_u):
+                for d in range(n_draws):
+                    rigid[p, d] = rigid_next[p, d]
+    return draws

@@ -601,18 +601,41 @@ def posterior_draws(model: RoadModel, data: np.ndarray, lam: float, noise_varian
     start = np.zeros((n_draws, model.n_state))
     start[:, :n_z] = rng.standard_normal((n_draws, n_z)) @ _square_root(
         sigma2 * gains.predicted[0, 0]).T
+    maps = np.vstack([model.observation, rows])  # [C; R]: the data and the drawn outputs
+    if _kernels.enabled():
+        return _compiled_draws(model, gains, data, sigma2, rng, factor, rows, normals, start)
     states = np.empty((n_samples, n_draws, model.n_state))  # (z⁺, u⁺)
     states[0] = start
     _lti.stepped_recursion(_joint_transition(model), normals, start,  # {Vᵀ η_j, Uᵀ η_j}
                            input_matrix=np.hstack([V, U]).T @ factor, out=states[1:])
     del normals
-    maps = np.vstack([model.observation, rows])  # [C; R]: the data and the drawn outputs
     simulated = _times(states, np.hstack([maps @ V, maps @ U]).T)  # (n_samples, n_draws, m + k)
     del states
     noise = np.sqrt(sigma2) * rng.standard_normal((n_samples, n_draws, m))
     # the smoother is linear in the data (a_1 = 0, u_1 = 0): x̂ − x̂⁺ = x̂(d − d⁺)
     difference = data[:, None] - (simulated[..., :m] + noise)
     return np.swapaxes(simulated[..., m:] + _smoothed_rows(gains, model, difference, rows), 0, 1)
+
+
+def _compiled_draws(model: RoadModel, gains: _Gains, data: np.ndarray, sigma2: float,
+                    rng: np.random.Generator, factor: np.ndarray, rows: np.ndarray,
+                    normals: np.ndarray, start: np.ndarray) -> np.ndarray:
+    """:func:`posterior_draws` from ``normals`` and ``start`` by the compiled simulation
+    smoother (:func:`vbi.identification._road_kernels.draw_outputs`); the noise is drawn
+    last, as on the numpy path."""
+    n_samples, m = data.shape
+    V, U = model.observable_basis, model.rigid_basis
+    noise = np.sqrt(sigma2) * rng.standard_normal((n_samples, normals.shape[1], m))
+    basis = np.hstack([V, U])
+    P = gains.predicted[0, 0]
+    outputs = np.vstack([rows @ V, U.T @ model.transition @ V])
+    draws = _road_kernels.kernel("draw_outputs")(
+        normals, start, noise, np.ascontiguousarray(data, dtype=float), _joint_transition(model),
+        basis.T @ factor, np.vstack([model.observation, rows]) @ basis, gains.closed[0, 0],
+        gains.gain[0, 0], model.observable[1], gains.innovation_inverse[0, 0] @ model.observable[1],
+        outputs, outputs @ P, gains.scale[0] * (U.T @ model.process @ V), _rigid_transition(model),
+        rows @ U)
+    return np.ascontiguousarray(np.transpose(draws, (2, 0, 1)))
 
 
 def _joint_transition(model: RoadModel) -> np.ndarray:
