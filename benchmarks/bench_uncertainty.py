@@ -14,11 +14,12 @@ samples, Wilson-θ data, SNR 20 dB). Timed, best of ``--repeats``:
   grid), bands and 200 posterior draws.
 
 Each line prints the best wall time, the CPU time of that call (``time.process_time``: the
-machine may be shared), and the wall-time ratio to DP only; the load average is printed
-first. Target (issue 16): the default including
-bands <= 0.3 s on an idle machine.
+machine may be shared), and the wall-time ratio to DP only; the load average, the path
+(``VBI_NUMBA``) and the BLAS threads (``OPENBLAS_NUM_THREADS``; the ``vbi`` command sets one)
+are printed first. Targets (issue 16): the default including bands <= 0.3 s, and the road,
+latent-force and Matérn priors <= 1 s each, on an idle machine.
 
-    python benchmarks/bench_uncertainty.py [--repeats N]
+    OPENBLAS_NUM_THREADS=1 VBI_NUMBA=0 python benchmarks/bench_uncertainty.py [--repeats N]
 """
 
 from __future__ import annotations
@@ -57,7 +58,9 @@ def main(argv: list[str] | None = None) -> int:
     }
     print(f"vbi {vbi.__version__}; {platform.machine()}, {os.cpu_count()} CPUs, "
           f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}, "
-          f"{measurement.n_samples} samples; best of {args.repeats}")
+          f"{measurement.n_samples} samples; best of {args.repeats}; "
+          f"VBI_NUMBA={os.environ.get('VBI_NUMBA', '(unset)')}, "
+          f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', '(unset)')}")
     reference = None
     for label, function in cases.items():
         wall, cpu = _best(function, args.repeats)

@@ -323,15 +323,21 @@ def test_draws_of_the_displacement_rows_are_those_of_the_full_draws(model):
 
 
 @needs_numba
-def test_compiled_draws_equal_the_numpy_path(model, monkeypatch):
-    """The compiled simulation smoother against the numpy path for the displacement rows, same
-    seed: the same direct recursions, sums in the same order; 1e-10 of the largest value
-    (120 samples, 40 draws; the rigid drift that the draws cancel is small over 0.6 s)."""
+@pytest.mark.parametrize("case", ["halfcar", "truck3"])
+def test_compiled_draws_equal_the_numpy_path(model, case, monkeypatch):
+    """The compiled simulation smoother against the numpy path for the displacement rows and
+    the full states, same seed: the same direct recursions, sums in the same order; 1e-10 of
+    the largest value (120 samples, 40 draws; the rigid drift that the draws cancel is small
+    over 0.6 s). truck3 with six sensors: more data columns than rigid coordinates."""
+    if case == "truck3":
+        truck = vbi.load_vehicle("truck3")
+        sensors = ("body1", "body2", "body3", "axle1", "axle2", "axle3")
+        model = latent.latent_force_model(truck, sensors, FS, CORNER, model.low_corner)
     d = _simulate(model, 120, 1, np.random.default_rng(15))[1][:, 0]
-    monkeypatch.setenv("VBI_NUMBA", "0")
-    expected = road.posterior_draws(model, d, LAM, SIGMA2, 40, seed=3,
-                                    rows=model.displacement_rows)
-    monkeypatch.setenv("VBI_NUMBA", "1")
-    compiled = road.posterior_draws(model, d, LAM, SIGMA2, 40, seed=3,
-                                    rows=model.displacement_rows)
-    np.testing.assert_allclose(compiled, expected, rtol=0, atol=1e-10 * np.abs(expected).max())
+    for rows in (model.force_rows, None):
+        monkeypatch.setenv("VBI_NUMBA", "0")
+        expected = road.posterior_draws(model, d, LAM, SIGMA2, 40, seed=3, rows=rows)
+        monkeypatch.setenv("VBI_NUMBA", "1")
+        compiled = road.posterior_draws(model, d, LAM, SIGMA2, 40, seed=3, rows=rows)
+        np.testing.assert_allclose(compiled, expected, rtol=0,
+                                   atol=1e-10 * np.abs(expected).max())

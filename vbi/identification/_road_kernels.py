@@ -174,6 +174,7 @@ def draw_outputs(normals: np.ndarray, start: np.ndarray, noise: np.ndarray, data
     mean = np.zeros((n_z, n_draws))
     mean_next = np.zeros((n_z, n_draws))
     difference = np.zeros((m, n_draws))
+    simulated = np.zeros((m + n_k, n_draws))
     smoothed = np.zeros((n_o, n_draws))
     for p in range(n_state):
         for d in range(n_draws):
@@ -181,16 +182,16 @@ def draw_outputs(normals: np.ndarray, start: np.ndarray, noise: np.ndarray, data
     for j in range(n_samples):  # x⁺, d − d⁺ and the filter of d − d⁺
         for o in range(m + n_k):
             for d in range(n_draws):
-                smoothed[o, d] = 0.0
+                simulated[o, d] = 0.0
             for q in range(n_state):
                 for d in range(n_draws):
-                    smoothed[o, d] += simulated_rows[o, q] * state[q, d]
+                    simulated[o, d] += simulated_rows[o, q] * state[q, d]
         for d in range(n_draws):
             for o in range(m):
-                difference[o, d] = data[j, o] - (smoothed[o, d] + noise[j, d, o])
+                difference[o, d] = data[j, o] - (simulated[o, d] + noise[j, d, o])
         for o in range(n_k):
             for d in range(n_draws):
-                draws[j, o, d] = smoothed[m + o, d]
+                draws[j, o, d] = simulated[m + o, d]
         for o in range(m):  # v_j = e_j − C a_j
             for d in range(n_draws):
                 innovations[j, o, d] = 0.0
