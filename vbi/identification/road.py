@@ -603,7 +603,8 @@ def posterior_draws(model: RoadModel, data: np.ndarray, lam: float, noise_varian
         sigma2 * gains.predicted[0, 0]).T
     maps = np.vstack([model.observation, rows])  # [C; R]: the data and the drawn outputs
     if _kernels.enabled():
-        return _compiled_draws(model, gains, data, sigma2, rng, factor, rows, normals, start)
+        return _compiled_draws(model, gains, data, sigma2, rng, factor, rows, maps, normals,
+                               start)
     states = np.empty((n_samples, n_draws, model.n_state))  # (z⁺, u⁺)
     states[0] = start
     _lti.stepped_recursion(_joint_transition(model), normals, start,  # {Vᵀ η_j, Uᵀ η_j}
@@ -619,7 +620,7 @@ def posterior_draws(model: RoadModel, data: np.ndarray, lam: float, noise_varian
 
 def _compiled_draws(model: RoadModel, gains: _Gains, data: np.ndarray, sigma2: float,
                     rng: np.random.Generator, factor: np.ndarray, rows: np.ndarray,
-                    normals: np.ndarray, start: np.ndarray) -> np.ndarray:
+                    maps: np.ndarray, normals: np.ndarray, start: np.ndarray) -> np.ndarray:
     """:func:`posterior_draws` from ``normals`` and ``start`` by the compiled simulation
     smoother (:func:`vbi.identification._road_kernels.draw_outputs`); the noise is drawn
     last, as on the numpy path."""
@@ -631,7 +632,7 @@ def _compiled_draws(model: RoadModel, gains: _Gains, data: np.ndarray, sigma2: f
     outputs = np.vstack([rows @ V, U.T @ model.transition @ V])
     draws = _road_kernels.kernel("draw_outputs")(
         normals, start, noise, np.ascontiguousarray(data, dtype=float), _joint_transition(model),
-        basis.T @ factor, np.vstack([model.observation, rows]) @ basis, gains.closed[0, 0],
+        basis.T @ factor, maps @ basis, gains.closed[0, 0],
         gains.gain[0, 0], model.observable[1], gains.innovation_inverse[0, 0] @ model.observable[1],
         outputs, outputs @ P, gains.scale[0] * (U.T @ model.process @ V), _rigid_transition(model),
         rows @ U)
