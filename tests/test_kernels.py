@@ -171,6 +171,22 @@ def test_grid_statistics_and_rules_equal_numpy_path(case, monkeypatch):
 
 
 @needs_numba
+def test_grid_statistics_in_batches_and_without_stationary_gains(monkeypatch):
+    # the compiled grid passes run a batch of λ from an offset in the λ-last gains, and the
+    # gains kernel grows its rows when a λ needs more than its first guess (1024 steps, here
+    # all 1500 with the full recursion): both against the numpy path, unknown start (n_δ = 4)
+    scenario = vbi.Scenario.from_names("halfcar", None, road_class="C", seed=4, distance=33.0)
+    data = vbi.simulate(scenario, solver="wilson").measure(snr_db=20.0, seed=5).signals[:1500]
+    system = vehicle_state_space(scenario.vehicle, ("body1", "body2"), 1000.0)
+    grid = default_lam_grid(scenario.vehicle)[10:31:4]
+    for options in ({"chunk": 2}, {"steady_tol": None, "chunk": 4}):
+        pure, compiled = _both(monkeypatch, lambda: smoother.grid_statistics(
+            system, data, grid, initial_state=None, **options))  # noqa: B023
+        for field in ("residual_sq", "trace_influence", "quadratic", "log_det"):
+            _close(getattr(compiled, field), getattr(pure, field))
+
+
+@needs_numba
 def test_smoother_equals_numpy_path(case, monkeypatch):
     name, vehicle, system, data, grid, initial = _smoother_case(case)
     outputs = smoother.output_rows(system, vehicle)[0]
@@ -197,6 +213,9 @@ def test_small_matrix_helpers():
     _kernels._inverse(matrix, np.empty((5, 5)), inverse)
     # Gauss-Jordan with partial pivoting on a well-conditioned matrix: rounding only
     np.testing.assert_allclose(inverse, np.linalg.inv(matrix), rtol=0.0, atol=1e-14)
+    # log |det| by elimination with partial pivoting, as LAPACK's LU in slogdet: rounding only
+    log_det = _kernels._log_abs_det(matrix, np.empty((5, 5)))
+    assert abs(log_det - np.linalg.slogdet(matrix)[1]) <= 1e-14 * abs(log_det)
     old = rng.standard_normal((4, 4))
     old = old @ old.T
     for change in (1e-12, 1e-9):
@@ -241,8 +260,10 @@ def test_numba_on_takes_the_compiled_path(monkeypatch):
     grid = np.geomspace(1e-10, 1e-6, 5)
     dp.solve(system, data, grid, np.zeros(system.n_state))
     lam_rules.gcv(system, data, grid, initial_state=None)
-    assert set(used) == {"dp_sweeps", "filter_gains", "filter_means", "smoothed_means",
-                         "smoother_information", "influence_trace"}
+    smoother.smooth(system, data, 1e-8, initial_state=np.zeros(system.n_state))
+    assert set(used) == {"dp_sweeps", "filter_gains", "grid_filter", "grid_smoother",
+                         "filter_means", "smoothed_means", "smoother_information",
+                         "influence_trace"}
 
 
 def test_selection_errors(monkeypatch):

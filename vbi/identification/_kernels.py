@@ -47,7 +47,8 @@ ENVIRONMENT_VARIABLE = "VBI_NUMBA"
 
 #: Helpers first, kernels after: a compiled kernel may call only compiled helpers.
 _HELPERS = ("_converged", "_mat_vec", "_mat_t_vec", "_matmul", "_matmul_nt", "_matmul_tn",
-            "_copy", "_trace_product", "_symmetrise", "_inverse", "_solve")
+            "_copy", "_trace_product", "_trace_product_last", "_symmetrise", "_inverse",
+            "_log_abs_det", "_solve")
 _KERNELS = (
     "dp_sweeps",
     "filter_gains",
@@ -55,6 +56,8 @@ _KERNELS = (
     "smoothed_means",
     "smoother_information",
     "influence_trace",
+    "grid_filter",
+    "grid_smoother",
 )
 _compiled: dict[str, Callable[..., Any]] = {}
 
@@ -188,6 +191,17 @@ def _trace_product(left: np.ndarray, right: np.ndarray) -> float:
     return total
 
 
+def _trace_product_last(left: np.ndarray, right: np.ndarray, out: np.ndarray) -> None:
+    """``out[l] = tr(A_l B_l)`` for matrices stored λ last, (n, n, n_lam) each."""
+    n = left.shape[0]
+    for index in range(out.shape[0]):
+        out[index] = 0.0
+    for a in range(n):
+        for b in range(n):
+            for index in range(out.shape[0]):
+                out[index] += left[a, b, index] * right[b, a, index]
+
+
 def _symmetrise(matrix: np.ndarray) -> None:
     """``A ← (A + Aᵀ) / 2`` in place."""
     n = matrix.shape[0]
@@ -225,6 +239,29 @@ def _inverse(matrix: np.ndarray, work: np.ndarray, out: np.ndarray) -> None:
                     for b in range(n):
                         work[a, b] -= factor * work[column, b]
                         out[a, b] -= factor * out[column, b]
+
+
+def _log_abs_det(matrix: np.ndarray, work: np.ndarray) -> float:
+    """``log |det A|`` by Gaussian elimination with partial pivoting (as LAPACK's LU)."""
+    n = matrix.shape[0]
+    for a in range(n):
+        for b in range(n):
+            work[a, b] = matrix[a, b]
+    total = 0.0
+    for column in range(n):
+        pivot = column
+        for a in range(column + 1, n):
+            if np.abs(work[a, column]) > np.abs(work[pivot, column]):
+                pivot = a
+        if pivot != column:
+            for b in range(n):
+                work[column, b], work[pivot, b] = work[pivot, b], work[column, b]
+        total += np.log(np.abs(work[column, column]))
+        for a in range(column + 1, n):
+            factor = work[a, column] / work[column, column]
+            for b in range(column + 1, n):
+                work[a, b] -= factor * work[column, b]
+    return total
 
 
 def _solve(matrix: np.ndarray, rhs: np.ndarray, out: np.ndarray) -> None:
@@ -415,31 +452,39 @@ def dp_sweeps(
     return residual_sq, increment_sq, steady
 
 
+#: λ of :func:`filter_gains` stepped together: eight doubles share a cache line of its output.
+GAIN_BLOCK = 8
+
+
 def filter_gains(
     transition: np.ndarray,
     observation: np.ndarray,
-    observation_t: np.ndarray,
     process: np.ndarray,
     steady_tol: float,
     n_samples: int,
     capacity: int,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int, int]:
-    """Covariance recursion of ``smoother._filter_gains`` for one λ from ``P_1 = 0``.
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
+    """Covariance recursion of ``smoother._filter_gains`` from ``P_1 = 0``, every λ.
 
-    ``process`` (n_z, n_z) is ``P Pᵀ / λ``. Runs until ``P_{j+1}`` has converged against
-    ``P_j`` (step ``c``), then one step more, storing ``P_j, F_j⁻¹, K_j, L_j, F_j`` for
-    ``j = 0 .. c + 1`` (or all ``n_samples`` steps if it never converges; ``steady_tol < 0``:
-    never). Returns them (``capacity`` rows), the number of rows filled, and ``c`` (−1: never
-    converged); the rows filled are −1 when ``capacity`` was too small.
+    ``process`` (n_lam, n_z, n_z) is ``P Pᵀ / λ``. Each λ runs until its ``P_{j+1}`` has
+    converged against ``P_j`` (step ``c``; ``steady_tol < 0``: never), then one step more,
+    storing ``P_j, F_j⁻¹, K_j, L_j`` and ``log det F_j``. ``first`` is the step at which the
+    last λ converges (``n_samples − 1`` if one never does); a λ's stationary quantities are
+    those of step ``c + 1``, or of step ``c`` for the λ that converge last (as in the numpy
+    loop, which they end), repeated down to row ``first``. Returns the arrays with λ last
+    ((capacity, n_z, n_z, n_lam), (capacity, m, m, n_lam), (capacity, n_z, m, n_lam),
+    (capacity, n_z, n_z, n_lam), (capacity, n_lam); rows ``0 .. first`` valid) and ``first``,
+    or ``first = −1`` when ``capacity`` rows were too few. The λ run in blocks of
+    :data:`GAIN_BLOCK`, stepped together, so that their rows fill whole cache lines.
     """
-    n_z = transition.shape[0]
+    n_lam, n_z = process.shape[0], transition.shape[0]
     m = observation.shape[0]
-    predicted = np.empty((capacity, n_z, n_z))
-    inverse = np.empty((capacity, m, m))
-    gain = np.empty((capacity, n_z, m))
-    closed = np.empty((capacity, n_z, n_z))
-    innovation = np.empty((capacity, m, m))
-    P = np.zeros((n_z, n_z))  # P_1 = 0
+    predicted = np.empty((capacity, n_z, n_z, n_lam))
+    inverse = np.empty((capacity, m, m, n_lam))
+    gain = np.empty((capacity, n_z, m, n_lam))
+    closed = np.empty((capacity, n_z, n_z, n_lam))
+    log_det = np.empty((capacity, n_lam))
+    states = np.empty((GAIN_BLOCK, n_z, n_z))  # P_j of each λ of the block
     P_next = np.empty((n_z, n_z))
     QP = np.empty((m, n_z))
     F = np.empty((m, m))
@@ -451,47 +496,98 @@ def filter_gains(
     L = np.empty((n_z, n_z))
     LP = np.empty((n_z, n_z))
     KKt = np.empty((n_z, n_z))
-    converged_at = -1
-    for j in range(n_samples):
-        if j == capacity:
-            return predicted, inverse, gain, closed, innovation, -1, converged_at
-        _matmul(observation, P, QP)  # F_j = Q P_j Qᵀ + σ² I
-        _matmul_nt(QP, observation, F)
-        for c in range(m):
-            F[c, c] += 1.0
-        _inverse(F, work, F_inv)
-        _symmetrise(F_inv)
-        _matmul(transition, P, TP)  # K_j = T P_j Qᵀ F_j⁻¹
-        _matmul_nt(TP, observation, TPQt)
-        _matmul(TPQt, F_inv, K)
-        _matmul(K, observation, L)  # L_j = T − K_j Q
-        for a in range(n_z):
-            for b in range(n_z):
-                L[a, b] = transition[a, b] - L[a, b]
-        _copy(P, predicted[j])
-        _copy(F_inv, inverse[j])
-        _copy(K, gain[j])
-        _copy(L, closed[j])
-        _copy(F, innovation[j])
-        if converged_at >= 0 or j == n_samples - 1:
-            return predicted, inverse, gain, closed, innovation, j + 1, converged_at
-        _matmul(L, P, LP)  # P_{j+1} = L_j P_j L_jᵀ + K_j K_jᵀ + P Pᵀ / λ
-        _matmul_nt(LP, L, P_next)
-        _matmul_nt(K, K, KKt)
-        for a in range(n_z):
-            for b in range(n_z):
-                P_next[a, b] = (P_next[a, b] + KKt[a, b]) + process[a, b]
-        _symmetrise(P_next)  # Joseph form, symmetrised
-        if steady_tol >= 0.0 and _converged(P_next, P, steady_tol):
-            converged_at = j
-        P, P_next = P_next, P
-    return predicted, inverse, gain, closed, innovation, n_samples, converged_at
+    rows = np.empty(n_lam, dtype=np.int64)  # rows stored per λ
+    steps = np.full(n_lam, -1, dtype=np.int64)  # step c at which P converged, −1: never
+    for block in range(0, n_lam, GAIN_BLOCK):
+        stop = min(block + GAIN_BLOCK, n_lam)
+        for index in range(block, stop):
+            rows[index] = -1  # running
+            for a in range(n_z):
+                for b in range(n_z):
+                    states[index - block, a, b] = 0.0  # P_1 = 0
+        running = stop - block
+        j = 0
+        while running > 0:
+            if j == capacity:
+                return predicted, inverse, gain, closed, log_det, -1
+            for index in range(block, stop):
+                if rows[index] >= 0:
+                    continue
+                P = states[index - block]
+                _matmul(observation, P, QP)  # F_j = Q P_j Qᵀ + σ² I
+                _matmul_nt(QP, observation, F)
+                for c in range(m):
+                    F[c, c] += 1.0
+                _inverse(F, work, F_inv)
+                _symmetrise(F_inv)
+                log_det[j, index] = _log_abs_det(F, work)
+                _matmul(transition, P, TP)  # K_j = T P_j Qᵀ F_j⁻¹
+                _matmul_nt(TP, observation, TPQt)
+                _matmul(TPQt, F_inv, K)
+                _matmul(K, observation, L)  # L_j = T − K_j Q
+                for a in range(n_z):
+                    for b in range(n_z):
+                        L[a, b] = transition[a, b] - L[a, b]
+                        predicted[j, a, b, index] = P[a, b]
+                        closed[j, a, b, index] = L[a, b]
+                    for c in range(m):
+                        gain[j, a, c, index] = K[a, c]
+                for c in range(m):
+                    for e in range(m):
+                        inverse[j, c, e, index] = F_inv[c, e]
+                if steps[index] >= 0 or j == n_samples - 1:
+                    rows[index] = j + 1
+                    running -= 1
+                    continue
+                _matmul(L, P, LP)  # P_{j+1} = L_j P_j L_jᵀ + K_j K_jᵀ + P Pᵀ / λ
+                _matmul_nt(LP, L, P_next)
+                _matmul_nt(K, K, KKt)
+                for a in range(n_z):
+                    for b in range(n_z):
+                        P_next[a, b] = (P_next[a, b] + KKt[a, b]) + process[index, a, b]
+                _symmetrise(P_next)  # Joseph form, symmetrised
+                if steady_tol >= 0.0 and _converged(P_next, P, steady_tol):
+                    steps[index] = j
+                _copy(P_next, P)
+            j += 1
+    first = 0
+    for index in range(n_lam):
+        if steps[index] < 0:
+            first = n_samples - 1
+            break
+        first = max(first, steps[index])
+    for block in range(0, n_lam, GAIN_BLOCK):  # stationary rows repeated down to `first`
+        stop = min(block + GAIN_BLOCK, n_lam)
+        low = first + 1
+        for index in range(block, stop):
+            low = min(low, rows[index])
+        for j in range(low, first + 1):
+            for index in range(block, stop):
+                converged = steps[index]
+                if converged < 0:
+                    last = rows[index] - 1
+                else:
+                    last = converged + 1 if converged < first else converged
+                if j <= last:
+                    continue
+                for a in range(n_z):
+                    for b in range(n_z):
+                        predicted[j, a, b, index] = predicted[last, a, b, index]
+                        closed[j, a, b, index] = closed[last, a, b, index]
+                    for c in range(m):
+                        gain[j, a, c, index] = gain[last, a, c, index]
+                for c in range(m):
+                    for e in range(m):
+                        inverse[j, c, e, index] = inverse[last, c, e, index]
+                log_det[j, index] = log_det[last, index]
+    return predicted, inverse, gain, closed, log_det, first
 
 
 def filter_means(
     gain: np.ndarray,
     closed: np.ndarray,
     first: int,
+    lam_start: int,
     transition: np.ndarray,
     observation: np.ndarray,
     data: np.ndarray,
@@ -499,54 +595,64 @@ def filter_means(
     a: np.ndarray,
     innovations: np.ndarray,
 ) -> None:
-    """Predicted means and innovations of ``smoother._filter_means``, in place.
+    """Predicted means and innovations of ``smoother._filter_means``, in place, λ innermost.
 
-    ``gain`` (n_stored, n_lam, n_z, m) and ``closed`` (n_stored, n_lam, n_z, n_z) are ``K_j``
-    and ``L_j`` (stationary from ``first``), ``start`` (n_rhs, n_z) the starts of the
+    ``gain`` (n_stored, n_z, m, n_lam_all) and ``closed`` (n_stored, n_z, n_z, n_lam_all) are
+    ``K_j`` and ``L_j`` with λ last (stationary from ``first``); the λ run are
+    ``lam_start .. lam_start + n_lam``. ``start`` (n_rhs, n_z) holds the starts of the
     right-hand sides (0: the data, then the diffuse columns with zero data); writes ``a``
-    (n_samples, n_lam, n_rhs, n_z) and ``innovations`` (n_samples, n_lam, n_rhs, m).
+    (n_samples, n_rhs, n_z, n_lam) and ``innovations`` (n_samples, n_rhs, m, n_lam).
     """
-    n_samples, n_lam, n_rhs, n_z = a.shape
+    n_samples, n_rhs, n_z, n_lam = a.shape
     m = observation.shape[0]
-    for index in range(n_lam):
-        for rhs in range(n_rhs):
-            for b in range(n_z):
-                a[0, index, rhs, b] = start[rhs, b]
+    total = np.empty(n_lam)
+    for rhs in range(n_rhs):
+        for b in range(n_z):
+            for index in range(n_lam):
+                a[0, rhs, b, index] = start[rhs, b]
     for j in range(n_samples):
         step = min(j, first)
-        for index in range(n_lam):
-            K = gain[step, index]
-            L = closed[step, index]
-            for rhs in range(n_rhs):
-                now = a[j, index, rhs]
-                v = innovations[j, index, rhs]  # a view: written in place
-                for c in range(m):  # v_j = d_j − Q a_j
-                    total = 0.0
-                    for b in range(n_z):
-                        total += observation[c, b] * now[b]
-                    v[c] = (data[j, c] if rhs == 0 else 0.0) - total
-                if j == n_samples - 1:
-                    continue
-                after = a[j + 1, index, rhs]
+        K = gain[step]
+        L = closed[step]
+        for rhs in range(n_rhs):
+            now = a[j, rhs]
+            v = innovations[j, rhs]
+            for c in range(m):  # v_j = d_j − Q a_j
+                for index in range(n_lam):
+                    total[index] = 0.0
+                for b in range(n_z):
+                    q = observation[c, b]
+                    for index in range(n_lam):
+                        total[index] += q * now[b, index]
+                datum = data[j, c] if rhs == 0 else 0.0
+                for index in range(n_lam):
+                    v[c, index] = datum - total[index]
+            if j == n_samples - 1:
+                continue
+            after = a[j + 1, rhs]
+            for b in range(n_z):
+                for index in range(n_lam):
+                    total[index] = 0.0
                 if j < first:  # a_{j+1} = T a_j + K_j v_j
-                    for b in range(n_z):
-                        total = 0.0
-                        for e in range(n_z):
-                            total += transition[b, e] * now[e]
+                    for e in range(n_z):
+                        t = transition[b, e]
+                        for index in range(n_lam):
+                            total[index] += t * now[e, index]
+                    for index in range(n_lam):
                         driven = 0.0
                         for c in range(m):
-                            driven += K[b, c] * v[c]
-                        after[b] = total + driven
+                            driven += K[b, c, lam_start + index] * v[c, index]
+                        after[b, index] = total[index] + driven
                 else:  # stationary: a_{j+1} = L a_j + K d_j (zero data for rhs > 0)
-                    for b in range(n_z):
-                        total = 0.0
-                        for e in range(n_z):
-                            total += L[b, e] * now[e]
+                    for e in range(n_z):
+                        for index in range(n_lam):
+                            total[index] += L[b, e, lam_start + index] * now[e, index]
+                    for index in range(n_lam):
                         driven = 0.0
                         if rhs == 0:
                             for c in range(m):
-                                driven += K[b, c] * data[j, c]
-                        after[b] = total + driven
+                                driven += K[b, c, lam_start + index] * data[j, c]
+                        after[b, index] = total[index] + driven
 
 
 def smoothed_means(
@@ -554,6 +660,7 @@ def smoothed_means(
     closed: np.ndarray,
     predicted: np.ndarray,
     first: int,
+    lam_start: int,
     observation: np.ndarray,
     a: np.ndarray,
     innovations: np.ndarray,
@@ -561,89 +668,165 @@ def smoothed_means(
 ) -> None:
     """``ẑ_j = a_j + P_j r_{j−1}``, ``r_{j−1} = Qᵀ F_j⁻¹ v_j + L_jᵀ r_j`` (``r_N = 0``), in place.
 
-    ``inverse``, ``closed``, ``predicted`` (n_stored, n_lam, ...) are ``F_j⁻¹, L_j, P_j``
-    (stationary from ``first``); ``a`` and ``innovations`` from :func:`filter_means`; writes
-    ``smoothed`` (n_samples, n_lam, n_rhs, n_z).
+    ``inverse``, ``closed``, ``predicted`` (n_stored, ..., n_lam_all) are ``F_j⁻¹, L_j, P_j``
+    with λ last (stationary from ``first``), the λ run ``lam_start .. lam_start + n_lam``;
+    ``a`` and ``innovations`` from :func:`filter_means`; writes ``smoothed`` (n_samples, n_rhs,
+    n_z, n_lam). λ innermost.
     """
-    n_samples, n_lam, n_rhs, n_z = a.shape
+    n_samples, n_rhs, n_z, n_lam = a.shape
     m = observation.shape[0]
-    r = np.zeros((n_lam, n_rhs, n_z))
-    r_next = np.empty(n_z)
-    weighted = np.empty(m)
+    r = np.zeros((n_rhs, n_z, n_lam))
+    r_next = np.empty((n_z, n_lam))
+    weighted = np.empty((m, n_lam))
+    total = np.empty(n_lam)
     for j in range(n_samples - 1, -1, -1):
         step = min(j, first)
-        for index in range(n_lam):
-            F_inv = inverse[step, index]
-            L = closed[step, index]
-            P = predicted[step, index]
-            for rhs in range(n_rhs):
-                later = r[index, rhs]
-                _mat_vec(F_inv, innovations[j, index, rhs], weighted)  # F_j⁻¹ v_j
-                _mat_t_vec(L, later, r_next)  # L_jᵀ r_j
-                for b in range(n_z):  # r_{j−1} = Qᵀ F_j⁻¹ v_j + L_jᵀ r_j
-                    total = 0.0
-                    for c in range(m):
-                        total += weighted[c] * observation[c, b]
-                    later[b] = total + r_next[b]
-                now = a[j, index, rhs]
-                out = smoothed[j, index, rhs]
-                for b in range(n_z):  # ẑ_j = a_j + P_j r_{j−1}
-                    total = 0.0
-                    for e in range(n_z):
-                        total += P[b, e] * later[e]
-                    out[b] = now[b] + total
+        F_inv = inverse[step]
+        L = closed[step]
+        P = predicted[step]
+        for rhs in range(n_rhs):
+            later = r[rhs]
+            v = innovations[j, rhs]
+            for c in range(m):  # F_j⁻¹ v_j
+                for index in range(n_lam):
+                    total[index] = 0.0
+                for n in range(m):
+                    for index in range(n_lam):
+                        total[index] += F_inv[c, n, lam_start + index] * v[n, index]
+                for index in range(n_lam):
+                    weighted[c, index] = total[index]
+            for b in range(n_z):  # L_jᵀ r_j
+                for index in range(n_lam):
+                    r_next[b, index] = 0.0
+            for e in range(n_z):
+                for b in range(n_z):
+                    for index in range(n_lam):
+                        r_next[b, index] += L[e, b, lam_start + index] * later[e, index]
+            for b in range(n_z):  # r_{j−1} = Qᵀ F_j⁻¹ v_j + L_jᵀ r_j
+                for index in range(n_lam):
+                    total[index] = 0.0
+                for c in range(m):
+                    q = observation[c, b]
+                    for index in range(n_lam):
+                        total[index] += weighted[c, index] * q
+                for index in range(n_lam):
+                    later[b, index] = total[index] + r_next[b, index]
+            now = a[j, rhs]
+            out = smoothed[j, rhs]
+            for b in range(n_z):  # ẑ_j = a_j + P_j r_{j−1}
+                for index in range(n_lam):
+                    total[index] = 0.0
+                for e in range(n_z):
+                    for index in range(n_lam):
+                        total[index] += P[b, e, lam_start + index] * later[e, index]
+                for index in range(n_lam):
+                    out[b, index] = now[b, index] + total[index]
 
 
 def smoother_information(
-    information: np.ndarray,
+    inverse: np.ndarray,
     closed: np.ndarray,
+    observation: np.ndarray,
     first: int,
     n_samples: int,
     steady_tol: float,
-    capacity: int,
 ) -> tuple[np.ndarray, np.ndarray, int, int]:
     """``N_{j−1} = Qᵀ F_j⁻¹ Q + L_jᵀ N_j L_j`` of ``smoother._smoother_information``, all λ.
 
-    ``information`` (n_stored, n_lam, n_z, n_z) is ``Qᵀ F_j⁻¹ Q``, ``closed`` ``L_j``
-    (stationary from ``first``). Returns ``head`` (first, n_lam, n_z, n_z), ``tail``
-    (``capacity`` rows, steps ``n_samples − 1`` downward), the rows of ``tail`` filled (−1:
-    ``capacity`` too small) and ``stop``, as in the numpy version: the same convergence test
-    (all λ at once), so the same steps.
+    ``inverse`` (n_stored, m, m, n_lam) is ``F_j⁻¹``, ``closed`` (n_stored, n_z, n_z, n_lam)
+    ``L_j`` (λ last, stationary from ``first``). Returns ``head`` (first, n_z, n_z, n_lam),
+    ``tail`` (steps ``n_samples − 1`` downward, λ last; grown as needed), the rows of ``tail``
+    filled and ``stop``, as in the numpy version: the same convergence test (all λ at once),
+    so the same steps. λ innermost.
     """
-    n_lam, n_z = information.shape[1], information.shape[2]
-    head = np.empty((first, n_lam, n_z, n_z))
-    tail = np.empty((capacity, n_lam, n_z, n_z))
-    N = np.zeros((n_lam, n_z, n_z))
-    N_new = np.empty((n_lam, n_z, n_z))
-    LtN = np.empty((n_z, n_z))
+    n_lam, n_z, m = closed.shape[3], closed.shape[1], inverse.shape[1]
+    n_stored = closed.shape[0]
+    information = np.empty((n_stored, n_z, n_z, n_lam))  # Qᵀ F_j⁻¹ Q, as (Qᵀ F_j⁻¹) Q
+    QtF = np.empty((n_z, m, n_lam))
+    for i in range(n_stored):
+        for a in range(n_z):
+            for d in range(m):
+                for index in range(n_lam):
+                    QtF[a, d, index] = 0.0
+                for c in range(m):
+                    q = observation[c, a]
+                    for index in range(n_lam):
+                        QtF[a, d, index] += q * inverse[i, c, d, index]
+        for a in range(n_z):
+            for b in range(n_z):
+                for index in range(n_lam):
+                    information[i, a, b, index] = 0.0
+                for d in range(m):
+                    q = observation[d, b]
+                    for index in range(n_lam):
+                        information[i, a, b, index] += QtF[a, d, index] * q
+    head = np.empty((first, n_z, n_z, n_lam))
+    tail = np.empty((min(n_samples - first, 256), n_z, n_z, n_lam))
+    N = np.zeros((n_z, n_z, n_lam))
+    N_new = np.empty((n_z, n_z, n_lam))
+    LtN = np.empty((n_z, n_z, n_lam))
+    scale = np.empty((n_z, n_lam))
     n_tail = 0
     stop = first
     j = n_samples - 1
     while j >= 0:
         i = min(j, first)
-        for index in range(n_lam):
-            L = closed[i, index]
-            _matmul_tn(L, N[index], LtN)
-            value = N_new[index]
-            _matmul(LtN, L, value)
+        L = closed[i]
+        for a in range(n_z):  # Lᵀ N
+            for b in range(n_z):
+                for index in range(n_lam):
+                    LtN[a, b, index] = 0.0
+        for c in range(n_z):
             for a in range(n_z):
                 for b in range(n_z):
-                    value[a, b] = information[i, index, a, b] + value[a, b]
-            _symmetrise(value)
+                    for index in range(n_lam):
+                        LtN[a, b, index] += L[c, a, index] * N[c, b, index]
+        for a in range(n_z):  # (Lᵀ N) L + Qᵀ F⁻¹ Q
+            for b in range(n_z):
+                for index in range(n_lam):
+                    N_new[a, b, index] = 0.0
+            for c in range(n_z):
+                for b in range(n_z):
+                    for index in range(n_lam):
+                        N_new[a, b, index] += LtN[a, c, index] * L[c, b, index]
+            for b in range(n_z):
+                for index in range(n_lam):
+                    N_new[a, b, index] = information[i, a, b, index] + N_new[a, b, index]
+        for a in range(n_z):  # symmetrise
+            for b in range(a + 1, n_z):
+                for index in range(n_lam):
+                    mean = 0.5 * (N_new[a, b, index] + N_new[b, a, index])
+                    N_new[a, b, index] = mean
+                    N_new[b, a, index] = mean
         if j >= first:
-            if n_tail == capacity:
-                return head, tail, -1, stop
-            for index in range(n_lam):
-                _copy(N_new[index], tail[n_tail, index])
+            if n_tail == tail.shape[0]:  # grow the stored tail
+                grown = np.empty((min(n_samples - first, 4 * n_tail), n_z, n_z, n_lam))
+                for t in range(n_tail):
+                    grown[t] = tail[t]
+                tail = grown
+            target = tail[n_tail]
             n_tail += 1
         else:
-            for index in range(n_lam):
-                _copy(N_new[index], head[j, index])
-        if j > first and steady_tol >= 0.0:
+            target = head[j]
+        for a in range(n_z):
+            for b in range(n_z):
+                for index in range(n_lam):
+                    target[a, b, index] = N_new[a, b, index]
+        if j > first and steady_tol >= 0.0:  # |N_new − N| <= tol √(N_aa N_bb), every λ
+            for a in range(n_z):
+                for index in range(n_lam):
+                    scale[a, index] = np.sqrt(np.abs(N_new[a, a, index]))
             done = True
-            for index in range(n_lam):
-                if not _converged(N_new[index], N[index], steady_tol):
-                    done = False
+            for a in range(n_z):
+                for b in range(n_z):
+                    for index in range(n_lam):
+                        if np.abs(N_new[a, b, index] - N[a, b, index]) > steady_tol * (
+                                scale[a, index] * scale[b, index]):
+                            done = False
+                            break
+                    if not done:
+                        break
+                if not done:
                     break
             if done:
                 stop = j  # steps first .. j−1 hold the stationary N_new
@@ -666,30 +849,251 @@ def influence_trace(
     """``Σ_j tr(Q V_j Qᵀ)`` of ``smoother._influence_trace`` given δ, per λ (σ² = 1).
 
     ``V_j = P_j − P_j N_{j−1} P_j``: ``Σ tr(QᵀQ P_j) − Σ tr(P_j QᵀQ P_j N_{j−1})`` with
-    ``predicted`` ``P_j`` (first + 1, n_lam, n_z, n_z; stationary from ``first``) and the
+    ``predicted`` ``P_j`` (first + 1, n_z, n_z, n_lam; stationary from ``first``) and the
     information ``N`` as ``head`` (steps 0 .. first − 1), ``steady`` (first .. stop − 1) and
-    ``tail`` (stop .. n_samples − 1).
+    ``tail`` (stop .. n_samples − 1), all with λ last. λ innermost.
     """
-    n_lam, n_z = predicted.shape[1], predicted.shape[2]
+    n_z, n_lam = predicted.shape[1], predicted.shape[3]
+    signal = np.zeros(n_lam)
+    subtracted = np.zeros(n_lam)
+    total = np.empty(n_lam)
+    PQ = np.empty((n_z, n_z, n_lam))
+    PQP = np.empty((n_z, n_z, n_lam))
+    for j in range(first + 1):
+        P = predicted[j]
+        for a in range(n_z):  # P QᵀQ, then (P QᵀQ) P
+            for b in range(n_z):
+                for index in range(n_lam):
+                    PQ[a, b, index] = 0.0
+                for c in range(n_z):
+                    q = qtq[c, b]
+                    for index in range(n_lam):
+                        PQ[a, b, index] += P[a, c, index] * q
+        for a in range(n_z):
+            for b in range(n_z):
+                for index in range(n_lam):
+                    PQP[a, b, index] = 0.0
+            for c in range(n_z):
+                for b in range(n_z):
+                    for index in range(n_lam):
+                        PQP[a, b, index] += PQ[a, c, index] * P[c, b, index]
+        for index in range(n_lam):  # tr(QᵀQ P_j)
+            total[index] = 0.0
+        for a in range(n_z):
+            for b in range(n_z):
+                q = qtq[a, b]
+                for index in range(n_lam):
+                    total[index] += q * P[b, a, index]
+        if j < first:  # time-varying steps: tr(QᵀQ P_j), tr(P_j QᵀQ P_j N_{j−1})
+            for index in range(n_lam):
+                signal[index] += total[index]
+            _trace_product_last(PQP, head[j], total)  # each step's trace, then their sum
+            for index in range(n_lam):
+                subtracted[index] += total[index]
+    for index in range(n_lam):  # the stationary P from `first` on
+        signal[index] += (n_samples - first) * total[index]
+    middle = np.empty(n_lam)  # tr(P QᵀQ P N) of the stationary N and of the tail's
+    _trace_product_last(PQP, steady, middle)
+    later = np.zeros(n_lam)
+    for t in range(tail.shape[0]):
+        _trace_product_last(PQP, tail[t], total)
+        for index in range(n_lam):
+            later[index] += total[index]
     trace = np.empty(n_lam)
-    PQ = np.empty((n_z, n_z))
-    PQP = np.empty((n_z, n_z))
     for index in range(n_lam):
-        signal_head = 0.0
-        subtracted_head = 0.0
-        for j in range(first):  # time-varying steps: tr(QᵀQ P_j), tr(P_j QᵀQ P_j N_{j−1})
-            P = predicted[j, index]
-            signal_head += _trace_product(qtq, P)
-            _matmul(P, qtq, PQ)
-            _matmul(PQ, P, PQP)
-            subtracted_head += _trace_product(PQP, head[j, index])
-        P = predicted[first, index]  # stationary from `first`
-        signal = signal_head + (n_samples - first) * _trace_product(qtq, P)
-        _matmul(P, qtq, PQ)
-        _matmul(PQ, P, PQP)
-        middle = (stop - first) * _trace_product(PQP, steady[index])
-        subtracted_tail = 0.0
-        for j in range(tail.shape[0]):
-            subtracted_tail += _trace_product(PQP, tail[j, index])
-        trace[index] = signal - subtracted_head - middle - subtracted_tail
+        trace[index] = (signal[index] - subtracted[index] - (stop - first) * middle[index]
+                        - later[index])
     return trace
+
+
+def grid_filter(
+    gain: np.ndarray,
+    closed: np.ndarray,
+    inverse: np.ndarray,
+    first: int,
+    lam_start: int,
+    transition: np.ndarray,
+    observation: np.ndarray,
+    data: np.ndarray,
+    start: np.ndarray,
+    innovations: np.ndarray,
+    gram: np.ndarray,
+) -> None:
+    """Filter pass of ``smoother.grid_statistics``: innovations and ``Σ v_rᵀ F_j⁻¹ v_q``.
+
+    The recursion of :func:`filter_means` (``gain``, ``closed``, ``inverse``: ``K_j, L_j,
+    F_j⁻¹`` λ last, stationary from ``first``; the λ run ``lam_start .. lam_start + n_lam``)
+    without storing the predicted means (the grid needs only ``v_j``, and ``Q a_j = d_j − v_j``
+    for the data, ``−v_j`` for the diffuse columns). Writes ``innovations`` (n_samples, n_rhs,
+    m, n_lam) and ``gram`` (n_rhs, n_rhs, n_lam), the sums over the samples of
+    ``v_rᵀ F_j⁻¹ v_q`` (the de Jong 1991 quantities of ``smoother._diffuse_solution``).
+    λ innermost.
+    """
+    n_samples, n_rhs, m, n_lam = innovations.shape
+    n_z = transition.shape[0]
+    now = np.empty((n_rhs, n_z, n_lam))
+    after = np.empty((n_rhs, n_z, n_lam))
+    total = np.empty(n_lam)
+    weighted = np.empty((n_rhs, m, n_lam))
+    for rhs in range(n_rhs):
+        for b in range(n_z):
+            for index in range(n_lam):
+                now[rhs, b, index] = start[rhs, b]
+        for q in range(n_rhs):
+            for index in range(n_lam):
+                gram[rhs, q, index] = 0.0
+    for j in range(n_samples):
+        step = min(j, first)
+        K = gain[step]
+        L = closed[step]
+        F_inv = inverse[step]
+        for rhs in range(n_rhs):
+            v = innovations[j, rhs]
+            for c in range(m):  # v_j = d_j − Q a_j
+                for index in range(n_lam):
+                    total[index] = 0.0
+                for b in range(n_z):
+                    q = observation[c, b]
+                    for index in range(n_lam):
+                        total[index] += q * now[rhs, b, index]
+                datum = data[j, c] if rhs == 0 else 0.0
+                for index in range(n_lam):
+                    v[c, index] = datum - total[index]
+            for c in range(m):  # F_j⁻¹ v_j
+                for index in range(n_lam):
+                    total[index] = 0.0
+                for e in range(m):
+                    for index in range(n_lam):
+                        total[index] += F_inv[c, e, lam_start + index] * v[e, index]
+                for index in range(n_lam):
+                    weighted[rhs, c, index] = total[index]
+            if j == n_samples - 1:
+                continue
+            for b in range(n_z):
+                for index in range(n_lam):
+                    total[index] = 0.0
+                if j < first:  # a_{j+1} = T a_j + K_j v_j
+                    for e in range(n_z):
+                        t = transition[b, e]
+                        for index in range(n_lam):
+                            total[index] += t * now[rhs, e, index]
+                    for c in range(m):
+                        for index in range(n_lam):
+                            total[index] += K[b, c, lam_start + index] * v[c, index]
+                else:  # stationary: a_{j+1} = L a_j + K d_j (zero data for rhs > 0)
+                    for e in range(n_z):
+                        for index in range(n_lam):
+                            total[index] += L[b, e, lam_start + index] * now[rhs, e, index]
+                    if rhs == 0:
+                        for c in range(m):
+                            datum = data[j, c]
+                            for index in range(n_lam):
+                                total[index] += K[b, c, lam_start + index] * datum
+                for index in range(n_lam):
+                    after[rhs, b, index] = total[index]
+        for rhs in range(n_rhs):  # Σ v_rᵀ F⁻¹ v_q
+            for q in range(n_rhs):
+                for c in range(m):
+                    for index in range(n_lam):
+                        gram[rhs, q, index] += innovations[j, rhs, c, index] * weighted[
+                            q, c, index]
+        now, after = after, now
+
+
+def grid_smoother(
+    inverse: np.ndarray,
+    closed: np.ndarray,
+    predicted: np.ndarray,
+    first: int,
+    lam_start: int,
+    observation: np.ndarray,
+    innovations: np.ndarray,
+    delta: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Smoother pass of ``smoother.grid_statistics``: ``‖d − Q X̂‖²`` and ``Σ (Q M_j)ᵀ Q M_j``.
+
+    The backward recursion of :func:`smoothed_means` (``r_{j−1} = Qᵀ F_j⁻¹ v_j + L_jᵀ r_j``)
+    on the ``innovations`` of :func:`grid_filter`, with the fit formed from the innovations:
+    ``d_j − Q ẑ⁰_j = v_j − Q P_j r_{j−1}`` for the data and ``Q M_j = Q P_j r_{j−1} − v_j`` for
+    each diffuse column, so that ``d_j − Q X̂_j = (v_j − Q P_j r_{j−1}) − Q M_j δ̂``
+    (``delta`` (n_δ, n_lam)). Returns the residual sums of squares (n_lam,) and the Gram
+    matrices ``Σ_j (Q M_j)ᵀ (Q M_j)`` (n_δ, n_δ, n_lam). λ innermost.
+    """
+    n_samples, n_rhs, m, n_lam = innovations.shape
+    n_z = observation.shape[1]
+    n_diffuse = n_rhs - 1
+    r = np.zeros((n_rhs, n_z, n_lam))
+    r_next = np.empty((n_z, n_lam))
+    weighted = np.empty((m, n_lam))
+    total = np.empty(n_lam)
+    QP = np.empty((m, n_z, n_lam))  # Q P_j of the current stored step
+    fit = np.empty((n_rhs, m, n_lam))  # v − Q P r (data), Q P r − v (diffuse columns)
+    residual_sq = np.zeros(n_lam)
+    gram = np.zeros((n_diffuse, n_diffuse, n_lam))
+    QP_step = -1
+    for j in range(n_samples - 1, -1, -1):
+        step = min(j, first)
+        F_inv = inverse[step]
+        L = closed[step]
+        if step != QP_step:
+            P = predicted[step]
+            for c in range(m):
+                for b in range(n_z):
+                    for index in range(n_lam):
+                        QP[c, b, index] = 0.0
+                    for e in range(n_z):
+                        q = observation[c, e]
+                        for index in range(n_lam):
+                            QP[c, b, index] += q * P[e, b, lam_start + index]
+            QP_step = step
+        for rhs in range(n_rhs):
+            later = r[rhs]
+            v = innovations[j, rhs]
+            for c in range(m):  # F_j⁻¹ v_j
+                for index in range(n_lam):
+                    total[index] = 0.0
+                for e in range(m):
+                    for index in range(n_lam):
+                        total[index] += F_inv[c, e, lam_start + index] * v[e, index]
+                for index in range(n_lam):
+                    weighted[c, index] = total[index]
+            for b in range(n_z):  # L_jᵀ r_j
+                for index in range(n_lam):
+                    r_next[b, index] = 0.0
+            for e in range(n_z):
+                for b in range(n_z):
+                    for index in range(n_lam):
+                        r_next[b, index] += L[e, b, lam_start + index] * later[e, index]
+            for b in range(n_z):  # r_{j−1} = Qᵀ F_j⁻¹ v_j + L_jᵀ r_j
+                for index in range(n_lam):
+                    total[index] = 0.0
+                for c in range(m):
+                    q = observation[c, b]
+                    for index in range(n_lam):
+                        total[index] += weighted[c, index] * q
+                for index in range(n_lam):
+                    later[b, index] = total[index] + r_next[b, index]
+            for c in range(m):  # Q P_j r_{j−1}
+                for index in range(n_lam):
+                    total[index] = 0.0
+                for b in range(n_z):
+                    for index in range(n_lam):
+                        total[index] += QP[c, b, index] * later[b, index]
+                for index in range(n_lam):
+                    if rhs == 0:
+                        fit[rhs, c, index] = v[c, index] - total[index]
+                    else:
+                        fit[rhs, c, index] = total[index] - v[c, index]
+        for c in range(m):  # d_j − Q X̂_j = (d_j − Q ẑ⁰_j) − Q M_j δ̂
+            for index in range(n_lam):
+                total[index] = fit[0, c, index]
+            for p in range(n_diffuse):
+                for index in range(n_lam):
+                    total[index] -= fit[1 + p, c, index] * delta[p, index]
+            for index in range(n_lam):
+                residual_sq[index] += total[index] * total[index]
+            for p in range(n_diffuse):
+                for q in range(n_diffuse):
+                    for index in range(n_lam):
+                        gram[p, q, index] += fit[1 + p, c, index] * fit[1 + q, c, index]
+    return residual_sq, gram

@@ -180,7 +180,12 @@ class _Prior:
 
 @dataclass(frozen=True)
 class _Gains:
-    """Data-independent filter quantities for steps ``j = 0 .. first`` (``first``: stationary)."""
+    """Data-independent filter quantities for steps ``j = 0 .. first`` (``first``: stationary).
+
+    On the compiled path the arrays are views of ``lam_last``: ``(P_j, F_j⁻¹, K_j, L_j)`` for
+    the whole grid with the λ axis last and contiguous, as the kernels run λ innermost; this
+    object's λ are those from ``offset`` on.
+    """
 
     predicted: np.ndarray  # P_j, (n_steps, n_lam, n_z, n_z)
     innovation_inverse: np.ndarray  # F_j⁻¹, (n_steps, n_lam, m, m)
@@ -188,6 +193,8 @@ class _Gains:
     closed: np.ndarray  # L_j, (n_steps, n_lam, n_z, n_z)
     log_det: np.ndarray  # log det F_j, (n_steps, n_lam)
     first: int
+    lam_last: tuple[np.ndarray, ...] | None = None  # (n_steps, ..., n_lam_grid) each
+    offset: int = 0
 
     def index(self, n_samples: int) -> np.ndarray:
         """Stored step used at each sample."""
@@ -197,7 +204,8 @@ class _Gains:
         """The quantities of the λ in ``batch`` (same ``first``)."""
         return _Gains(self.predicted[:, batch], self.innovation_inverse[:, batch],
                       self.gain[:, batch], self.closed[:, batch], self.log_det[:, batch],
-                      first=self.first)
+                      first=self.first, lam_last=self.lam_last,
+                      offset=self.offset + batch.indices(self.predicted.shape[1])[0])
 
 
 def _prior(
@@ -280,45 +288,24 @@ def _filter_gains(
 
 def _compiled_filter_gains(T: np.ndarray, Q: np.ndarray, process: np.ndarray, n_samples: int,
                            steady_tol: float | None) -> _Gains:
-    """:func:`_filter_gains` by the compiled kernel :func:`._kernels.filter_gains`, λ by λ.
+    """:func:`_filter_gains` by the compiled kernel :func:`._kernels.filter_gains`.
 
     Each λ runs until its ``P_j`` converges at step ``c`` (and one step more); the stationary
     quantities are then those of step ``c + 1``, or of step ``c`` for the λ that converge last
-    (which end the numpy loop), as in :func:`_filter_gains`.
+    (which end the numpy loop), as in :func:`_filter_gains`. The arrays are stored λ last.
     """
-    n_lam = process.shape[0]
     tol = -1.0 if steady_tol is None else float(steady_tol)
-    observation, observation_t = np.ascontiguousarray(Q), np.ascontiguousarray(Q.T)
-    transition = np.ascontiguousarray(T)
     kernel = _kernels.kernel("filter_gains")
-    runs = []
-    for index in range(n_lam):
-        capacity = min(n_samples, 256)
-        while True:
-            *arrays, rows, converged_at = kernel(transition, observation, observation_t,
-                                                 process[index], tol, n_samples, capacity)
-            if rows >= 0:
-                break
-            capacity = min(n_samples, 4 * capacity)
-        runs.append(([array[:rows] for array in arrays], converged_at))
-    steps = [converged_at for _, converged_at in runs]
-    first = n_samples - 1 if min(steps) < 0 else max(steps)
-    stored = []
-    for arrays, converged_at in runs:
-        last = len(arrays[0]) - 1 if converged_at < 0 else converged_at + (converged_at < first)
-        stored.append((arrays, last))
-    n_stored = first + 1
-    outputs = []
-    for quantity in range(5):
-        shape = stored[0][0][quantity].shape[1:]
-        target = np.empty((n_stored, n_lam, *shape))
-        for index, (arrays, last) in enumerate(stored):
-            target[: last + 1, index] = arrays[quantity][: last + 1]
-            target[last + 1 :, index] = arrays[quantity][last]
-        outputs.append(target)
-    predicted, inverse, gain, closed, innovation = outputs
-    log_det = np.linalg.slogdet(innovation)[1]  # log det F_j, all steps at once
-    return _Gains(predicted, inverse, gain, closed, log_det, first=first)
+    capacity = min(n_samples, 1024)
+    while True:
+        *arrays, first = kernel(np.ascontiguousarray(T), np.ascontiguousarray(Q),
+                                np.ascontiguousarray(process), tol, n_samples, capacity)
+        if first >= 0:
+            break
+        capacity = min(n_samples, 4 * capacity)
+    predicted, inverse, gain, closed, log_det = (array[: first + 1] for array in arrays)
+    views = [np.moveaxis(array, -1, 1) for array in (predicted, inverse, gain, closed)]
+    return _Gains(*views, log_det, first=first, lam_last=(predicted, inverse, gain, closed))
 
 
 def _filter_means(
@@ -334,18 +321,20 @@ def _filter_means(
     n_lam = gains.predicted.shape[1]
     n_rhs = 1 + prior.diffuse.shape[1]
     n_z = T.shape[0]
+    first = gains.first
+    if gains.lam_last is not None:  # compiled, λ innermost: stored λ last, returned as views
+        a = np.empty((n_samples, n_rhs, n_z, n_lam))
+        innovations = np.empty((n_samples, n_rhs, Q.shape[0], n_lam))
+        _, _, gain, closed = gains.lam_last
+        _kernels.kernel("filter_means")(
+            gain, closed, first, gains.offset, np.ascontiguousarray(T), np.ascontiguousarray(Q),
+            np.ascontiguousarray(data),
+            np.concatenate([prior.mean[None], prior.diffuse.T]), a, innovations)
+        return np.moveaxis(a, -1, 1), np.moveaxis(innovations, -1, 1)
     rhs_data = np.zeros((n_samples, n_rhs, data.shape[1]))
     rhs_data[:, 0] = data
     a = np.empty((n_samples, n_lam, n_rhs, n_z))
     a[0] = np.concatenate([prior.mean[None], prior.diffuse.T])[None]
-    first = gains.first
-    if _kernels.enabled():
-        innovations = np.empty((n_samples, n_lam, n_rhs, Q.shape[0]))
-        _kernels.kernel("filter_means")(
-            np.ascontiguousarray(gains.gain), np.ascontiguousarray(gains.closed), first,
-            np.ascontiguousarray(T), np.ascontiguousarray(Q), np.ascontiguousarray(data),
-            np.ascontiguousarray(a[0, 0]), a, innovations)
-        return a, innovations
     for j in range(first):  # time-varying gains: a_{j+1} = T a_j + K_j (d_j − Q a_j)
         v = rhs_data[j] - a[j] @ Q.T
         a[j + 1] = a[j] @ T.T + np.einsum("lzm,lrm->lrz", gains.gain[j], v)
@@ -363,13 +352,14 @@ def _smoothed_means(
     Q = split.observation
     n_samples = a.shape[0]
     first = gains.first
-    if _kernels.enabled():
-        smoothed = np.empty(a.shape)
+    if gains.lam_last is not None:  # compiled, λ innermost (λ-last storage, as a and v)
+        a_last = np.ascontiguousarray(np.moveaxis(a, 1, -1))
+        smoothed = np.empty(a_last.shape)
+        predicted, inverse, _, closed = gains.lam_last
         _kernels.kernel("smoothed_means")(
-            np.ascontiguousarray(gains.innovation_inverse), np.ascontiguousarray(gains.closed),
-            np.ascontiguousarray(gains.predicted), first, np.ascontiguousarray(Q), a,
-            innovations, smoothed)
-        return smoothed
+            inverse, closed, predicted, first, gains.offset, np.ascontiguousarray(Q), a_last,
+            np.ascontiguousarray(np.moveaxis(innovations, 1, -1)), smoothed)
+        return np.moveaxis(smoothed, -1, 1)
     index = gains.index(n_samples)
     weighted = np.einsum(
         "jlmn,jlrn->jlrm", gains.innovation_inverse[index], innovations
@@ -408,6 +398,8 @@ class _Information:
     tail: np.ndarray
     first: int
     stop: int
+    lam_last: tuple[np.ndarray, ...] | None = None  # compiled: (head, steady, tail), λ last
+
 
     def full(self) -> np.ndarray:
         """All steps, shape (n_samples, n_lam, n_z, n_z)."""
@@ -427,26 +419,22 @@ def _smoother_information(
     Q = split.observation
     first = gains.first
     n_lam, n_z = gains.predicted.shape[1:3]
+    if gains.lam_last is not None:  # compiled, λ innermost; the grid's λ (no batch here)
+        tol = -1.0 if steady_tol is None else float(steady_tol)
+        _, inverse, _, closed = gains.lam_last
+        head, tail, rows, stop = _kernels.kernel("smoother_information")(
+            inverse, closed, np.ascontiguousarray(Q), first, n_samples, tol)
+        tail = tail[:rows]  # steps n_samples − 1 downward, λ last
+        steady = tail[-1] if stop > first else np.zeros((n_z, n_z, n_lam))
+        return _Information(head=np.moveaxis(head, -1, 1), steady=np.moveaxis(steady, -1, 0),
+                            tail=np.moveaxis(tail[::-1], -1, 1), first=first, stop=stop,
+                            lam_last=(head, steady, tail))
     N = np.zeros((n_lam, n_z, n_z))
     tail: list[np.ndarray] = []
     head: list[np.ndarray] = []
     stop = first
     information = Q.T @ gains.innovation_inverse @ Q  # Qᵀ F_j⁻¹ Q of every stored step
     closed_t = np.swapaxes(gains.closed, 2, 3)
-    if _kernels.enabled():
-        tol = -1.0 if steady_tol is None else float(steady_tol)
-        capacity = min(n_samples - first, 256)
-        while True:
-            head, tail, rows, stop = _kernels.kernel("smoother_information")(
-                information, np.ascontiguousarray(gains.closed), first, n_samples, tol,
-                capacity)
-            if rows >= 0:
-                break
-            capacity = min(n_samples - first, 4 * capacity)
-        tail = tail[:rows][::-1]
-        steady = tail[0] if stop > first else np.zeros((n_lam, n_z, n_z))
-        return _Information(head=head, steady=steady, tail=np.ascontiguousarray(tail),
-                            first=first, stop=stop)
     j = n_samples - 1
     while j >= 0:
         i = min(j, first)
@@ -477,11 +465,10 @@ def _influence_trace(gains: _Gains, split: ObservableSplit, information: _Inform
     QtQ = Q.T @ Q
     first, stop = information.first, information.stop
     n_samples = first + (stop - first) + information.tail.shape[0]
-    if _kernels.enabled():
+    if gains.lam_last is not None and information.lam_last is not None:  # λ innermost
+        head, steady, tail = information.lam_last  # the tail's order does not enter the sum
         return _kernels.kernel("influence_trace")(
-            QtQ, np.ascontiguousarray(gains.predicted), np.ascontiguousarray(information.head),
-            np.ascontiguousarray(information.steady), np.ascontiguousarray(information.tail),
-            first, stop, n_samples)
+            QtQ, gains.lam_last[0], head, steady, tail, first, stop, n_samples)
     P_head, P_steady = gains.predicted[:first], gains.predicted[first]
     signal = np.einsum("zy,jlyz->l", QtQ, P_head) + (n_samples - first) * np.einsum(
         "zy,lyz->l", QtQ, P_steady
@@ -500,9 +487,15 @@ def _diffuse_solution(
     index = gains.index(innovations.shape[0])
     F_inv = gains.innovation_inverse[index]
     weighted = np.einsum("jlmn,jlrn->jlrm", F_inv, innovations)  # F_j⁻¹ v_j per rhs
-    gram = np.einsum("jlrm,jlqm->lrq", innovations, weighted)  # Σ v_rᵀ F⁻¹ v_q
+    return _diffuse_from_gram(np.einsum("jlrm,jlqm->lrq", innovations, weighted))
+
+
+def _diffuse_from_gram(
+    gram: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_diffuse_solution` from ``Σ_j v_rᵀ F_j⁻¹ v_q`` (n_lam, 1 + n_δ, 1 + n_δ)."""
     quadratic = gram[:, 0, 0]
-    n_diffuse = innovations.shape[2] - 1
+    n_diffuse = gram.shape[1] - 1
     if not n_diffuse:
         empty = np.zeros((gram.shape[0], 0))
         return empty, np.zeros((gram.shape[0], 0, 0)), quadratic, np.zeros(gram.shape[0])
@@ -616,14 +609,21 @@ def grid_statistics(
     if chunk is None:
         held = sum(array.nbytes for array in (gains.predicted, gains.innovation_inverse,
                                               gains.gain, gains.closed))
-        batches = batching.lam_batches(grid.size, n_samples,
-                                       8 * (n_rhs * (6 * n_z + 3 * m) + m * m), held)
+        # work arrays per λ and sample: the numpy path's means, innovations and products;
+        # the compiled path keeps the innovations only
+        per_lam_sample = (8 * n_rhs * m if gains.lam_last is not None
+                          else 8 * (n_rhs * (6 * n_z + 3 * m) + m * m))
+        batches = batching.lam_batches(grid.size, n_samples, per_lam_sample, held)
     else:
         size = _checks.positive_int("chunk", chunk)
         batches = [slice(start, start + size) for start in range(0, grid.size, size)]
     pieces = []
     for batch in batches:
         part = gains.select(batch)
+        if part.lam_last is not None:  # compiled: the fused passes, λ innermost
+            pieces.append(_compiled_batch(part, split, data, prior, influence, trace, batch,
+                                          log_det_f[batch]))
+            continue
         a, innovations = _filter_means(part, split, data, prior)
         delta, S_inv, quadratic, log_det_s = _diffuse_solution(part, innovations)
         residual_sq = np.full(delta.shape[0], np.nan)
@@ -648,6 +648,45 @@ def grid_statistics(
         n_data=data.size,
         n_diffuse=prior.diffuse.shape[1],
     )
+
+
+def _compiled_batch(
+    gains: _Gains,
+    split: ObservableSplit,
+    data: np.ndarray,
+    prior: _Prior,
+    influence: bool,
+    trace: np.ndarray,
+    batch: slice,
+    log_det_f: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One batch of :func:`grid_statistics` by :func:`._kernels.grid_filter` and
+    :func:`._kernels.grid_smoother`: the filter pass, the initial-state solve, then the
+    smoother pass giving the residuals and the diffuse part of ``tr H`` (added to ``trace``).
+
+    The same equations as the numpy batch (means, then residuals from them), with the fit
+    formed from the innovations instead of the stored means (kernels' docstrings).
+    """
+    T, Q = split.transition, split.observation
+    n_lam = gains.predicted.shape[1]
+    n_rhs = 1 + prior.diffuse.shape[1]
+    predicted, inverse, gain, closed = gains.lam_last
+    innovations = np.empty((data.shape[0], n_rhs, Q.shape[0], n_lam))
+    gram = np.empty((n_rhs, n_rhs, n_lam))
+    observation = np.ascontiguousarray(Q)
+    _kernels.kernel("grid_filter")(
+        gain, closed, inverse, gains.first, gains.offset, np.ascontiguousarray(T), observation,
+        np.ascontiguousarray(data), np.concatenate([prior.mean[None], prior.diffuse.T]),
+        innovations, gram)
+    delta, S_inv, quadratic, log_det_s = _diffuse_from_gram(np.moveaxis(gram, -1, 0))
+    residual_sq = np.full(n_lam, np.nan)
+    if influence:
+        residual_sq, fit_gram = _kernels.kernel("grid_smoother")(
+            inverse, closed, predicted, gains.first, gains.offset, observation, innovations,
+            np.ascontiguousarray(delta.T))
+        # + Σ_j tr(Q M_j S_δ⁻¹ M_jᵀ Qᵀ)
+        trace[batch] += np.einsum("lpq,pql->l", S_inv, fit_gram)
+    return residual_sq, quadratic, log_det_f + log_det_s
 
 
 def _rigid_covariance(
