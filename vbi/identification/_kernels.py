@@ -475,80 +475,174 @@ def filter_gains(
     ((capacity, n_z, n_z, n_lam), (capacity, m, m, n_lam), (capacity, n_z, m, n_lam),
     (capacity, n_z, n_z, n_lam), (capacity, n_lam); rows ``0 .. first`` valid) and ``first``,
     or ``first = −1`` when ``capacity`` rows were too few. The λ run in blocks of
-    :data:`GAIN_BLOCK`, stepped together, so that their rows fill whole cache lines.
+    :data:`GAIN_BLOCK`, stepped together with λ innermost (the products vectorise; the
+    inverse, its log det and the convergence test λ by λ), so that their rows fill whole cache
+    lines; a λ that has stopped is still stepped (its lane is not stored).
     """
     n_lam, n_z = process.shape[0], transition.shape[0]
     m = observation.shape[0]
+    B = GAIN_BLOCK
     predicted = np.empty((capacity, n_z, n_z, n_lam))
     inverse = np.empty((capacity, m, m, n_lam))
     gain = np.empty((capacity, n_z, m, n_lam))
     closed = np.empty((capacity, n_z, n_z, n_lam))
     log_det = np.empty((capacity, n_lam))
-    states = np.empty((GAIN_BLOCK, n_z, n_z))  # P_j of each λ of the block
-    P_next = np.empty((n_z, n_z))
-    QP = np.empty((m, n_z))
-    F = np.empty((m, m))
-    F_inv = np.empty((m, m))
+    # the block's quantities, λ last (P_j, its successor and the products of one step)
+    P = np.empty((n_z, n_z, B))
+    P_next = np.empty((n_z, n_z, B))
+    QP = np.empty((m, n_z, B))
+    F = np.empty((m, m, B))
+    F_inv = np.empty((m, m, B))
+    TP = np.empty((n_z, n_z, B))
+    TPQt = np.empty((n_z, m, B))
+    K = np.empty((n_z, m, B))
+    L = np.empty((n_z, n_z, B))
+    LP = np.empty((n_z, n_z, B))
+    one = np.empty((m, m))  # F_j of one λ, its inverse and elimination workspace
+    one_inverse = np.empty((m, m))
     work = np.empty((m, m))
-    TP = np.empty((n_z, n_z))
-    TPQt = np.empty((n_z, m))
-    K = np.empty((n_z, m))
-    L = np.empty((n_z, n_z))
-    LP = np.empty((n_z, n_z))
-    KKt = np.empty((n_z, n_z))
-    rows = np.empty(n_lam, dtype=np.int64)  # rows stored per λ
+    one_P = np.empty((n_z, n_z))
+    one_next = np.empty((n_z, n_z))
+    rows = np.empty(n_lam, dtype=np.int64)  # rows stored per λ, −1 while running
     steps = np.full(n_lam, -1, dtype=np.int64)  # step c at which P converged, −1: never
-    for block in range(0, n_lam, GAIN_BLOCK):
-        stop = min(block + GAIN_BLOCK, n_lam)
-        for index in range(block, stop):
-            rows[index] = -1  # running
-            for a in range(n_z):
-                for b in range(n_z):
-                    states[index - block, a, b] = 0.0  # P_1 = 0
-        running = stop - block
+    for block in range(0, n_lam, B):
+        width = min(B, n_lam - block)
+        for index in range(block, block + width):
+            rows[index] = -1
+        for a in range(n_z):
+            for b in range(n_z):
+                for lane in range(B):
+                    P[a, b, lane] = 0.0  # P_1 = 0
+        running = width
         j = 0
         while running > 0:
             if j == capacity:
                 return predicted, inverse, gain, closed, log_det, -1
-            for index in range(block, stop):
+            for c in range(m):  # F_j = Q P_j Qᵀ + σ² I
+                for b in range(n_z):
+                    for lane in range(B):
+                        QP[c, b, lane] = 0.0
+                for e in range(n_z):
+                    q = observation[c, e]
+                    for b in range(n_z):
+                        for lane in range(B):
+                            QP[c, b, lane] += q * P[e, b, lane]
+            for c in range(m):
+                for d in range(m):
+                    for lane in range(B):
+                        F[c, d, lane] = 0.0
+                    for b in range(n_z):
+                        q = observation[d, b]
+                        for lane in range(B):
+                            F[c, d, lane] += QP[c, b, lane] * q
+                for lane in range(B):
+                    F[c, c, lane] += 1.0
+            for lane in range(B):  # F_j⁻¹ and log det F_j, λ by λ (pivoting); every lane,
+                for c in range(m):  # so that the stopped and the unused ones stay finite
+                    for d in range(m):
+                        one[c, d] = F[c, d, lane]
+                _inverse(one, work, one_inverse)
+                _symmetrise(one_inverse)
+                if lane < width and rows[block + lane] < 0:
+                    log_det[j, block + lane] = _log_abs_det(one, work)
+                for c in range(m):
+                    for d in range(m):
+                        F_inv[c, d, lane] = one_inverse[c, d]
+            for a in range(n_z):  # K_j = T P_j Qᵀ F_j⁻¹
+                for b in range(n_z):
+                    for lane in range(B):
+                        TP[a, b, lane] = 0.0
+                for e in range(n_z):
+                    t = transition[a, e]
+                    for b in range(n_z):
+                        for lane in range(B):
+                            TP[a, b, lane] += t * P[e, b, lane]
+                for c in range(m):
+                    for lane in range(B):
+                        TPQt[a, c, lane] = 0.0
+                    for b in range(n_z):
+                        q = observation[c, b]
+                        for lane in range(B):
+                            TPQt[a, c, lane] += TP[a, b, lane] * q
+                for c in range(m):
+                    for lane in range(B):
+                        K[a, c, lane] = 0.0
+                for d in range(m):
+                    for c in range(m):
+                        for lane in range(B):
+                            K[a, c, lane] += TPQt[a, d, lane] * F_inv[d, c, lane]
+                for b in range(n_z):  # L_j = T − K_j Q
+                    for lane in range(B):
+                        L[a, b, lane] = 0.0
+                for c in range(m):
+                    for b in range(n_z):
+                        q = observation[c, b]
+                        for lane in range(B):
+                            L[a, b, lane] += K[a, c, lane] * q
+                for b in range(n_z):
+                    t = transition[a, b]
+                    for lane in range(B):
+                        L[a, b, lane] = t - L[a, b, lane]
+            for lane in range(width):  # store step j of the running λ
+                index = block + lane
                 if rows[index] >= 0:
                     continue
-                P = states[index - block]
-                _matmul(observation, P, QP)  # F_j = Q P_j Qᵀ + σ² I
-                _matmul_nt(QP, observation, F)
-                for c in range(m):
-                    F[c, c] += 1.0
-                _inverse(F, work, F_inv)
-                _symmetrise(F_inv)
-                log_det[j, index] = _log_abs_det(F, work)
-                _matmul(transition, P, TP)  # K_j = T P_j Qᵀ F_j⁻¹
-                _matmul_nt(TP, observation, TPQt)
-                _matmul(TPQt, F_inv, K)
-                _matmul(K, observation, L)  # L_j = T − K_j Q
                 for a in range(n_z):
                     for b in range(n_z):
-                        L[a, b] = transition[a, b] - L[a, b]
-                        predicted[j, a, b, index] = P[a, b]
-                        closed[j, a, b, index] = L[a, b]
+                        predicted[j, a, b, index] = P[a, b, lane]
+                        closed[j, a, b, index] = L[a, b, lane]
                     for c in range(m):
-                        gain[j, a, c, index] = K[a, c]
+                        gain[j, a, c, index] = K[a, c, lane]
                 for c in range(m):
-                    for e in range(m):
-                        inverse[j, c, e, index] = F_inv[c, e]
+                    for d in range(m):
+                        inverse[j, c, d, index] = F_inv[c, d, lane]
                 if steps[index] >= 0 or j == n_samples - 1:
                     rows[index] = j + 1
                     running -= 1
-                    continue
-                _matmul(L, P, LP)  # P_{j+1} = L_j P_j L_jᵀ + K_j K_jᵀ + P Pᵀ / λ
-                _matmul_nt(LP, L, P_next)
-                _matmul_nt(K, K, KKt)
-                for a in range(n_z):
+            if running == 0:
+                break
+            for a in range(n_z):  # P_{j+1} = L_j P_j L_jᵀ + K_j K_jᵀ + P Pᵀ / λ
+                for b in range(n_z):
+                    for lane in range(B):
+                        LP[a, b, lane] = 0.0
+                for c in range(n_z):
                     for b in range(n_z):
-                        P_next[a, b] = (P_next[a, b] + KKt[a, b]) + process[index, a, b]
-                _symmetrise(P_next)  # Joseph form, symmetrised
-                if steady_tol >= 0.0 and _converged(P_next, P, steady_tol):
-                    steps[index] = j
-                _copy(P_next, P)
+                        for lane in range(B):
+                            LP[a, b, lane] += L[a, c, lane] * P[c, b, lane]
+            for a in range(n_z):
+                for b in range(n_z):
+                    for lane in range(B):
+                        P_next[a, b, lane] = 0.0
+                    for c in range(n_z):
+                        for lane in range(B):
+                            P_next[a, b, lane] += LP[a, c, lane] * L[b, c, lane]
+            for a in range(n_z):
+                for b in range(n_z):
+                    for lane in range(B):
+                        total = 0.0
+                        for c in range(m):
+                            total += K[a, c, lane] * K[b, c, lane]
+                        P_next[a, b, lane] = P_next[a, b, lane] + total
+                    for lane in range(width):
+                        P_next[a, b, lane] = P_next[a, b, lane] + process[block + lane, a, b]
+            for a in range(n_z):  # Joseph form, symmetrised
+                for b in range(a + 1, n_z):
+                    for lane in range(B):
+                        mean = 0.5 * (P_next[a, b, lane] + P_next[b, a, lane])
+                        P_next[a, b, lane] = mean
+                        P_next[b, a, lane] = mean
+            if steady_tol >= 0.0:
+                for lane in range(width):
+                    index = block + lane
+                    if rows[index] >= 0 or steps[index] >= 0:
+                        continue
+                    for a in range(n_z):
+                        for b in range(n_z):
+                            one_P[a, b] = P[a, b, lane]
+                            one_next[a, b] = P_next[a, b, lane]
+                    if _converged(one_next, one_P, steady_tol):
+                        steps[index] = j
+            P, P_next = P_next, P
             j += 1
     first = 0
     for index in range(n_lam):
@@ -740,26 +834,9 @@ def smoother_information(
     so the same steps. λ innermost.
     """
     n_lam, n_z, m = closed.shape[3], closed.shape[1], inverse.shape[1]
-    n_stored = closed.shape[0]
-    information = np.empty((n_stored, n_z, n_z, n_lam))  # Qᵀ F_j⁻¹ Q, as (Qᵀ F_j⁻¹) Q
+    information = np.empty((n_z, n_z, n_lam))  # Qᵀ F_j⁻¹ Q of the current step
     QtF = np.empty((n_z, m, n_lam))
-    for i in range(n_stored):
-        for a in range(n_z):
-            for d in range(m):
-                for index in range(n_lam):
-                    QtF[a, d, index] = 0.0
-                for c in range(m):
-                    q = observation[c, a]
-                    for index in range(n_lam):
-                        QtF[a, d, index] += q * inverse[i, c, d, index]
-        for a in range(n_z):
-            for b in range(n_z):
-                for index in range(n_lam):
-                    information[i, a, b, index] = 0.0
-                for d in range(m):
-                    q = observation[d, b]
-                    for index in range(n_lam):
-                        information[i, a, b, index] += QtF[a, d, index] * q
+    information_step = -1
     head = np.empty((first, n_z, n_z, n_lam))
     tail = np.empty((min(n_samples - first, 256), n_z, n_z, n_lam))
     N = np.zeros((n_z, n_z, n_lam))
@@ -772,6 +849,24 @@ def smoother_information(
     while j >= 0:
         i = min(j, first)
         L = closed[i]
+        if i != information_step:  # Qᵀ F_j⁻¹ Q, as (Qᵀ F_j⁻¹) Q
+            for a in range(n_z):
+                for d in range(m):
+                    for index in range(n_lam):
+                        QtF[a, d, index] = 0.0
+                    for c in range(m):
+                        q = observation[c, a]
+                        for index in range(n_lam):
+                            QtF[a, d, index] += q * inverse[i, c, d, index]
+            for a in range(n_z):
+                for b in range(n_z):
+                    for index in range(n_lam):
+                        information[a, b, index] = 0.0
+                    for d in range(m):
+                        q = observation[d, b]
+                        for index in range(n_lam):
+                            information[a, b, index] += QtF[a, d, index] * q
+            information_step = i
         for a in range(n_z):  # Lᵀ N
             for b in range(n_z):
                 for index in range(n_lam):
@@ -781,23 +876,21 @@ def smoother_information(
                 for b in range(n_z):
                     for index in range(n_lam):
                         LtN[a, b, index] += L[c, a, index] * N[c, b, index]
-        for a in range(n_z):  # (Lᵀ N) L + Qᵀ F⁻¹ Q
-            for b in range(n_z):
+        # (Lᵀ N) L + Qᵀ F⁻¹ Q, symmetric: its upper triangle, mirrored (the numpy path
+        # averages the two triangles, equal but for rounding)
+        for a in range(n_z):
+            for b in range(a, n_z):
                 for index in range(n_lam):
                     N_new[a, b, index] = 0.0
             for c in range(n_z):
-                for b in range(n_z):
+                for b in range(a, n_z):
                     for index in range(n_lam):
                         N_new[a, b, index] += LtN[a, c, index] * L[c, b, index]
-            for b in range(n_z):
+            for b in range(a, n_z):
                 for index in range(n_lam):
-                    N_new[a, b, index] = information[i, a, b, index] + N_new[a, b, index]
-        for a in range(n_z):  # symmetrise
-            for b in range(a + 1, n_z):
-                for index in range(n_lam):
-                    mean = 0.5 * (N_new[a, b, index] + N_new[b, a, index])
-                    N_new[a, b, index] = mean
-                    N_new[b, a, index] = mean
+                    value = information[a, b, index] + N_new[a, b, index]
+                    N_new[a, b, index] = value
+                    N_new[b, a, index] = value
         if j >= first:
             if n_tail == tail.shape[0]:  # grow the stored tail
                 grown = np.empty((min(n_samples - first, 4 * n_tail), n_z, n_z, n_lam))
