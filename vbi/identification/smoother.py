@@ -843,7 +843,8 @@ def smooth(
 
     residual = data - z @ Q.T
     residual_sq = float(np.einsum("jm,jm->", residual, residual))
-    effective_dof = float(np.sum((Q @ joint[:, :n_z, :n_z]) * Q))  # tr H = Σ tr(Q V_j Qᵀ)
+    # tr H = Σ_j tr(Q V_j Qᵀ) = Σ_ab (QᵀQ)_ab (Σ_j V_j)_ba
+    effective_dof = float(np.sum(joint[:, :n_z, :n_z].sum(axis=0).T * (Q.T @ Q)))
     estimated = noise_variance is None
     if estimated:
         noise_variance = residual_sq / (data.size - effective_dof)
@@ -862,7 +863,9 @@ def smooth(
     maps = np.eye(system.n_state) if outputs is None else np.vstack([np.eye(system.n_state),
                                                                      outputs])
     mapped = maps @ basis
-    variance = noise_variance * np.sum((mapped @ joint) * mapped, axis=2)  # diag(E Σ Eᵀ)
+    # diag(E Σ_j Eᵀ) = Σ_ab E_ra E_rb (Σ_j)_ab, all samples in one matrix product
+    weights = (mapped[:, :, None] * mapped[:, None, :]).reshape(mapped.shape[0], -1)
+    variance = noise_variance * (joint.reshape(n_samples, -1) @ weights.T)
     std = np.sqrt(np.maximum(variance, 0.0))
     return SmootherSolution(
         lam=lam_value,
