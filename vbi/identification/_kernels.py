@@ -501,8 +501,7 @@ def filter_gains(
     one = np.empty((m, m))  # F_j of one λ, its inverse and elimination workspace
     one_inverse = np.empty((m, m))
     work = np.empty((m, m))
-    one_P = np.empty((n_z, n_z))
-    one_next = np.empty((n_z, n_z))
+    scale = np.empty((n_z, B))
     rows = np.empty(n_lam, dtype=np.int64)  # rows stored per λ, −1 while running
     steps = np.full(n_lam, -1, dtype=np.int64)  # step c at which P converged, −1: never
     for block in range(0, n_lam, B):
@@ -631,16 +630,24 @@ def filter_gains(
                         mean = 0.5 * (P_next[a, b, lane] + P_next[b, a, lane])
                         P_next[a, b, lane] = mean
                         P_next[b, a, lane] = mean
-            if steady_tol >= 0.0:
+            if steady_tol >= 0.0:  # |P_{j+1} − P_j| <= tol √(P_aa P_bb), as _converged
+                for a in range(n_z):
+                    for lane in range(B):
+                        scale[a, lane] = np.sqrt(np.abs(P_next[a, a, lane]))
                 for lane in range(width):
                     index = block + lane
                     if rows[index] >= 0 or steps[index] >= 0:
                         continue
+                    done = True
                     for a in range(n_z):
                         for b in range(n_z):
-                            one_P[a, b] = P[a, b, lane]
-                            one_next[a, b] = P_next[a, b, lane]
-                    if _converged(one_next, one_P, steady_tol):
+                            if np.abs(P_next[a, b, lane] - P[a, b, lane]) > steady_tol * (
+                                    scale[a, lane] * scale[b, lane]):
+                                done = False
+                                break
+                        if not done:
+                            break
+                    if done:
                         steps[index] = j
             P, P_next = P_next, P
             j += 1
