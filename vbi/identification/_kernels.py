@@ -19,6 +19,18 @@ where numpy runs a stationary recursion mode by mode (:func:`vbi._lti.stationary
 the loop steps it directly. Array assignments and LAPACK calls are avoided inside the kernels
 because numba compiles them slowly (they tripled the compile time).
 
+The smoother's kernels run a grid of λ with the λ axis innermost: the filter gains, the
+information recursion, ``tr H`` and the means store their arrays with λ last and contiguous
+(``(n_steps, n_z, n_z, n_λ)``), so that each small product is a loop over contiguous λ that
+vectorises, instead of λ by λ; the gains are stepped in blocks of :data:`GAIN_BLOCK` λ (each
+λ still stops at its own convergence). For the λ rules (``smoother.grid_statistics``) two
+fused passes (:func:`grid_filter`, :func:`grid_smoother`) keep only the innovations: the fit
+is formed from them (``d_j − Q ẑ_j = v_j − Q P_j r_{j−1}``) instead of from stored means.
+Where these differ from the numpy path's association beyond rounding of the same sums: the
+information matrix is formed as its upper triangle and mirrored (numpy averages the two
+triangles), ``log det F_j`` comes from the elimination of the kernels (numpy: LAPACK's LU),
+and the fit from the innovations, as above; measured differences are in the tests.
+
 Selection, by the environment variable ``VBI_NUMBA``: unset, compiled when numba is installed
 (the ``fast`` extra); ``0``, the numpy path always; ``1``, compiled, and an error if numba is
 missing. numba is imported on the first call of a kernel, never at ``import vbi`` (its import

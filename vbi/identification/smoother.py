@@ -51,7 +51,9 @@ recursions run as modal scalar recursions in compiled code
 (:func:`vbi._lti.stationary_recursion`, as in :mod:`dp`). On a grid of λ the gains, ``N_j``
 and ``tr H`` given δ are computed for all λ at once (their size is set by how fast the
 recursions converge), the means a few λ at a time
-(:func:`vbi.identification.batching.lam_batches`, bounded memory per sample).
+(:func:`vbi.identification.batching.lam_batches`, bounded memory per sample). With the compiled
+kernels (:mod:`._kernels`) the grid's arrays hold the λ axis last and the grid's passes keep the
+innovations only (``Q a_j = d_j − v_j``), from which the residuals follow.
 """
 
 from __future__ import annotations
