@@ -70,6 +70,7 @@ _KERNELS = (
     "influence_trace",
     "grid_filter",
     "grid_smoother",
+    "rigid_gain",
 )
 _compiled: dict[str, Callable[..., Any]] = {}
 
@@ -1209,3 +1210,32 @@ def grid_smoother(
                     for index in range(n_lam):
                         gram[p, q, index] += fit[1 + p, c, index] * fit[1 + q, c, index]
     return residual_sq, gram
+
+
+def rigid_gain(
+    rigid_transition: np.ndarray,
+    coupling: np.ndarray,
+    predicted: np.ndarray,
+    closed: np.ndarray,
+    first: int,
+    n_samples: int,
+) -> np.ndarray:
+    """``G_{j+1} = (T_u G_j + T_uz P_j) L_jᵀ`` from ``G_1 = 0`` of ``smoother._rigid_covariance``.
+
+    ``predicted`` and ``closed`` (n_stored, n_z, n_z) are ``P_j`` and ``L_j`` of one λ
+    (stationary from ``first``). Returns ``G`` (n_samples, n_u, n_z), stepped directly (the numpy
+    path runs its stationary range mode by mode).
+    """
+    n_u, n_z = coupling.shape
+    G = np.zeros((n_samples, n_u, n_z))
+    driven = np.empty((n_u, n_z))
+    left = np.empty((n_u, n_z))
+    for j in range(n_samples - 1):
+        step = min(j, first)
+        _matmul(coupling, predicted[step], driven)  # T_uz P_j
+        _matmul(rigid_transition, G[j], left)  # T_u G_j
+        for a in range(n_u):
+            for b in range(n_z):
+                left[a, b] += driven[a, b]
+        _matmul_nt(left, closed[step], G[j + 1])  # (T_u G_j + T_uz P_j) L_jᵀ
+    return G

@@ -710,6 +710,12 @@ def _rigid_covariance(
     first = gains.first
     index = gains.index(n_samples)
     P = gains.predicted[index, 0]
+    if gains.lam_last is not None:  # compiled: G stepped directly
+        G = _kernels.kernel("rigid_gain")(
+            np.ascontiguousarray(T_u), np.ascontiguousarray(T_uz),
+            np.ascontiguousarray(gains.predicted[:, 0]), np.ascontiguousarray(gains.closed[:, 0]),
+            first, n_samples)
+        return _rigid_from_gain(split, information, covariance, time_step, P, G)
     driven = T_uz @ P  # T_uz P_j, shape (n_samples, n_u, n_z)
     G = np.zeros(driven.shape)  # G_1 = 0 (u_1 known)
     stop = min(first, n_samples - 1)
@@ -726,6 +732,20 @@ def _rigid_covariance(
         G[first + 1 :, :n_rigid] = _lti.stationary_recursion(
             L[None], displacement[:, None], G[first, :n_rigid][None]
         )[:, 0]
+    return _rigid_from_gain(split, information, covariance, time_step, P, G)
+
+
+def _rigid_from_gain(
+    split: ObservableSplit,
+    information: np.ndarray,
+    covariance: np.ndarray,
+    time_step: float,
+    P: np.ndarray,
+    G: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """``Cov(u_j)`` and ``Cov(u_j, z_j)`` from ``G_j`` (:func:`_rigid_covariance`)."""
+    T_u, T_uz = split.rigid_transition, split.coupling
+    n_rigid = T_u.shape[0] // 2
     cross = G - G @ information @ P  # Cov(u_j, z_j) = G_j (I − N_{j−1} P_j)
     mixed = T_u @ cross @ T_uz.T
     # Cov(u_{j+1}) = T_u Cov(u_j) T_uᵀ + W_j, W_j = T_uz V_j T_uzᵀ + T_u C_j T_uzᵀ + (…)ᵀ
@@ -840,8 +860,8 @@ def smooth(
         # response of u to each diffuse entry (u_1 fixed), shape (n_samples, n_δ, n_u)
         rigid_columns = rigid_body_motion(split, columns, np.zeros(n_u), system.time_step)
         columns = np.concatenate([columns, rigid_columns], axis=2)
-    # + M S_δ⁻¹ Mᵀ for the diffuse entries (δ | d ~ N(δ̂, S_δ⁻¹))
-    joint += np.swapaxes(columns, 1, 2) @ S_inv[0] @ columns
+    if columns.shape[1]:  # + M S_δ⁻¹ Mᵀ for the diffuse entries (δ | d ~ N(δ̂, S_δ⁻¹))
+        joint += np.swapaxes(columns, 1, 2) @ S_inv[0] @ columns
 
     residual = data - z @ Q.T
     residual_sq = float(np.einsum("jm,jm->", residual, residual))
