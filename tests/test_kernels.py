@@ -290,3 +290,43 @@ def test_import_vbi_does_not_import_numba():
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                             check=True)
     assert result.stdout.strip() == "False"
+
+
+@needs_numba
+def test_small_work_takes_the_numpy_path_unless_numba_is_loaded(monkeypatch):
+    import sys
+
+    monkeypatch.delenv(_kernels.ENVIRONMENT_VARIABLE, raising=False)
+    small, large = _kernels.BREAK_EVEN_WORK - 1, _kernels.BREAK_EVEN_WORK
+    with monkeypatch.context() as patch:
+        patch.delitem(sys.modules, "numba", raising=False)  # a process that has not loaded it
+        with _kernels.numpy_unless_it_pays(small):
+            assert not _kernels.enabled()
+            with _kernels.numpy_unless_it_pays(large):  # nested blocks restore the outer one
+                assert _kernels.enabled()
+            assert not _kernels.enabled()
+        assert _kernels.enabled()  # outside any block: compiled, as without the rule
+        monkeypatch.setenv(_kernels.ENVIRONMENT_VARIABLE, "1")  # the user's setting wins
+        with _kernels.numpy_unless_it_pays(small):
+            assert _kernels.enabled()
+        monkeypatch.delenv(_kernels.ENVIRONMENT_VARIABLE)
+    import numba  # noqa: F401  (loaded: its import is paid, the compiled path costs nothing more)
+
+    with _kernels.numpy_unless_it_pays(small):
+        assert _kernels.enabled()
+
+
+@needs_numba
+def test_one_default_size_vbi_run_does_not_load_numba(tmp_path):
+    # 20 m of road at 1000 Hz and 22 m/s: about 900 samples × 41 λ, far below the break-even
+    import subprocess
+    import sys
+
+    code = ("import sys; from vbi.cli import main; "
+            f"code = main(['run', '--no-plots', '--bridge', 'none', '--approach', '20', '-q', "
+            f"'--out', {str(tmp_path / 'small')!r}]); print(code, 'numba' in sys.modules)")
+    env = {key: value for key, value in __import__("os").environ.items()
+           if key != _kernels.ENVIRONMENT_VARIABLE}
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            check=True, env=env)
+    assert result.stdout.split()[-2:] == ["0", "False"]

@@ -200,3 +200,21 @@ def segments_json(segments) -> list[dict[str, float]] | None:
         return None
     return [{"start": float(a), "end": float(b), "iri": float(v)}
             for a, b, v in zip(segments.starts, segments.ends, segments.values, strict=True)]
+
+
+#: λ values of the default grid of the rules
+#: (:func:`vbi.identification.orchestrator.default_lam_grid`).
+_GRID_POINTS = 41
+
+
+def identification_work(n_samples: int, lam: str | float | None, method: str | None) -> int:
+    """Samples × λ values × prior models of one identification, for
+    :func:`vbi.identification._kernels.numpy_unless_it_pays`: a rule runs the default grid
+    (41 λ), a given λ one; the latent-force priors ("latent", "matern") search 13 corner
+    frequencies (:data:`vbi.identification.latent.CORNER_POINTS`) with each λ. None (the
+    default rule and method) counts as a rule on the default grid."""
+    from vbi.identification.latent import CORNER_POINTS
+
+    n_lam = 1 if isinstance(lam, (int, float)) else _GRID_POINTS
+    models = CORNER_POINTS if method in ("latent", "matern") else 1
+    return int(n_samples) * n_lam * models

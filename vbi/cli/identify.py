@@ -16,6 +16,7 @@ from vbi import fit_check, io
 from vbi.cli import iri_uncertainty
 from vbi.cli.common import (
     InputError,
+    identification_work,
     identify,
     lcurve_fallback,
     profile_summary,
@@ -37,6 +38,7 @@ from vbi.cli.options import (
 from vbi.cli.progress import Stages
 from vbi.cli.report import lam_text, print_profiles
 from vbi.errors import ParameterError
+from vbi.identification._kernels import numpy_unless_it_pays
 
 logger = logging.getLogger("vbi.cli")
 
@@ -155,7 +157,9 @@ def command_identify(args: argparse.Namespace, stages: Stages) -> dict[str, Any]
         mean_speed = float(travelled[-1]) * record.fs / (signals.shape[0] - 1)
         check_spatial_step(mean_speed, record.fs, args.segment_length, notes)
         measurement = _measurement(signals, record.fs, sensors, vehicle, travelled, args.start)
-    with stages.stage("identify", f"{measurement.n_samples} samples"):
+    work = identification_work(measurement.n_samples, args.lam, args.method)
+    with stages.stage("identify", f"{measurement.n_samples} samples"), \
+            numpy_unless_it_pays(work):  # one record: numba's import may cost more than it saves
         identification = identify(measurement, vehicle, args, args.lam, args.method)
         for note in notes[len(record.notes):]:
             logger.warning("%s: %s", record.source, note)

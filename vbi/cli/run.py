@@ -15,7 +15,7 @@ import numpy as np
 
 import vbi
 from vbi.cli.bridge_report import bridge_summary, moment_envelope_figure, print_bridge
-from vbi.cli.common import InputError, lcurve_fallback
+from vbi.cli.common import InputError, identification_work, lcurve_fallback
 from vbi.cli.figures import (
     force_figure,
     lcurve_figure,
@@ -44,6 +44,7 @@ from vbi.cli.progress import Stages
 from vbi.cli.report import fmt, lam_text, table
 from vbi.cli.road import is_generated, road_profile
 from vbi.crossing import CrossingResult, noise_seed
+from vbi.identification._kernels import numpy_unless_it_pays
 from vbi.scenario import default_substeps
 from vbi.solvers import DEFAULT_SOLVER
 
@@ -353,7 +354,9 @@ def command_run(args: argparse.Namespace, stages: Stages) -> dict[str, Any]:
     with stages.stage("scenario"):
         chain = crossing(settings, loaded)
     scenario = chain.scenario
-    result = chain.run(stage=stages.stage)  # the one chain, its stages on the progress line
+    work = identification_work(scenario.n_samples, settings.lam, settings.method)
+    with numpy_unless_it_pays(work):  # one record: numba's import may cost more than it saves
+        result = chain.run(stage=stages.stage)  # the one chain, its stages on the progress line
     measurement, identification = result.measurement, result.identification
     scores = result.scores()
     axles = []

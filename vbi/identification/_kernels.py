@@ -32,12 +32,14 @@ triangles), ``log det F_j`` comes from the elimination of the kernels (numpy: LA
 and the fit from the innovations, as above; measured differences are in the tests.
 
 Selection, by the environment variable ``VBI_NUMBA``: unset, compiled when numba is installed
-(the ``fast`` extra); ``0``, the numpy path always; ``1``, compiled, and an error if numba is
-missing. numba is imported on the first call of a kernel, never at ``import vbi`` (its import
-costs about 0.5 s); the compiled code is cached next to this file (or, when the package
-directory is not writable, in numba's user-wide cache, or in ``NUMBA_CACHE_DIR``), so only the
-first process compiles (about 20 s of CPU on the 2-core development machine) and later ones load
-it (about 0.6 s, 1 s with numba's import).
+(the ``fast`` extra), except inside :func:`numpy_unless_it_pays` for small work (one
+``vbi run`` or ``vbi identify`` of a default-size record); ``0``, the numpy path always;
+``1``, compiled, and an error if numba is missing. numba is imported on the first call of a
+kernel, never at ``import vbi`` (its import costs about 0.5 s); the compiled code is cached
+next to this file (or, when the package directory is not writable, in numba's user-wide
+cache, or in ``NUMBA_CACHE_DIR``), so only the first process compiles (about 30 s of CPU on
+the 2-core development machine) and later ones load it (about 0.7 s, 1.1 s with numba's
+import).
 """
 
 from __future__ import annotations
@@ -45,14 +47,16 @@ from __future__ import annotations
 import importlib
 import importlib.util
 import os
-from collections.abc import Callable
+import sys
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
 
 from vbi.errors import MissingDependencyError, ParameterError
 
-__all__ = ["ENVIRONMENT_VARIABLE", "enabled", "kernel"]
+__all__ = ["BREAK_EVEN_WORK", "ENVIRONMENT_VARIABLE", "enabled", "kernel", "numpy_unless_it_pays"]
 
 #: The environment variable that selects the path: "0" numpy, "1" compiled (numba required).
 ENVIRONMENT_VARIABLE = "VBI_NUMBA"
@@ -74,6 +78,15 @@ _KERNELS = (
 )
 _compiled: dict[str, Callable[..., Any]] = {}
 
+#: Work (samples × λ values × prior models) of one identification below which loading the
+#: compiled kernels costs a process more than they save: numba's import and the cache load
+#: take about 1.1 s, and the compiled GCV saves about 2.7 µs per λ-sample (measured with
+#: ``vbi run --no-plots`` on the idle development machine: 5 682 samples × 41 λ, numpy path
+#: 2.39 s against 3.41 s compiled; 14 773 × 41, 5.40 s against 4.71 s).
+BREAK_EVEN_WORK = 400_000
+#: Set by :func:`numpy_unless_it_pays` for its block (None: :func:`enabled` decides alone).
+_numpy_only: bool | None = None
+
 
 def enabled() -> bool:
     """Whether the identification runs the compiled kernels (see the module docstring).
@@ -91,7 +104,7 @@ def enabled() -> bool:
             f"{ENVIRONMENT_VARIABLE} must be 0 (numpy path) or 1 (compiled path, needs numba), "
             f"got {setting!r}"
         )
-    if setting == "0":
+    if setting == "0" or (setting == "" and _numpy_only):
         return False
     available = importlib.util.find_spec("numba") is not None
     if setting == "1" and not available:
@@ -101,6 +114,27 @@ def enabled() -> bool:
             "path)"
         )
     return available
+
+
+@contextmanager
+def numpy_unless_it_pays(work: int) -> Iterator[None]:
+    """Run the block on the numpy path if its work is below :data:`BREAK_EVEN_WORK` and numba
+    is not loaded yet (``VBI_NUMBA`` unset): for a process that runs one identification (one
+    ``vbi run`` or ``vbi identify``), where numba's import and cache load would cost more than
+    the compiled kernels save. Both paths give the same numbers to 1e-10.
+
+    Parameters
+    ----------
+    work : int
+        Samples × λ values × prior models of the identification(s) the block runs.
+    """
+    global _numpy_only
+    previous = _numpy_only
+    _numpy_only = work < BREAK_EVEN_WORK and "numba" not in sys.modules
+    try:
+        yield
+    finally:
+        _numpy_only = previous
 
 
 def kernel(name: str) -> Callable[..., Any]:
