@@ -57,20 +57,27 @@ def _timed(command: list[str], env: dict[str, str]) -> tuple[float, float]:
 
 
 #: Median CPU time [s] of simulate + measure + identify of ``vbi run``'s crossing, printed by a
-#: child process that sets its BLAS threads as ``vbi run`` does (before numpy is loaded).
+#: child process that sets its BLAS threads as ``vbi run`` does (before numpy is loaded) and
+#: takes the identification path it takes
+#: (:func:`vbi.identification._kernels.numpy_unless_it_pays`).
 _COMPUTE = """
 import sys, time
 from vbi.cli import one_blas_thread
 one_blas_thread()
 import numpy as np
+from vbi.cli.common import identification_work
 from vbi.cli.run import RUN_DEFAULTS, RunSettings, crossing
-chain = crossing(RunSettings(**RUN_DEFAULTS))
-chain.identify(chain.measure(chain.simulate()))  # warm-up: lazy imports
-times = []
-for _ in range(int(sys.argv[1])):
-    start = time.process_time()
-    chain.identify(chain.measure(chain.simulate()))
-    times.append(time.process_time() - start)
+from vbi.identification._kernels import numpy_unless_it_pays
+settings = RunSettings(**RUN_DEFAULTS)
+chain = crossing(settings)
+work = identification_work(chain.scenario.n_samples, settings.lam, settings.method)
+with numpy_unless_it_pays(work):  # the path vbi run takes (numpy below the break-even)
+    chain.identify(chain.measure(chain.simulate()))  # warm-up: lazy imports
+    times = []
+    for _ in range(int(sys.argv[1])):
+        start = time.process_time()
+        chain.identify(chain.measure(chain.simulate()))
+        times.append(time.process_time() - start)
 print(float(np.median(times)))
 """
 
