@@ -402,7 +402,6 @@ class _Information:
     stop: int
     lam_last: tuple[np.ndarray, ...] | None = None  # compiled: (head, steady, tail), λ last
 
-
     def full(self) -> np.ndarray:
         """All steps, shape (n_samples, n_lam, n_z, n_z)."""
         middle = np.broadcast_to(self.steady, (self.stop - self.first, *self.steady.shape))
