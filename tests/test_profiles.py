@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
@@ -59,6 +59,15 @@ def test_slope_is_interpolated_gradient():
     assert_allclose(profile.slope(query), 0.02 * query, rtol=0, atol=1e-13)
     # one-sided first-order difference at the ends: (z1 - z0)/h = 0.01 h
     assert profile.slope(0.0) == pytest.approx(0.01 * 0.1, abs=1e-14)
+
+
+def test_slope_at_samples_is_numpy_gradient_on_uneven_samples():
+    # numpy's own np.gradient (second order inside, first order at the ends) on uneven steps:
+    # the same formulas rearranged, so equal to rounding
+    rng = np.random.default_rng(7)
+    x = np.cumsum(rng.uniform(0.001, 0.1, 400))
+    z = rng.normal(size=400)
+    assert_allclose(Profile(x, z).slope(x), np.gradient(z, x), rtol=1e-12, atol=1e-12)
 
 
 def test_height_outside_range_names_the_range():
@@ -118,6 +127,8 @@ def test_segment_errors():
         st.floats(min_value=-1e3, max_value=1e3, allow_nan=False), min_size=2, max_size=30
     )
 )
+# found by hypothesis: steps of 1e-261 and 5e-278 m (np.gradient's step products underflowed)
+@example([-5.716314010757984e-261, -4.722732533506761e-278, 0.0])
 def test_profile_accepts_exactly_strictly_increasing_x(values):
     """Property: Profile accepts x iff every step is > 0 (else a ParameterError naming x)."""
     x = np.array(values)

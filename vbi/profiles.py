@@ -67,6 +67,23 @@ _RANGE_RTOL = 1e-9
 _LINES_PER_LOWEST_FREQUENCY = 8
 
 
+def _sample_slopes(steps: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """Slopes dz/dx [-] at the samples from the steps ``h = diff(x)`` [m] and heights ``z`` [m].
+
+    ``np.gradient(z, x)``'s formulas written as the steps' weighted mean of the two neighbouring
+    secants ``s_i = Δz_i / h_i``: ``(h_{i+1} s_i + h_i s_{i+1}) / (h_i + h_{i+1})`` inside (the
+    same second-order formula, rearranged), ``s_0`` and ``s_{n−2}`` at the ends. np.gradient's
+    form divides by products of steps, which underflow to zero for steps below about 1e-154 of
+    the coordinates' unit; this form holds for any strictly increasing ``x``.
+    """
+    secant = np.diff(z) / steps
+    slope = np.empty_like(z)
+    slope[0], slope[-1] = secant[0], secant[-1]
+    before, after = steps[:-1], steps[1:]
+    slope[1:-1] = (after * secant[:-1] + before * secant[1:]) / (before + after)
+    return slope
+
+
 class Profile:
     """Road profile: heights z [m] at strictly increasing road coordinates x [m].
 
@@ -116,9 +133,9 @@ class Profile:
         floor = 8.0 * np.finfo(float).eps * max(abs(x[0]), abs(x[-1]))
         uniform = np.abs(steps - mean_step).max() <= _UNIFORM_RTOL * mean_step + floor
         self._spacing = float(mean_step) if uniform else None
-        # Slope at the samples: np.gradient (second-order central differences inside, one-sided
-        # first-order differences at both ends), read between samples by linear interpolation.
-        self._slope = np.gradient(z, x)
+        # Slope at the samples (second-order central differences inside, one-sided first-order
+        # differences at both ends), read between samples by linear interpolation.
+        self._slope = _sample_slopes(steps, z)
 
     @property
     def x(self) -> np.ndarray:
@@ -188,10 +205,10 @@ class Profile:
     def slope(self, x) -> np.ndarray:
         """Slope dz/dx [-] at road coordinates ``x`` [m].
 
-        The slope at the samples is ``np.gradient(z, x)`` (second-order central differences
-        inside, first-order one-sided differences at the two ends); between samples it is
-        interpolated linearly. It is therefore continuous, but it is not the derivative of the
-        piecewise-linear :meth:`height` (which jumps at the samples).
+        The slope at the samples is that of ``np.gradient(z, x)`` (second-order central
+        differences inside, first-order one-sided differences at the two ends); between samples
+        it is interpolated linearly. It is therefore continuous, but it is not the derivative of
+        the piecewise-linear :meth:`height` (which jumps at the samples).
 
         Parameters
         ----------
