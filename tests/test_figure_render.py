@@ -109,3 +109,37 @@ def test_no_fork_from_a_multithreaded_process():
     finally:
         stop.set()
         worker.join()
+
+
+def test_background_without_a_fork_runs_its_jobs_at_wait_or_drops_them():
+    from vbi.cli.figures import Background
+
+    ran = []
+    deferred = Background([lambda: ran.append("a"), lambda: ran.append("b")], parallel=False)
+    assert not deferred.forked and ran == []  # nothing runs before wait
+    deferred.wait()
+    assert ran == ["a", "b"]
+    dropped = Background([lambda: ran.append("c")], parallel=False)
+    dropped.abandon()  # a failure elsewhere: the jobs are not run
+    dropped.wait()
+    assert ran == ["a", "b"]
+
+
+def test_background_child_runs_while_the_parent_works(tmp_path):
+    # the child's figure is written while the parent is still busy (it sleeps here, as vbi run
+    # identifies), and wait() reaps it
+    script = _JOBS + textwrap.dedent("""
+        import time
+        from vbi.cli.figures import Background
+        background = Background([figure(0)], parallel=True)
+        deadline = time.monotonic() + 60.0
+        while not (folder / "figure0.pid").exists() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        print("written before wait:", (folder / "figure0.png").exists(), background.forked)
+        background.wait()
+        print("child pid differs:", (folder / "figure0.pid").read_text() != str(os.getpid()))
+        """)
+    done = _run(script, tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "written before wait: True True" in done.stdout
+    assert "child pid differs: True" in done.stdout

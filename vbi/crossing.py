@@ -258,7 +258,9 @@ class Crossing:
         return identify(measurement, self.model or self.measured_vehicle, **options)
 
     def run(self, stage: Callable[[str, str], AbstractContextManager[Any]] | None = None,
-            *, simulated: tuple[Response, float] | None = None) -> CrossingResult:
+            *, simulated: tuple[Response, float] | None = None,
+            before_identify: Callable[[Response, Measurement], None] | None = None
+            ) -> CrossingResult:
         """Simulate, measure and identify; the result with the stage timings [s].
 
         ``stage(name, detail)``, if given, is entered around each stage (``"simulate"``,
@@ -267,6 +269,9 @@ class Crossing:
         ``simulated``: this crossing's response, simulated already, and its wall time [s]
         (several crossings that differ only after the simulation share one, e.g. the
         studies' :func:`vbi.study.cases.compute_sharing`); the simulate stage is then skipped.
+        ``before_identify(response, measurement)``, if given, is called between the measure
+        and the identify stages (``vbi run`` starts there the figures that need no
+        identification).
         """
         stage = stage or (lambda name, detail: nullcontext())
         times: dict[str, float] = {}
@@ -283,6 +288,8 @@ class Crossing:
         else:
             response, times["simulate"] = simulated
         measurement = timed("measure", "", lambda: self.measure(response))
+        if before_identify is not None:
+            before_identify(response, measurement)
         identification = timed("identify", f"{measurement.n_samples} samples",
                                lambda: self.identify(measurement))
         return CrossingResult(self, response, measurement, identification, times)

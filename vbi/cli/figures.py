@@ -44,17 +44,104 @@ def _single_threaded() -> bool:
     return False
 
 
+def forking_pays() -> bool:
+    """True where :class:`Background` forks: Linux, two or more cores, and this process
+    running one thread (a fork would copy the locks other threads hold)."""
+    return (sys.platform.startswith("linux") and hasattr(os, "fork")
+            and (os.cpu_count() or 1) > 1 and _single_threaded())
+
+
+class Background:
+    """Figure jobs run by one forked child while this process goes on, or later, here.
+
+    matplotlib draws in one thread (the GIL is held while Agg renders), and a figure of
+    ``vbi run`` takes 0.3–0.9 s to draw, so on a machine with two or more cores jobs that
+    need only what exists already are given to a child: it runs them, writes their files
+    (atomically, as every job does) and exits. :meth:`wait` waits for it and raises the first
+    failure of its jobs; where the child was not forked (``parallel`` false, see
+    :func:`forking_pays`), :meth:`wait` runs the jobs here instead, in order.
+
+    Parameters
+    ----------
+    jobs : sequence of callables
+        Each takes no argument and writes its figure.
+    parallel : bool, optional
+        Fork (True, where ``os.fork`` exists) or not (False); default :func:`forking_pays`.
+    """
+
+    def __init__(self, jobs: Sequence[Callable[[], None]], *,
+                 parallel: bool | None = None) -> None:
+        self._jobs = list(jobs)
+        self._pid: int | None = None
+        if parallel is None:
+            parallel = forking_pays()
+        if not (parallel and hasattr(os, "fork") and self._jobs):
+            return
+        read_end, write_end = os.pipe()
+        sys.stdout.flush()
+        sys.stderr.flush()
+        pid = os.fork()
+        if pid == 0:  # the child: its jobs, a report of the first failure, and out (no cleanup)
+            os.close(read_end)
+            status = 0
+            try:
+                for job in self._jobs:
+                    job()
+            except BaseException as error:  # reported to the parent, which raises it
+                status = 1
+                try:
+                    report = pickle.dumps(error)
+                except Exception:
+                    report = pickle.dumps(RuntimeError(f"{type(error).__name__}: {error}"))
+                os.write(write_end, report[:_REPORT_BYTES])
+            finally:
+                os._exit(status)
+        os.close(write_end)
+        self._pid, self._reader, self._jobs = pid, read_end, []
+
+    @property
+    def forked(self) -> bool:
+        """Whether a child runs the jobs (until :meth:`wait` or :meth:`abandon`)."""
+        return self._pid is not None
+
+    def _reap(self) -> BaseException | None:
+        """Wait for the child; its failure, if any."""
+        if self._pid is None:
+            return None
+        with os.fdopen(self._reader, "rb") as reader:
+            report = reader.read(_REPORT_BYTES)
+        _, status = os.waitpid(self._pid, 0)
+        self._pid = None
+        if status == 0:
+            return None
+        try:
+            return pickle.loads(report)
+        except Exception:
+            return RuntimeError(f"a figure process failed (exit status {status})")
+
+    def wait(self) -> None:
+        """Finish the jobs: wait for the child (and raise its failure) or run them here."""
+        jobs, self._jobs = self._jobs, []
+        for job in jobs:
+            job()
+        error = self._reap()
+        if error is not None:
+            raise error
+
+    def abandon(self) -> None:
+        """Wait for the child, ignoring its outcome, and drop jobs not run (on a failure
+        elsewhere: the child must not write into a folder that is being removed)."""
+        self._jobs = []
+        self._reap()
+
+
 def render(jobs: Sequence[Callable[[], None]], *, parallel: bool | None = None) -> None:
     """Run the figure jobs, each drawing and writing one figure, on two processes if it pays.
 
-    matplotlib draws in one thread (the GIL is held while Agg renders), and a figure of
-    ``vbi run`` takes 0.3–0.6 s to draw, so on a machine with two or more cores the jobs are
-    shared with one forked child: it runs every other job from the second on (the first,
-    the largest by the caller's order, stays here), writes its files (atomically, as every job
-    does) and exits; this process runs the rest and waits for it. A job that fails in the
-    child raises its exception here, after both have finished. Without ``fork``, on one core,
-    with other threads running (a fork would copy their locks), or for fewer than two jobs the
-    jobs run here, in order.
+    Every other job from the second on goes to a forked child (:class:`Background`), the
+    others (the first, the largest by the caller's order, among them) run here; a job that
+    fails in the child raises its exception here, after both have finished. Serially, in
+    order, where :func:`forking_pays` is false or for fewer than two jobs.
 
     Parameters
     ----------
@@ -66,46 +153,19 @@ def render(jobs: Sequence[Callable[[], None]], *, parallel: bool | None = None) 
     """
     jobs = list(jobs)
     if parallel is None:
-        parallel = (sys.platform.startswith("linux") and (os.cpu_count() or 1) > 1
-                    and len(jobs) > 1 and _single_threaded())
+        parallel = len(jobs) > 1 and forking_pays()
     if not parallel or not hasattr(os, "fork") or len(jobs) < 2:
         for job in jobs:
             job()
         return
-    mine, theirs = jobs[0::2], jobs[1::2]
-    read_end, write_end = os.pipe()
-    sys.stdout.flush()
-    sys.stderr.flush()
-    pid = os.fork()
-    if pid == 0:  # the child: its jobs, a report of the first failure, and out (no cleanup)
-        os.close(read_end)
-        status = 0
-        try:
-            for job in theirs:
-                job()
-        except BaseException as error:  # reported to the parent, which raises it
-            status = 1
-            try:
-                report = pickle.dumps(error)
-            except Exception:
-                report = pickle.dumps(RuntimeError(f"{type(error).__name__}: {error}"))
-            os.write(write_end, report[:_REPORT_BYTES])
-        finally:
-            os._exit(status)
-    os.close(write_end)
+    background = Background(jobs[1::2], parallel=True)
     try:
-        for job in mine:
+        for job in jobs[0::2]:
             job()
-    finally:
-        with os.fdopen(read_end, "rb") as reader:
-            report = reader.read(_REPORT_BYTES)
-        _, status = os.waitpid(pid, 0)
-    if status != 0:
-        try:
-            error = pickle.loads(report)
-        except Exception:
-            error = RuntimeError(f"a figure process failed (exit status {status})")
-        raise error
+    except BaseException:
+        background.abandon()
+        raise
+    background.wait()
 
 
 #: Margins [inch] of the fixed layout: room for the tick labels, an axis label and a title.

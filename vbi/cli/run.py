@@ -17,6 +17,7 @@ import vbi
 from vbi.cli.bridge_report import bridge_summary, moment_envelope_figure, print_bridge
 from vbi.cli.common import InputError, identification_work, lcurve_fallback
 from vbi.cli.figures import (
+    Background,
     force_figure,
     lcurve_figure,
     profile_psd_figure,
@@ -355,29 +356,46 @@ def command_run(args: argparse.Namespace, stages: Stages) -> dict[str, Any]:
         chain = crossing(settings, loaded)
     scenario = chain.scenario
     work = identification_work(scenario.n_samples, settings.lam, settings.method)
-    with numpy_unless_it_pays(work):  # one record: numba's import may cost more than it saves
-        result = chain.run(stage=stages.stage)  # the one chain, its stages on the progress line
-    measurement, identification = result.measurement, result.identification
-    scores = result.scores()
-    axles = []
-    for i in range(chain.measured_vehicle.n_axles):
-        iri_true, iri_found = _number(scores.iri_true[i]), _number(scores.iri_identified[i])
-        span = scores.scored_range[i]
-        axles.append({"axle": i + 1,
-                      "force_rmse_percent": _number(scores.force_rmse_percent[i]),
-                      "profile_rmse": _number(scores.profile_rmse[i]),
-                      "iri_true": iri_true, "iri_identified": iri_found,
-                      "iri_error_percent": _number(scores.iri_error_percent[i]),
-                      "iri_note": scores.notes[i] or None,
-                      "iri_range": None if np.isnan(span).any() else [float(v) for v in span]})
-    with stages.stage("bridge"):
-        bridge = bridge_summary(result, args.effects_at)
-    with stages.stage("write", str(args.out)):
-        result.write(paths["summary.json"].parent, force=args.force)
-    if not args.no_plots:
-        jobs = _run_figures(paths, result, args.force)
-        with stages.stage("figures", ticking=False):  # it may fork: no drawing thread
-            render(jobs)
+    early: Background | None = None
+
+    def start_figures(response, measurement) -> None:
+        """The figures that need only the simulation, drawn (where forking pays) by a child
+        while this process identifies; between two stages, so no drawing thread runs."""
+        nonlocal early
+        partial = CrossingResult(chain, response, measurement, None, {})
+        early = Background(_simulation_figures(paths, partial, args.force))
+
+    try:
+        with numpy_unless_it_pays(work):  # one record: numba's import may cost more than it saves
+            result = chain.run(stage=stages.stage,  # the one chain, its stages on the progress
+                               before_identify=None if args.no_plots else start_figures)
+        measurement, identification = result.measurement, result.identification
+        scores = result.scores()
+        axles = []
+        for i in range(chain.measured_vehicle.n_axles):
+            iri_true, iri_found = _number(scores.iri_true[i]), _number(scores.iri_identified[i])
+            span = scores.scored_range[i]
+            axles.append({"axle": i + 1,
+                          "force_rmse_percent": _number(scores.force_rmse_percent[i]),
+                          "profile_rmse": _number(scores.profile_rmse[i]),
+                          "iri_true": iri_true, "iri_identified": iri_found,
+                          "iri_error_percent": _number(scores.iri_error_percent[i]),
+                          "iri_note": scores.notes[i] or None,
+                          "iri_range": (None if np.isnan(span).any()
+                                        else [float(v) for v in span])})
+        with stages.stage("bridge"):
+            bridge = bridge_summary(result, args.effects_at)
+        with stages.stage("write", str(args.out)):
+            result.write(paths["summary.json"].parent, force=args.force)
+        if early is not None:
+            jobs = _identification_figures(paths, result, args.force)
+            with stages.stage("figures", ticking=False):  # it may fork: no drawing thread
+                render(jobs)
+                early.wait()
+    except BaseException:
+        if early is not None:  # its child must not write into a folder being removed
+            early.abandon()
+        raise
     summary = {
         "command": "run",
         "settings": {**vars(settings), "substeps": scenario.substeps,
@@ -400,12 +418,11 @@ def _number(value: float) -> float | None:
     return None if np.isnan(value) else float(value)
 
 
-def _run_figures(paths, result: CrossingResult, force: bool) -> list[Callable[[], None]]:
-    """The figure jobs of ``vbi run`` (for :func:`vbi.cli.figures.render`), largest first:
-    profiles.png (if a wheel is on the scored stretch of a rough road), accelerations.png,
-    forces.png, moment_envelope.png (with a bridge) and lcurve.png (if there is an L-curve)."""
+def _simulation_figures(paths, result: CrossingResult, force: bool) -> list[Callable[[], None]]:
+    """The figure jobs of ``vbi run`` that need no identification (``result.identification``
+    may be None): accelerations.png, and moment_envelope.png with a bridge."""
     plt = pyplot()
-    measurement, identification = result.measurement, result.identification
+    measurement = result.measurement
 
     def accelerations() -> None:
         from vbi.plotting import plot_acceleration
@@ -420,6 +437,19 @@ def _run_figures(paths, result: CrossingResult, force: bool) -> list[Callable[[]
         axes[0, 0].set_title(snr, fontsize=9)
         save(plt, figure, paths["accelerations.png"], force, layout="fixed")
 
+    jobs = [accelerations]
+    if result.crossing.scenario.bridge is not None:
+        jobs.append(lambda: moment_envelope_figure(plt, result, paths["moment_envelope.png"],
+                                                   force))
+    return jobs
+
+
+def _identification_figures(paths, result: CrossingResult, force: bool
+                            ) -> list[Callable[[], None]]:
+    """The other figure jobs of ``vbi run``, largest first: profiles.png (if a wheel is on the
+    scored stretch of a rough road), forces.png and lcurve.png (if there is an L-curve)."""
+    plt = pyplot()
+    measurement, identification = result.measurement, result.identification
     jobs = []
     pairs = []
     for i in range(measurement.axle_positions.shape[1]):
@@ -428,12 +458,8 @@ def _run_figures(paths, result: CrossingResult, force: bool) -> list[Callable[[]
             pairs += [(profile, profile.name) for profile in scored]
     if any(np.any(profile.z != 0.0) for profile, _ in pairs):  # a PSD needs a rough road
         jobs.append(lambda: profile_psd_figure(plt, pairs, paths["profiles.png"], force))
-    jobs.append(accelerations)
     jobs.append(lambda: force_figure(plt, identification, paths["forces.png"], force,
                                      true=result.truth("tyre_force")))
-    if result.crossing.scenario.bridge is not None:
-        jobs.append(lambda: moment_envelope_figure(plt, result, paths["moment_envelope.png"],
-                                                   force))
     jobs.append(lambda: lcurve_figure(plt, identification, paths["lcurve.png"], force))
     return jobs
 
