@@ -367,7 +367,8 @@ def command_run(args: argparse.Namespace, stages: Stages) -> dict[str, Any]:
 
     try:
         with numpy_unless_it_pays(work):  # one record: numba's import may cost more than it saves
-            result = chain.run(stage=stages.stage,  # the one chain, its stages on the progress
+            # the one chain, its stages on the progress line
+            result = chain.run(stage=stages.stage,
                                before_identify=None if args.no_plots else start_figures)
         measurement, identification = result.measurement, result.identification
         scores = result.scores()
