@@ -22,7 +22,7 @@ from vbi.cli.common import (
     profile_summary,
     segments_json,
 )
-from vbi.cli.figures import force_figure, lcurve_figure, profile_psd_figure, pyplot
+from vbi.cli.figures import force_figure, lcurve_figure, profile_psd_figure, pyplot, render
 from vbi.cli.options import (
     SEGMENT_LENGTH,
     SPEED_RANGE,
@@ -218,13 +218,17 @@ def command_identify(args: argparse.Namespace, stages: Stages) -> dict[str, Any]
                                "[start, end) [m] of each axle's identified profile"])
         arrays["signals"] = record.signals
         io.write_npz(paths["results.npz"], arrays, force=args.force)
-        if not args.no_plots:
-            plt = pyplot()
-            force_figure(plt, identification, paths["forces.png"], args.force)
-            profile_psd_figure(plt, [(p, f"identified, axle {i + 1}")
-                                     for i, p in enumerate(profiles)],
-                               paths["profiles.png"], args.force, raw=args.raw)
-            lcurve_figure(plt, identification, paths["lcurve.png"], args.force)
+    if not args.no_plots:
+        plt = pyplot()
+        pairs = [(p, f"identified, axle {i + 1}") for i, p in enumerate(profiles)]
+        jobs = [  # largest first (render: on two processes where that pays)
+            lambda: profile_psd_figure(plt, pairs, paths["profiles.png"], args.force,
+                                       raw=args.raw),
+            lambda: force_figure(plt, identification, paths["forces.png"], args.force),
+            lambda: lcurve_figure(plt, identification, paths["lcurve.png"], args.force),
+        ]
+        with stages.stage("figures", ticking=False):  # it may fork: no drawing thread
+            render(jobs)
     exceedance = None
     if args.iri_threshold:
         with stages.stage("IRI intervals", "posterior draws"):
