@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from hypothesis import example, given
 from hypothesis import strategies as st
-from numpy.testing import assert_allclose
+from numpy.testing import assert_allclose, assert_array_equal
 
 import vbi
 from vbi.errors import ParameterError
@@ -61,12 +61,17 @@ def test_slope_is_interpolated_gradient():
     assert profile.slope(0.0) == pytest.approx(0.01 * 0.1, abs=1e-14)
 
 
-def test_slope_at_samples_is_numpy_gradient_on_uneven_samples():
-    # numpy's own np.gradient (second order inside, first order at the ends) on uneven steps:
-    # the same formulas rearranged, so equal to rounding
+def test_slope_at_samples_is_numpy_gradient_on_uneven_samples(monkeypatch):
+    # ordinary steps: numpy's own np.gradient, bit for bit; the form used for tiny steps (the
+    # steps' weighted mean of the neighbouring secants, forced here by raising the threshold)
+    # equals it to rounding on the same samples
+    import vbi.profiles
+
     rng = np.random.default_rng(7)
     x = np.cumsum(rng.uniform(0.001, 0.1, 400))
     z = rng.normal(size=400)
+    assert_array_equal(Profile(x, z).slope(x), np.gradient(z, x))
+    monkeypatch.setattr(vbi.profiles, "_GRADIENT_MIN_STEP", 1.0)
     assert_allclose(Profile(x, z).slope(x), np.gradient(z, x), rtol=1e-12, atol=1e-12)
 
 

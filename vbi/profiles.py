@@ -67,15 +67,23 @@ _RANGE_RTOL = 1e-9
 _LINES_PER_LOWEST_FREQUENCY = 8
 
 
-def _sample_slopes(steps: np.ndarray, z: np.ndarray) -> np.ndarray:
-    """Slopes dz/dx [-] at the samples from the steps ``h = diff(x)`` [m] and heights ``z`` [m].
+#: Smallest sample step [m] for which :func:`numpy.gradient`'s formula is used: it divides by
+#: products of two steps, which underflow (lose digits, then reach zero) below about 1e-154.
+_GRADIENT_MIN_STEP = 1e-150
 
-    ``np.gradient(z, x)``'s formulas written as the steps' weighted mean of the two neighbouring
-    secants ``s_i = Δz_i / h_i``: ``(h_{i+1} s_i + h_i s_{i+1}) / (h_i + h_{i+1})`` inside (the
-    same second-order formula, rearranged), ``s_0`` and ``s_{n−2}`` at the ends. np.gradient's
-    form divides by products of steps, which underflow to zero for steps below about 1e-154 of
-    the coordinates' unit; this form holds for any strictly increasing ``x``.
+
+def _sample_slopes(steps: np.ndarray, z: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Slopes dz/dx [-] at the samples: ``np.gradient(z, x)`` (second-order central differences
+    inside, first-order one-sided differences at the ends).
+
+    For steps ``h = diff(x)`` [m] below :data:`_GRADIENT_MIN_STEP` the same formulas are
+    evaluated as the steps' weighted mean of the neighbouring secants ``s_i = Δz_i / h_i``:
+    ``(h_{i+1} s_i + h_i s_{i+1}) / (h_i + h_{i+1})`` inside, ``s_0`` and ``s_{n−2}`` at the
+    ends (algebraically equal, without products of steps); elsewhere ``np.gradient`` itself,
+    so that the slopes of every ordinary profile are those vbi always had, bit for bit.
     """
+    if steps.min() >= _GRADIENT_MIN_STEP:
+        return np.gradient(z, x)
     secant = np.diff(z) / steps
     slope = np.empty_like(z)
     slope[0], slope[-1] = secant[0], secant[-1]
@@ -135,7 +143,7 @@ class Profile:
         self._spacing = float(mean_step) if uniform else None
         # Slope at the samples (second-order central differences inside, one-sided first-order
         # differences at both ends), read between samples by linear interpolation.
-        self._slope = _sample_slopes(steps, z)
+        self._slope = _sample_slopes(steps, z, x)
 
     @property
     def x(self) -> np.ndarray:
