@@ -202,11 +202,6 @@ def segments_json(segments) -> list[dict[str, float]] | None:
             for a, b, v in zip(segments.starts, segments.ends, segments.values, strict=True)]
 
 
-#: λ values of the default grid of the rules
-#: (:func:`vbi.identification.orchestrator.default_lam_grid`).
-_GRID_POINTS = 41
-
-
 def identification_work(n_samples: int, lam: str | float | None, method: str | None) -> int:
     """Samples × λ values × prior models of one identification, for
     :func:`vbi.identification._kernels.numpy_unless_it_pays`: a rule runs the default grid
@@ -214,7 +209,8 @@ def identification_work(n_samples: int, lam: str | float | None, method: str | N
     frequencies (:data:`vbi.identification.latent.CORNER_POINTS`) with each λ. None (the
     default rule and method) counts as a rule on the default grid."""
     from vbi.identification.latent import CORNER_POINTS
+    from vbi.identification.orchestrator import GRID_POINTS
 
-    n_lam = 1 if isinstance(lam, (int, float)) else _GRID_POINTS
+    n_lam = 1 if isinstance(lam, (int, float)) else GRID_POINTS
     models = CORNER_POINTS if method in ("latent", "matern") else 1
     return int(n_samples) * n_lam * models

@@ -56,7 +56,8 @@ import numpy as np
 
 from vbi.errors import MissingDependencyError, ParameterError
 
-__all__ = ["BREAK_EVEN_WORK", "ENVIRONMENT_VARIABLE", "enabled", "kernel", "numpy_unless_it_pays"]
+__all__ = ["BREAK_EVEN_WORK", "ENVIRONMENT_VARIABLE", "compile_into", "enabled", "kernel",
+           "numpy_unless_it_pays"]
 
 #: The environment variable that selects the path: "0" numpy, "1" compiled (numba required).
 ENVIRONMENT_VARIABLE = "VBI_NUMBA"
@@ -137,15 +138,25 @@ def numpy_unless_it_pays(work: int) -> Iterator[None]:
         _numpy_only = previous
 
 
+def compile_into(compiled: dict[str, Callable[..., Any]], namespace: dict[str, Any],
+                 helpers: tuple[str, ...], kernels: tuple[str, ...]) -> None:
+    """Compile a module's kernels into ``compiled`` (numba imported here, on first use).
+
+    ``helpers`` are rebound in ``namespace`` (the module's globals) first, so that the kernels
+    compile against the compiled helpers; all with ``njit(cache=True, fastmath={"contract"})``
+    (fused multiply-adds, no reassociation; module docstring).
+    """
+    numba = importlib.import_module("numba")
+    for helper in helpers:
+        namespace[helper] = numba.njit(cache=True, fastmath={"contract"})(namespace[helper])
+    for entry in kernels:
+        compiled[entry] = numba.njit(cache=True, fastmath={"contract"})(namespace[entry])
+
+
 def kernel(name: str) -> Callable[..., Any]:
     """The compiled kernel ``name`` (numba imported and the kernels compiled on first use)."""
     if not _compiled:
-        numba = importlib.import_module("numba")
-        namespace = globals()
-        for helper in _HELPERS:  # rebound, so that the kernels compile against them
-            namespace[helper] = numba.njit(cache=True, fastmath={"contract"})(namespace[helper])
-        for entry in _KERNELS:
-            _compiled[entry] = numba.njit(cache=True, fastmath={"contract"})(namespace[entry])
+        compile_into(_compiled, globals(), _HELPERS, _KERNELS)
     return _compiled[name]
 
 

@@ -29,11 +29,12 @@ Selection as for the identification's other kernels: :func:`vbi.identification._
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+
+from vbi.identification import _kernels
 
 __all__ = ["draw_outputs", "innovation_quadratics", "kernel"]
 
@@ -42,11 +43,10 @@ _compiled: dict[str, Callable[..., Any]] = {}
 
 
 def kernel(name: str) -> Callable[..., Any]:
-    """The compiled kernel ``name`` (numba imported and the kernels compiled on first use)."""
+    """The compiled kernel ``name`` (numba imported and the kernels compiled on first use,
+    by :func:`vbi.identification._kernels.compile_into`)."""
     if not _compiled:
-        numba = importlib.import_module("numba")
-        for entry in _KERNELS:
-            _compiled[entry] = numba.njit(cache=True, fastmath={"contract"})(globals()[entry])
+        _kernels.compile_into(_compiled, globals(), (), _KERNELS)
     return _compiled[name]
 
 

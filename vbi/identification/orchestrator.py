@@ -56,7 +56,8 @@ DEFAULT_LAM_RULE = "gcv"
 MIN_SAMPLES = 4
 #: Default grid: log-uniform, 4 values a decade from 10^-6 to 10^4 times λ_ref.
 _GRID_DECADES = (-6.0, 4.0)
-_GRID_POINTS = 41
+#: λ values of :func:`default_lam_grid`.
+GRID_POINTS = 41
 
 
 def default_lam_grid(vehicle: Vehicle) -> np.ndarray:
@@ -79,7 +80,7 @@ def default_lam_grid(vehicle: Vehicle) -> np.ndarray:
     ndarray, shape (41,)
     """
     reference = 1.0 / vehicle.total_mass**2
-    return reference * np.logspace(*_GRID_DECADES, _GRID_POINTS)
+    return reference * np.logspace(*_GRID_DECADES, GRID_POINTS)
 
 
 def identify(
