@@ -21,6 +21,7 @@ from vbi.study.driveby import (
     driveby_report,
     loss_for_drop,
 )
+from vbi.study.driveby_figures import bridge_summary
 
 
 def test_detectable_drop_has_the_stated_power_and_false_alarm_rate():
@@ -129,6 +130,20 @@ def test_report_states_targets_and_detection(tmp_path):
     assert abs(float(blind[8])) < 0.1
     assert blind[10] == "inf" or float(blind[10]) > 5 * float(joint[10])
     assert (tmp_path / "driveby_cells.md").exists() and (tmp_path / "driveby_campaigns.md").exists()
+    assert (tmp_path / "driveby_f1_error.png").stat().st_size > 0
+    assert (tmp_path / "driveby_detection.png").stat().st_size > 0
+
+
+def test_bridge_summary_gives_medians_and_refusals():
+    results = _synthetic({m: 0.05 for m in METHODS}, {m: 1.0 for m in METHODS})
+    refused = list(results)[:5]  # the joint refuses 5 of the 20 crossings
+    for case in refused:
+        results[case].metrics["joint_failed"] = 1.0
+    errors = [abs(r.metrics["joint_f1"] / r.metrics["f1_true"] - 1) * 100
+              for c, r in results.items() if c not in refused]
+    row = bridge_summary(results, METHODS)[2].split(" | ")
+    assert row[:3] == ["| halfcar", "span25", "20"]
+    assert row[-1] == f"{np.median(errors):.2f} (25 %) |"
 
 
 def test_case_crossing_states_the_noise_and_the_damage():

@@ -286,10 +286,13 @@ def driveby_report(results: Mapping[DriveByCase, CaseResult], folder: Path, quic
     """Tables of f1 error, coverage, failures, campaigns and detectable damage (Markdown).
 
     Writes ``driveby_cells.md``/``.csv`` (error and coverage per cell and estimator),
-    ``driveby_campaigns.md``/``.csv`` (healthy against each damage state) and
-    ``driveby_detection.md``/``.csv`` (detectable loss per cell and estimator) into ``folder``.
+    ``driveby_campaigns.md``/``.csv`` (healthy against each damage state),
+    ``driveby_detection.md``/``.csv`` (detectable loss per cell and estimator) and the figures
+    ``driveby_f1_error.png`` (median error against speed) and ``driveby_detection.png``
+    (detectable loss against speed) into ``folder``.
     """
     from vbi.driveby import compare_campaigns
+    from vbi.study.driveby_figures import bridge_summary, detection_figure, error_figure
     from vbi.study.report import Table
 
     lines = ["## f1 error per estimator (all crossings, healthy and damaged)", "",
@@ -306,6 +309,11 @@ def driveby_report(results: Mapping[DriveByCase, CaseResult], folder: Path, quic
             stats = "– | – | – | –"
         lines.append(f"| {method} | {len(results)} | {len(results) - len(rows)} | {stats} | "
                      f"{np.mean(times):.1f} |")
+
+    error_figure(results, METHODS, folder / "driveby_f1_error.png")
+    lines += ["", "Per vehicle and bridge (classes, speeds and damage states pooled):", "",
+              *bridge_summary(results, METHODS), "",
+              "![median f1 error per estimator and speed](driveby_f1_error.png)"]
 
     cells = sorted({_cell(c) for c in results})
     table = Table(["vehicle", "bridge", "class", "speed [m/s]", "estimator", "crossings",
@@ -371,10 +379,13 @@ def driveby_report(results: Mapping[DriveByCase, CaseResult], folder: Path, quic
                 detection.add(*cell, kind, method, n_h, n_d, gain, 100 * drop, 100 * needed,
                               detected)
                 key = (cell, kind)
+                best.setdefault(key, (math.inf, ""))  # "": no estimator detects any loss
                 if math.isfinite(needed) and needed < best.get(key, (math.inf, ""))[0]:
                     best[key] = (needed, method)
     campaigns.write(folder, "driveby_campaigns", digits=4)
     detection.write(folder, "driveby_detection")
+    if damaged:
+        detection_figure(best, DAMAGE_KINDS, folder / "driveby_detection.png", cap=MAX_LOSS)
 
     lines += ["", f"## Smallest stiffness loss detected by {CAMPAIGN_SIZE} + {CAMPAIGN_SIZE} "
               "crossings (95 % power, 5 % false alarm; best estimator per cell)", "",
@@ -387,6 +398,9 @@ def driveby_report(results: Mapping[DriveByCase, CaseResult], folder: Path, quic
               "comparisons of the simulated 10 % losses: `driveby_campaigns.md`.", "",
               "| vehicle | bridge | class | speed [m/s] | global loss | zone loss |",
               "|---|---|---|---|---|---|"]
+    if damaged:
+        lines[-2:-2] = ["![detectable loss per cell](driveby_detection.png) (open markers: "
+                        f"no loss up to {100 * MAX_LOSS:g} % detected)", ""]
     for cell in cells:
         entries = []
         for kind in DAMAGE_KINDS:

@@ -246,7 +246,7 @@ def run_study(name: str, out: str | os.PathLike, *, quick: bool = False,
 #: left out of the source fingerprint, so that editing them does not recompute the cases.
 _REPORT_ONLY = tuple(f"study/{name}.py" for name in (
     "__init__", "executor", "figures", "grid", "lab", "lambda_rules", "paper", "report",
-    "runner", "script", "sweeps", "trucks_report", "uncertainty")) + (
+    "runner", "script", "sweeps", "trucks_report", "uncertainty", "driveby_figures")) + (
     "cli/", "io.py", "plotting.py")
 
 
