@@ -183,8 +183,9 @@ def test_interrupted_run_resumes_and_repeat_costs_nothing(tmp_path):
     with pytest.raises(RuntimeError, match="interrupted"):
         run_cases(cases, SerialExecutor(), cache, function=_failing_on_three)
     stored = len(cache)
-    # The serial executor runs every case at submission: all but the failing one are stored.
-    assert stored == len(CALLS) == len(cases) - 1
+    # The serial run stores each case before it starts the next, and starts none after the
+    # failure: the three cases before it are stored, the two after it never ran.
+    assert stored == len(CALLS) == 3
     CALLS.clear()
     results = run_cases(cases, SerialExecutor(), cache, function=_recording)
     assert len(CALLS) == len(cases) - stored  # only the missing cases were computed
@@ -194,6 +195,19 @@ def test_interrupted_run_resumes_and_repeat_costs_nothing(tmp_path):
     assert CALLS == []  # a repeated run computes nothing
     run_cases(cases, SerialExecutor(), cache, function=_recording, force=True)
     assert len(CALLS) == len(cases)  # force recomputes every case
+
+
+def test_serial_run_stores_each_case_before_the_next(tmp_path):
+    cache = ResultCache(tmp_path, version="test")
+    sizes = []
+
+    def counting(case):  # the cache size each case sees when it starts
+        sizes.append(len(cache))
+        return _recording(case)
+
+    run_cases([CrossingCase(profile_seed=k) for k in range(4)], SerialExecutor(), cache,
+              function=counting)
+    assert sizes == [0, 1, 2, 3]
 
 
 def test_same_numbers_on_every_executor():

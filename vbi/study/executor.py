@@ -306,31 +306,46 @@ def run_cases(
     logger.info("%d cases: %d cached, %d to compute", len(unique), len(unique) - len(pending),
                 len(pending))
     tasks = _tasks(pending, share)
-    futures = {(executor.submit(run_sharing, task) if len(task) > 1
-                else executor.submit(function, task[0])): task for task in tasks}
     failure: BaseException | None = None
-    try:
-        for future in cf.as_completed(futures):
-            task = futures[future]
-            try:
-                value = future.result()
-            except BaseException as exc:  # noqa: BLE001 - re-raised once the others are stored
-                if failure is None:
-                    failure = exc
+
+    def collect(future: cf.Future, task: tuple) -> None:  # store a task's results, or its error
+        nonlocal failure
+        try:
+            value = future.result()
+        except BaseException as exc:  # noqa: BLE001 - re-raised once the others are stored
+            failure = failure or exc
+            return
+        for case, result in zip(task, value if len(task) > 1 else [value], strict=True):
+            if cache is not None:
+                cache.put(case, result)
+            results[case] = result
+            if computed is not None:
+                computed.update(clients[case])
+            finish(case, cached=False)
+
+    def submit(task: tuple) -> cf.Future:
+        return (executor.submit(run_sharing, task) if len(task) > 1
+                else executor.submit(function, task[0]))
+
+    if isinstance(executor, SerialExecutor):
+        # it computes at submit: one task at a time, each stored before the next starts (an
+        # interrupted serial study keeps what it finished), none started after a failure
+        for task in tasks:
+            collect(submit(task), task)
+            if failure is not None:
+                break
+    else:
+        futures = {submit(task): task for task in tasks}
+        try:
+            for future in cf.as_completed(futures):
+                collect(future, futures[future])
+                if failure is not None:
                     for other in futures:
                         other.cancel()
-                continue
-            for case, result in zip(task, value if len(task) > 1 else [value], strict=True):
-                if cache is not None:
-                    cache.put(case, result)
-                results[case] = result
-                if computed is not None:
-                    computed.update(clients[case])
-                finish(case, cached=False)
-    except BaseException:
-        for future in futures:
-            future.cancel()
-        raise
+        except BaseException:
+            for future in futures:
+                future.cancel()
+            raise
     if failure is not None:
         # Every case that finished is stored: a rerun resumes from the ones still missing.
         raise failure
