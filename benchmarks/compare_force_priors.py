@@ -15,6 +15,7 @@ above ≈ 3 is decisive at the 95 % level for one extra parameter (Wilks, χ²�
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import time
 
@@ -29,6 +30,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--low-corners", default="0,matern",
                         help="comma-separated f_L [Hz] to try beside every f_c; 'matern' "
                              "for f_L = f_c (default: 0,matern)")
+    parser.add_argument("--zero-ratios", default="",
+                        help="comma-separated f_z / f_c to try with the Matérn poles (f_L = "
+                             "f_c) beside every f_c: the zero of the f⁻² tail (default: none)")
     args = parser.parse_args(argv)
     scenario = vbi.Scenario.from_names("halfcar", "span25", road_class="A", seed=0)
     response = vbi.simulate(scenario, solver="wilson")
@@ -37,16 +41,21 @@ def main(argv: list[str] | None = None) -> int:
     grid = default_lam_grid(vehicle)
     print(f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}; "
           f"{measurement.n_samples} samples")
-    print(f"{'f_L [Hz]':>9s} {'f_c [Hz]':>9s} {'max log p':>11s} {'λ':>10s} "
-          f"{'RMSE [%]':>9s} {'coverage':>9s}")
+    print(f"{'f_L [Hz]':>9s} {'f_c [Hz]':>9s} {'f_z [Hz]':>9s} {'max log p':>11s} "
+          f"{'λ':>10s} {'RMSE [%]':>9s} {'coverage':>9s}")
     started = time.process_time()
-    for low in args.low_corners.split(","):
-        for corner in latent.corner_grid(measurement.fs):
-            f_l = corner if low == "matern" else float(low)
-            if f_l > corner:
-                continue
+    triples = [(corner if low == "matern" else float(low), corner, math.inf)
+               for low in args.low_corners.split(",")
+               for corner in latent.corner_grid(measurement.fs)]
+    triples += [(corner, corner, float(ratio) * corner)
+                for ratio in filter(None, args.zero_ratios.split(","))
+                for corner in latent.corner_grid(measurement.fs)]
+    for f_l, corner, f_z in triples:
+        if f_l > corner:
+            continue
+        if True:
             model = latent.latent_force_model(vehicle, measurement.sensors, measurement.fs,
-                                              corner, f_l)
+                                              corner, f_l, f_z)
             scores, _ = latent.log_likelihood(model, data, grid)
             lam = float(grid[np.argmax(scores)])
             posterior = road.smooth(model, data, lam)
@@ -56,8 +65,8 @@ def main(argv: list[str] | None = None) -> int:
                                     maps))
             rmse = float(np.mean(vbi.force_rmse_percent(forces, truth)))
             inside = float((np.abs(forces - truth) <= 1.959964 * std)[1:].mean())
-            print(f"{f_l:9.2f} {corner:9.2f} {scores.max():11.1f} {lam:10.3g} {rmse:9.3f} "
-                  f"{100 * inside:8.1f}%")
+            print(f"{f_l:9.2f} {corner:9.2f} {f_z:9.1f} {scores.max():11.1f} {lam:10.3g} "
+                  f"{rmse:9.3f} {100 * inside:8.1f}%")
     print(f"CPU {time.process_time() - started:.1f} s")
     return 0
 

@@ -212,5 +212,5 @@ def identification_work(n_samples: int, lam: str | float | None, method: str | N
     from vbi.identification.orchestrator import GRID_POINTS
 
     n_lam = 1 if isinstance(lam, (int, float)) else GRID_POINTS
-    models = CORNER_POINTS if method in ("latent", "matern") else 1
+    models = CORNER_POINTS if method in ("latent", "matern", "matern-tail") else 1
     return int(n_samples) * n_lam * models

@@ -66,6 +66,7 @@ import numpy as np
 import scipy.linalg
 
 from vbi import _checks
+from vbi.errors import ParameterError
 from vbi.identification import road
 from vbi.identification.registry import Estimate, LamChoice, Problem
 from vbi.seeds import derived_seed
@@ -74,18 +75,25 @@ from vbi.vehicle import Vehicle
 __all__ = [
     "CORNER_POINTS",
     "FAMILIES",
+    "TAIL_RATIOS",
     "LatentForceModel",
     "choose",
     "choose_matern",
+    "choose_matern_tail",
     "corner_grid",
     "estimate",
     "estimate_matern",
+    "estimate_matern_tail",
     "latent_force_model",
     "log_likelihood",
 ]
 
 #: The two families: name -> the low corner ``f_L`` as a function of ``f_c`` [Hz].
 FAMILIES = {"latent": lambda corner: 0.0, "matern": lambda corner: corner}
+
+#: Zeros of the ``"matern-tail"`` family searched, as multiples of the corner ``f_z / f_c``
+#: (a factor 2 apart; ``inf``, the Matérn force, is searched on every corner of the grid).
+TAIL_RATIOS = (2.0, 4.0, 8.0)
 
 #: Corner frequencies of :func:`corner_grid` (log-uniform, a factor ≈ 1.6 apart).
 CORNER_POINTS = 13
@@ -110,9 +118,9 @@ class LatentForceModel:
     observation : ndarray, shape (n_sensors, n) [m/s² per state unit]
         ``C``.
     force_rows : ndarray, shape (n_axles, n)
-        ``F = −g``.
+        ``F = −(g + ġ / ω_z)`` (``F = −g`` without a zero).
     displacement_rows : ndarray, shape (n_axles, n) or None
-        ``w_v = Lᵀ y + g / k_t`` (Eq. 3–4, undamped contact elements); None if a contact
+        ``w_v = Lᵀ y − F / k_t`` (Eq. 3–4, undamped contact elements); None if a contact
         element is damped (``w_v`` then needs ``ẇ``, which is not a state).
     observable_basis, rigid_basis : ndarray, shape (n, n_z), (n, n_u)
         Orthonormal ``V`` and ``U`` (``x = V z + U u``): ``U`` spans the free vehicle's
@@ -122,6 +130,8 @@ class LatentForceModel:
         ``f_c = 1 / (2π τ)``.
     low_corner : float [Hz]
         ``f_L`` (0: the force is a random walk below ``f_c``).
+    zero_frequency : float [Hz]
+        ``f_z``, the zero of the shaping filter (``inf``: none; module docstring).
     increment_variance : float [s³]
         ``Var[g(t + h) − g(t)]`` per unit ``q`` [N²/s³] (module docstring).
     n_dof : int
@@ -137,6 +147,7 @@ class LatentForceModel:
     time_step: float
     corner_frequency: float
     low_corner: float
+    zero_frequency: float
     increment_variance: float
     n_dof: int
 
@@ -167,7 +178,8 @@ def corner_grid(fs: float) -> np.ndarray:
 
 
 def latent_force_model(vehicle: Vehicle, sensors: Sequence[str], fs: float,
-                       corner_frequency: float, low_corner: float = 0.0) -> LatentForceModel:
+                       corner_frequency: float, low_corner: float = 0.0,
+                       zero_frequency: float = math.inf) -> LatentForceModel:
     """The latent-force model of ``vehicle`` measured by ``sensors`` at ``fs`` [Hz].
 
     Parameters
@@ -180,21 +192,37 @@ def latent_force_model(vehicle: Vehicle, sensors: Sequence[str], fs: float,
     low_corner : float, default 0.0 [Hz]
         ``f_L``, ``0 ≤ f_L ≤ f_c`` (the spectrum is symmetric in the two corners):
         0 for the random walk rolled off above ``f_c``, ``f_c`` for the Matérn-3/2 force.
+    zero_frequency : float, default inf [Hz]
+        ``f_z``, the zero of the shaping filter, ``f_c ≤ f_z`` (needs ``f_L > 0``): the
+        force is ``−(g + ġ / ω_z)`` and its spectrum falls as ``f⁻²`` above ``f_z``
+        (``inf``: no zero; ``f_z = f_L = f_c``: an Ornstein–Uhlenbeck force).
     """
     fs = _checks.positive("fs", fs)
     sensors = vehicle.check_sensors(sensors)
     return _build(vehicle, vehicle.sensor_matrix(sensors), 1.0 / fs, corner_frequency,
-                  low_corner)
+                  low_corner, zero_frequency)
 
 
 def _build(vehicle: Vehicle, sensor_matrix: np.ndarray, h: float, corner_frequency: float,
-           low_corner: float = 0.0) -> LatentForceModel:
+           low_corner: float = 0.0, zero_frequency: float = math.inf) -> LatentForceModel:
     """:func:`latent_force_model` from ``S`` (``a = S ÿ``) and the step ``h`` [s]."""
     corner_frequency = _checks.positive("corner_frequency", corner_frequency)
     low_corner = _checks.in_range("low_corner", low_corner, 0.0, corner_frequency,
                                   high_open=False)
+    if not (isinstance(zero_frequency, (int, float, np.floating)) and zero_frequency == math.inf):
+        zero_frequency = _checks.real("zero_frequency", zero_frequency)
+    zero_frequency = float(zero_frequency)
+    if math.isfinite(zero_frequency) and not (low_corner > 0.0
+                                              and zero_frequency >= corner_frequency):
+        raise ParameterError(
+            f"zero_frequency must be inf or >= corner_frequency ({corner_frequency!r} Hz) "
+            f"with low_corner > 0 (a stationary force), got zero_frequency="
+            f"{zero_frequency!r} Hz, low_corner={low_corner!r} Hz")
     n, n_a = vehicle.n_dof, vehicle.n_axles
     tau = 1.0 / (2.0 * math.pi * corner_frequency)
+    # −F = c_g g + c_s s = g + ġ / ω_z with ġ = −ω_L g + s (module docstring)
+    omega_z = 2.0 * math.pi * zero_frequency
+    c_g, c_s = 1.0 - 2.0 * math.pi * low_corner / omega_z, 1.0 / omega_z
     mass_inverse = np.linalg.inv(vehicle.mass_matrix)
     size = 2 * n + 2 * n_a
     g, rate = slice(2 * n, 2 * n + n_a), slice(2 * n + n_a, size)
@@ -202,7 +230,8 @@ def _build(vehicle: Vehicle, sensor_matrix: np.ndarray, h: float, corner_frequen
     generator[:n, n : 2 * n] = np.eye(n)  # ẏ
     generator[n : 2 * n, :n] = -mass_inverse @ vehicle.stiffness_matrix  # Eq. (1): −M⁻¹K_v
     generator[n : 2 * n, n : 2 * n] = -mass_inverse @ vehicle.damping_matrix  # −M⁻¹C_v
-    generator[n : 2 * n, g] = mass_inverse @ vehicle.contact_matrix  # M⁻¹ L g
+    generator[n : 2 * n, g] = c_g * mass_inverse @ vehicle.contact_matrix  # M⁻¹ L (−F)
+    generator[n : 2 * n, rate] = c_s * mass_inverse @ vehicle.contact_matrix
     generator[g, g] = -2.0 * math.pi * low_corner * np.eye(n_a)  # ġ = −ω_L g + s
     generator[g, rate] = np.eye(n_a)
     generator[rate, rate] = -np.eye(n_a) / tau  # ds = −s/τ dt + √q dW
@@ -219,12 +248,13 @@ def _build(vehicle: Vehicle, sensor_matrix: np.ndarray, h: float, corner_frequen
     process = 0.5 * (process + process.T)
     observation = sensor_matrix @ generator[n : 2 * n]  # d = S ÿ
     force_rows = np.zeros((n_a, size))
-    force_rows[:, g] = -np.eye(n_a)  # F = −g
+    force_rows[:, g] = -c_g * np.eye(n_a)  # F = −(c_g g + c_s s)
+    force_rows[:, rate] = -c_s * np.eye(n_a)
     displacement_rows = None
     if not np.any(vehicle.contact_damping != 0.0):  # w_v = Lᵀ y − F / k_t (Eq. 3–4)
         displacement_rows = np.zeros((n_a, size))
         displacement_rows[:, :n] = vehicle.contact_matrix.T
-        displacement_rows[:, g] = np.diag(1.0 / vehicle.contact_stiffness)
+        displacement_rows[:, 2 * n :] = -force_rows[:, 2 * n :] / vehicle.contact_stiffness[:, None]
     # rigid-body modes of the free vehicle (K_v φ = C_v φ = 0): positions, then velocities
     modes = scipy.linalg.null_space(np.vstack([vehicle.stiffness_matrix,
                                                vehicle.damping_matrix]), rcond=1e-12)
@@ -235,15 +265,17 @@ def _build(vehicle: Vehicle, sensor_matrix: np.ndarray, h: float, corner_frequen
     observable = scipy.linalg.null_space(rigid.T) if k else np.eye(size)
     if low_corner == 0.0:
         increment = tau**2 * (h - tau * -math.expm1(-h / tau))  # τ² (h − τ (1 − e^{−h/τ}))
-    else:  # 2 (Var g − Cov[g(t+h), g(t)]) of the stationary {g, s} of the first axle
+    else:  # 2 (Var F − Cov[F(t+h), F(t)]) of the stationary {g, s} of the first axle
         pair = [2 * n, 2 * n + n_a]
         T_pair = transition[np.ix_(pair, pair)]
         stationary = scipy.linalg.solve_discrete_lyapunov(T_pair, process[np.ix_(pair, pair)])
-        increment = 2.0 * (stationary[0, 0] - (T_pair @ stationary)[0, 0])
+        c = np.array([c_g, c_s])
+        increment = 2.0 * (c @ stationary @ c - c @ T_pair @ stationary @ c)
     return LatentForceModel(transition=transition, process=process, observation=observation,
                             force_rows=force_rows, displacement_rows=displacement_rows,
                             observable_basis=observable, rigid_basis=rigid, time_step=h,
                             corner_frequency=corner_frequency, low_corner=low_corner,
+                            zero_frequency=zero_frequency,
                             increment_variance=float(increment), n_dof=n)
 
 
@@ -306,11 +338,51 @@ class _CornerSearch:
 _SEARCHES: dict[str, _CornerSearch] = {}
 
 
-def _choose(problem: Problem, lam_grid: np.ndarray, family: str) -> LamChoice:
-    grid = np.asarray(lam_grid, dtype=float)
-    models = _models(problem, family)
+def _tail_models(problem: Problem, index: int) -> list[LatentForceModel]:
+    """The zeros of :data:`TAIL_RATIOS` on the Matérn corners ``index − 1`` and ``index`` of
+    :func:`corner_grid` (the lower one only if it exists)."""
+    system = problem.system
+    sensor_matrix = road.sensor_matrix_of(problem)
+    corners = corner_grid(1.0 / system.time_step)[max(index - 1, 0) : index + 1]
+    return [_build(problem.vehicle, sensor_matrix, system.time_step, f_c, f_c, ratio * f_c)
+            for f_c in corners for ratio in TAIL_RATIOS]
+
+
+def _search(problem: Problem, grid: np.ndarray, family: str
+            ) -> tuple[list[LatentForceModel], np.ndarray, np.ndarray]:
+    """The models of ``family`` and, at every (model, λ) pair, ``log p(d | λ, model)`` and
+    ``P_∞`` (shapes (n_models, n_lam) and (n_models, n_lam, n_z, n_z)).
+
+    ``"matern-tail"``: the Matérn corners, then at each λ the zeros on the best Matérn corner
+    at that λ and the one below (:func:`_tail_models`); a pair not searched has
+    ``log p = −inf`` (module docstring). The set searched at a λ depends on that λ alone, so
+    a method at one λ searches what the rule searched there.
+    """
+    models = _models(problem, "matern" if family == "matern-tail" else family)
     values, _, predicted = road._log_likelihoods(models, problem.data, grid,
                                                  problem.noise_variance)
+    if family != "matern-tail":
+        return models, values, predicted
+    best = np.argmax(values, axis=0)  # (n_lam,): the best Matérn corner at each λ
+    all_values, all_predicted = [values], [predicted]
+    for index in np.unique(best):
+        at = best == index
+        extra = _tail_models(problem, int(index))
+        extra_values, _, extra_predicted = road._log_likelihoods(
+            extra, problem.data, grid[at], problem.noise_variance)
+        block = np.full((len(extra), grid.size), -np.inf)
+        block[:, at] = extra_values
+        block_predicted = np.zeros((len(extra), *predicted.shape[1:]))
+        block_predicted[:, at] = extra_predicted
+        models += extra
+        all_values.append(block)
+        all_predicted.append(block_predicted)
+    return models, np.concatenate(all_values), np.concatenate(all_predicted)
+
+
+def _choose(problem: Problem, lam_grid: np.ndarray, family: str) -> LamChoice:
+    grid = np.asarray(lam_grid, dtype=float)
+    models, values, predicted = _search(problem, grid, family)
     _SEARCHES[family] = _CornerSearch(weakref.ref(problem), np.array(problem.data), models,
                                       grid.copy(), values, predicted)
     scores = values.max(axis=0)
@@ -340,16 +412,15 @@ def _estimate(problem: Problem, lam: float, family: str) -> Estimate:
         models, values = search.models, search.values[:, index]
         predicted = search.predicted[:, index]
     else:
-        models = _models(problem, family)
-        values, _, predicted = road._log_likelihoods(models, problem.data, np.array([lam]),
-                                                     problem.noise_variance)
+        models, values, predicted = _search(problem, np.array([lam]), family)
         values, predicted = values[:, 0], predicted[:, 0]
     best = int(np.argmax(values))
     model = models[best]
     posterior = road._smooth(model, problem.data, lam, problem.noise_variance,
                              predicted[best])
-    n, n_a = model.n_dof, model.force_rows.shape[0]
-    states = posterior.states[:, : 2 * n + n_a]  # X̂ = {y, ẏ, g}
+    n = model.n_dof
+    # X̂ = {y, ẏ, g = −F} (with a zero, −F = g + ġ / ω_z is a combination of g and s)
+    states = np.hstack([posterior.states[:, : 2 * n], -posterior.states @ model.force_rows.T])
     force_maps = model.force_rows @ model.observable_basis
     force_std = np.sqrt(np.maximum(np.einsum(
         "ai,jik,ak->ja", force_maps, posterior.observable_covariance, force_maps), 0.0))
@@ -357,6 +428,7 @@ def _estimate(problem: Problem, lam: float, family: str) -> Estimate:
         "noise_variance": posterior.noise_variance,
         "log_likelihood": posterior.log_likelihood,
         "corner_frequency": model.corner_frequency,
+        "zero_frequency": model.zero_frequency,
         "forces_at_samples": True,
     }
     w_std = None
@@ -391,3 +463,23 @@ def estimate(problem: Problem, lam: float) -> Estimate:
 def estimate_matern(problem: Problem, lam: float) -> Estimate:
     """Method ``"matern"``: as :func:`estimate` for the Matérn-3/2 force (``f_L = f_c``)."""
     return _estimate(problem, lam, "matern")
+
+
+def choose_matern_tail(problem: Problem, lam_grid: np.ndarray) -> LamChoice:
+    """λ rule ``"matern-tail-ml"``: maximum marginal likelihood of λ, ``f_c`` and the zero
+    ``f_z`` of the Matérn-3/2 force with an ``f⁻²`` tail (module docstring: the search).
+
+    Scores: at each λ of the grid, the largest ``log p(d | λ, f_c, f_z)`` over the Matérn
+    corners (``f_z = inf``) and the zeros ``f_z`` = :data:`TAIL_RATIOS` × ``f_c`` on the best
+    Matérn corner at that λ and the one below.
+    """
+    return _choose(problem, lam_grid, "matern-tail")
+
+
+def estimate_matern_tail(problem: Problem, lam: float) -> Estimate:
+    """Method ``"matern-tail"``: as :func:`estimate` for the Matérn-3/2 force with an ``f⁻²``
+    tail, the model of largest likelihood at λ among those :func:`choose_matern_tail`
+    searches there; ``info`` also holds ``zero_frequency`` [Hz] (``inf``: the Matérn force
+    itself was the most likely).
+    """
+    return _estimate(problem, lam, "matern-tail")

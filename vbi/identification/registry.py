@@ -172,6 +172,11 @@ METHODS: dict[str, Entry] = {
                     "smoother under the Matern-3/2 force prior (a stationary force, flat below "
                     "a corner frequency, f^-4 above), with bands",
                     uses_noise_variance=True),
+    "matern-tail": Entry("vbi.identification.latent:estimate_matern_tail",
+                         "smoother under the Matern-3/2 force prior with a zero in its "
+                         "shaping filter (flat, f^-4 above a corner, f^-2 above the zero), "
+                         "with bands",
+                         uses_noise_variance=True),
 }
 
 #: λ rules, in report order: name -> implementation of the λ-rule contract.
@@ -194,6 +199,10 @@ LAM_RULES: dict[str, Entry] = {
                        "maximum marginal likelihood of λ and the corner frequency "
                        "(Matern-3/2 force prior)",
                        uses_noise_variance=True),
+    "matern-tail-ml": Entry("vbi.identification.latent:choose_matern_tail",
+                            "maximum marginal likelihood of λ, the corner and the zero "
+                            "frequency (Matern-3/2 force prior with an f^-2 tail)",
+                            uses_noise_variance=True),
 }
 
 

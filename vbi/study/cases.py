@@ -126,10 +126,10 @@ class LabCase:
 
 #: The λ rules compared by :class:`LambdaRulesCase`, in report order (L-curve first: the
 #: reference the others are compared with): those of the random-walk prior of Eq. (11)
-#: (``"road-ml"``, ``"latent-ml"`` and ``"matern-ml"`` belong to their own priors, compared
-#: in :class:`UncertaintyCase`).
+#: (``"road-ml"``, ``"latent-ml"``, ``"matern-ml"`` and ``"matern-tail-ml"`` belong to their
+#: own priors, compared in :class:`UncertaintyCase`).
 LAMBDA_RULES = tuple(rule for rule in LAM_RULES
-                     if rule not in ("road-ml", "latent-ml", "matern-ml"))
+                     if rule not in ("road-ml", "latent-ml", "matern-ml", "matern-tail-ml"))
 
 
 @dataclass(frozen=True)
@@ -171,6 +171,7 @@ UNCERTAINTY_VARIANTS = {
     "road": ("road-ml", "road"),
     "latent": ("latent-ml", "latent"),
     "matern": ("matern-ml", "matern"),
+    "matern-tail": ("matern-tail-ml", "matern-tail"),
 }
 #: Nominal probability of the force and profile bands, and of the IRI intervals.
 BAND_LEVEL = 0.95
@@ -526,7 +527,8 @@ def _uncertainty(case: UncertaintyCase, shared: _Shared | None = None) -> CaseRe
     wheels), ``<v>_time`` [s]. Priors with draws: ``<v>_profile_std`` [m] (rms posterior std
     of the chord-referenced profile), ``<v>_iri_covered`` (1 if the 90 % IRI interval holds
     the true IRI), ``<v>_iri_lower``, ``<v>_iri_upper``. Latent and Matérn priors:
-    ``<v>_corner_frequency`` [Hz]. Road prior: ``road_gd`` [m³] and its 95 % interval
+    ``<v>_corner_frequency`` [Hz], ``<v>_corner_over_zero`` (``f_c / f_z``, 0 without a
+    zero). Road prior: ``road_gd`` [m³] and its 95 % interval
     ``road_gd_low``, ``road_gd_high``, ``road_gd_covered``,
     ``road_class_correct``, ``road_class_probability`` (of the true class).
     """
@@ -580,6 +582,9 @@ def _uncertainty(case: UncertaintyCase, shared: _Shared | None = None) -> CaseRe
             }
         if "corner_frequency" in identified.info:  # latent prior
             metrics[f"{name}_corner_frequency"] = float(identified.info["corner_frequency"])
+        if "zero_frequency" in identified.info:  # f_c / f_z of the force prior (0: no zero)
+            metrics[f"{name}_corner_over_zero"] = float(
+                identified.info["corner_frequency"] / identified.info["zero_frequency"])
         if method == "road":
             g_low, g_high = identified.info["roughness_interval"]
             probability = identified.info["roughness_class_probability"]
