@@ -11,7 +11,10 @@ samples, Wilson-θ data, SNR 20 dB). Timed, best of ``--repeats``:
   200 posterior draws;
 * the latent-force priors (``lam="latent-ml", method="latent"`` and ``lam="matern-ml",
   method="matern"``): λ and the corner frequency by maximum likelihood (13 corners × the λ
-  grid), bands and 200 posterior draws.
+  grid), bands and 200 posterior draws;
+* the Matérn-3/2 prior with an ``f⁻²`` tail (``lam="matern-tail-ml", method="matern-tail"``):
+  the Matérn search and 6 more models with a zero (:data:`vbi.identification.latent.TAIL_RATIOS`
+  on two corners) at each λ.
 
 Each line prints the best wall time, the CPU time of that call (``time.process_time``: the
 machine may be shared), and the wall-time ratio to DP only; the load average, the path
@@ -56,6 +59,9 @@ def main(argv: list[str] | None = None) -> int:
             lambda: vbi.identify(measurement, vehicle, lam="latent-ml", method="latent"),
         "Matérn-3/2 prior (matern-ml, matern; bands, 200 draws)":
             lambda: vbi.identify(measurement, vehicle, lam="matern-ml", method="matern"),
+        "Matérn-3/2 prior with f⁻² tail (matern-tail-ml, matern-tail)":
+            lambda: vbi.identify(measurement, vehicle, lam="matern-tail-ml",
+                                 method="matern-tail"),
     }
     print(f"vbi {vbi.__version__}; {platform.machine()}, {os.cpu_count()} CPUs, "
           f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}, "
@@ -66,7 +72,7 @@ def main(argv: list[str] | None = None) -> int:
     for label, function in cases.items():
         wall, cpu = _best(function, args.repeats)
         reference = reference or wall
-        print(f"{label:58s} {wall:8.3f} s wall {cpu:8.3f} s CPU   x{wall / reference:6.1f} "
+        print(f"{label:62s} {wall:8.3f} s wall {cpu:8.3f} s CPU   x{wall / reference:6.1f} "
               "DP only")
     return 0
 

@@ -9,7 +9,13 @@ the ±1.96 σ band. A corner of 0.4 fs with ``f_L = 0`` is close to the random w
 Differences of log p between families are likelihood ratios of the same data: a difference
 above ≈ 3 is decisive at the 95 % level for one extra parameter (Wilks, χ²₁).
 
-    python benchmarks/compare_force_priors.py [--low-corners 0,3,10]
+With ``--zero-ratios``, the Matérn poles (``f_L = f_c``) with a zero ``f_z`` = ratio × ``f_c``
+beside every corner (the ``"matern-tail"`` family: ``f⁻²`` above ``f_z``). Last, the two
+registered searches (``lam="matern-ml", method="matern"`` and ``lam="matern-tail-ml",
+method="matern-tail"``) through :func:`vbi.identify`, with their CPU times (after one
+warm-up identification that compiles the kernels) and the log likelihood ratio.
+
+    python benchmarks/compare_force_priors.py [--low-corners 0,3,10] [--zero-ratios 1,2,4,8]
 """
 
 from __future__ import annotations
@@ -53,21 +59,37 @@ def main(argv: list[str] | None = None) -> int:
     for f_l, corner, f_z in triples:
         if f_l > corner:
             continue
-        if True:
-            model = latent.latent_force_model(vehicle, measurement.sensors, measurement.fs,
-                                              corner, f_l, f_z)
-            scores, _ = latent.log_likelihood(model, data, grid)
-            lam = float(grid[np.argmax(scores)])
-            posterior = road.smooth(model, data, lam)
-            forces = posterior.states @ model.force_rows.T
-            maps = model.force_rows @ model.observable_basis
-            std = np.sqrt(np.einsum("ai,jik,ak->ja", maps, posterior.observable_covariance,
-                                    maps))
-            rmse = float(np.mean(vbi.force_rmse_percent(forces, truth)))
-            inside = float((np.abs(forces - truth) <= 1.959964 * std)[1:].mean())
-            print(f"{f_l:9.2f} {corner:9.2f} {f_z:9.1f} {scores.max():11.1f} {lam:10.3g} "
-                  f"{rmse:9.3f} {100 * inside:8.1f}%")
+        model = latent.latent_force_model(vehicle, measurement.sensors, measurement.fs,
+                                          corner, f_l, f_z)
+        scores, _ = latent.log_likelihood(model, data, grid)
+        lam = float(grid[np.argmax(scores)])
+        posterior = road.smooth(model, data, lam)
+        forces = posterior.states @ model.force_rows.T
+        maps = model.force_rows @ model.observable_basis
+        std = np.sqrt(np.einsum("ai,jik,ak->ja", maps, posterior.observable_covariance,
+                                maps))
+        rmse = float(np.mean(vbi.force_rmse_percent(forces, truth)))
+        inside = float((np.abs(forces - truth) <= 1.959964 * std)[1:].mean())
+        print(f"{f_l:9.2f} {corner:9.2f} {f_z:9.1f} {scores.max():11.1f} {lam:10.3g} "
+              f"{rmse:9.3f} {100 * inside:8.1f}%")
     print(f"CPU {time.process_time() - started:.1f} s")
+    print("\nThe registered searches through vbi.identify (rule '<method>-ml', then the method):")
+    print(f"{'method':>12s} {'f_c [Hz]':>9s} {'f_z [Hz]':>9s} {'max log p':>11s} {'λ':>10s} "
+          f"{'RMSE [%]':>9s} {'coverage':>9s} {'CPU [s]':>8s}")
+    vbi.identify(measurement, vehicle, lam="matern-ml", method="matern")  # compile, warm up
+    best = {}
+    for method in ("matern", "matern-tail"):
+        started = time.process_time()
+        result = vbi.identify(measurement, vehicle, lam=f"{method}-ml", method=method)
+        cpu = time.process_time() - started
+        rmse = float(np.mean(vbi.force_rmse_percent(result.forces, truth)))
+        inside = float((np.abs(result.forces - truth) <= 1.959964 * result.force_std)[1:].mean())
+        best[method] = result.scores[f"{method}-ml"].max()
+        print(f"{method:>12s} {result.info['corner_frequency']:9.2f} "
+              f"{result.info['zero_frequency']:9.1f} {best[method]:11.1f} {result.lam:10.3g} "
+              f"{rmse:9.3f} {100 * inside:8.1f}% {cpu:8.1f}")
+    print(f"log likelihood ratio, matern-tail over matern: "
+          f"{best['matern-tail'] - best['matern']:+.1f}")
     return 0
 
 

@@ -32,9 +32,16 @@ def vehicle():
     return vbi.load_vehicle("halfcar")
 
 
-@pytest.fixture(scope="module", params=["latent", "matern"])
+ZERO = 3.0 * CORNER  # Hz: the "matern-tail" zero, its f⁻² tail inside the record's band
+
+
+@pytest.fixture(scope="module", params=["latent", "matern", "matern-tail"])
 def model(vehicle, request):
-    """Each family at the corner CORNER: f_L = 0 (random walk rolled off) or f_L = f_c."""
+    """Each family at the corner CORNER: f_L = 0 (random walk rolled off), f_L = f_c, or
+    f_L = f_c with the zero f_z = ZERO (the force g + ġ/ω_z, a combination of two states)."""
+    if request.param == "matern-tail":
+        return latent.latent_force_model(vehicle, vehicle.default_sensors, FS, CORNER, CORNER,
+                                         ZERO)
     low = latent.FAMILIES[request.param](CORNER)
     return latent.latent_force_model(vehicle, vehicle.default_sensors, FS, CORNER, low)
 
@@ -123,6 +130,60 @@ def test_matern_increment_variance_is_the_closed_form(vehicle):
     omega, h = 2 * math.pi * CORNER, 1.0 / FS
     expected = (1 - (1 + omega * h) * math.exp(-omega * h)) / (2 * omega**3)
     assert model.increment_variance == pytest.approx(expected, rel=1e-8)
+
+
+@pytest.mark.parametrize("ratio", [1.0, 3.0, 20.0])
+def test_tail_increment_variance_and_force_spectrum(vehicle, ratio):
+    """f_L = f_c with a zero f_z, F = g + ġ/ω_z: its covariance is k_F = k − k''/ω_z² with
+    the Matérn-3/2 k(τ) = (1 + ωτ) e^{−ωτ} / (4ω³) per unit q (Rasmussen & Williams 2006,
+    Eq. 4.17), k_F(τ) = e^{−ωτ} [(1 + ωτ) − (ω/ω_z)² (ωτ − 1)] / (4ω³); the model's
+    ``increment_variance`` (its Lyapunov solution and force combination) against
+    2 (k_F(0) − k_F(h)), to 1e-8. The stated spectrum S_F = (1 + ω²/ω_z²) / (ω² + ω_c²)²:
+    its integral ∫ S_F dω/2π (quadrature) against the model's stationary force variance
+    (discrete Lyapunov equation of Φ, Q_h with the force rows), to 1e-8. f_z = f_c is the
+    Ornstein–Uhlenbeck force."""
+    from scipy.integrate import quad
+
+    zero = ratio * CORNER
+    model = latent.latent_force_model(vehicle, vehicle.default_sensors, FS, CORNER, CORNER,
+                                      zero)
+    omega, omega_z, h = 2 * math.pi * CORNER, 2 * math.pi * zero, 1.0 / FS
+
+    def covariance(tau):
+        x = omega * tau
+        return math.exp(-x) * ((1 + x) - (omega / omega_z) ** 2 * (x - 1)) / (4 * omega**3)
+
+    expected = 2 * (covariance(0.0) - covariance(h))
+    assert model.increment_variance == pytest.approx(expected, rel=1e-8)
+    variance = quad(lambda w: (1 + w**2 / omega_z**2) / (w**2 + omega**2) ** 2, 0, np.inf,
+                    epsabs=0, epsrel=1e-12)[0] / math.pi
+    n = model.n_dof
+    pair = [2 * n, 2 * n + 2]  # g and s of the first axle
+    T = model.transition[np.ix_(pair, pair)]
+    P = scipy.linalg.solve_discrete_lyapunov(T, model.process[np.ix_(pair, pair)])
+    c = model.force_rows[0, pair]
+    assert c @ P @ c == pytest.approx(variance, rel=1e-8)
+    assert variance == pytest.approx(covariance(0.0), rel=1e-10)
+
+
+def test_infinite_zero_is_the_matern_model(vehicle):
+    """f_z = inf is the Matérn-3/2 model itself (the same matrices, exactly)."""
+    a = latent.latent_force_model(vehicle, vehicle.default_sensors, FS, CORNER, CORNER)
+    b = latent.latent_force_model(vehicle, vehicle.default_sensors, FS, CORNER, CORNER,
+                                  math.inf)
+    for name in ("transition", "process", "observation", "force_rows", "displacement_rows"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    assert a.increment_variance == b.increment_variance
+
+
+def test_bad_zero(vehicle):
+    sensors = vehicle.default_sensors
+    with pytest.raises(ParameterError, match="zero_frequency"):  # below the corner
+        latent.latent_force_model(vehicle, sensors, FS, CORNER, CORNER, 0.5 * CORNER)
+    with pytest.raises(ParameterError, match="zero_frequency"):  # random-walk family
+        latent.latent_force_model(vehicle, sensors, FS, CORNER, 0.0, ZERO)
+    with pytest.raises(ParameterError, match="zero_frequency"):
+        latent.latent_force_model(vehicle, sensors, FS, CORNER, CORNER, math.nan)
 
 
 def test_bad_corners(vehicle):
@@ -236,8 +297,9 @@ def test_ml_recovers_the_hyperparameters(vehicle, family):
 
 
 @pytest.mark.slow  # the default crossing's simulation and 26 likelihood grids: ≈ 15 s loaded
-def test_rule_and_method_through_identify(default_crossing):
-    """λ rule 'matern-ml' with method 'matern' on the first 1500 samples of the default
+@pytest.mark.parametrize("method", ["matern", "matern-tail"])
+def test_rule_and_method_through_identify(default_crossing, method):
+    """λ rule '<method>-ml' with method '<method>' on the first 1500 samples of the default
     crossing: the forces at the sample times, their bands and the draws have the documented
     shapes, the corner is a point of the grid, and the force error is of the size of the band
     (RMS error over RMS σ within [0.3, 3]: the bands are neither vacuous nor far too narrow)."""
@@ -245,7 +307,7 @@ def test_rule_and_method_through_identify(default_crossing):
     n = 1500
     m = response.measure(snr_db=20.0, seed=1)
     measurement = vbi.Measurement(m.signals[:n], m.fs, m.speed, m.sensors, m.axle_positions[:n])
-    result = vbi.identify(measurement, scenario.vehicle, lam="matern-ml", method="matern")
+    result = vbi.identify(measurement, scenario.vehicle, lam=f"{method}-ml", method=method)
     assert result.forces.shape == result.force_std.shape == (n, 2)
     assert result.info["corner_frequency"] in latent.corner_grid(measurement.fs)
     assert result.info["contact_displacement_draws"].shape == (road.DEFAULT_DRAWS, n, 2)
@@ -367,23 +429,76 @@ def _problem(vehicle, data):
                    initial_force_known=False)
 
 
-@pytest.mark.parametrize("family", ["latent", "matern"])
+#: Rule and method of each family.
+_RULES = {"latent": (latent.choose, latent.estimate),
+          "matern": (latent.choose_matern, latent.estimate_matern),
+          "matern-tail": (latent.choose_matern_tail, latent.estimate_matern_tail)}
+
+
+def _tail_model(vehicle, index, ratio):
+    """The "matern-tail" model on corner ``index`` of corner_grid(FS) with f_z = ratio f_c."""
+    corner = latent.corner_grid(FS)[index]
+    return latent.latent_force_model(vehicle, vehicle.default_sensors, FS, corner, corner,
+                                     ratio * corner)
+
+
+def test_ml_detects_the_tail_and_recovers_its_zero(vehicle):
+    """Rule and method "matern-tail" on 3000 samples drawn from a tail model (f_c = 17 Hz, a
+    corner of the grid; f_z = 4 f_c = 69 Hz below the Nyquist frequency; λ = 1e-8): the
+    search's best model has a finite zero, better than the best Matérn model (f_z = inf) by
+    more than χ²₁(0.95)/2 = 1.92 in log p (Wilks: the extra parameter is detected), the
+    generating triple lies inside the search's 99 % region (2 Δlog p < χ²₃(0.99) = 11.34) and
+    the method's zero is within a factor 2 of the truth (one point of TAIL_RATIOS)."""
+    lam = 1e-8
+    true = _tail_model(vehicle, 7, 4.0)
+    d = _simulate(true, 3000, 1, np.random.default_rng(21), lam=lam)[1][:, 0]
+    grid = lam * np.logspace(-1.0, 1.0, 9)
+    problem = _problem(vehicle, d)
+    choice = latent.choose_matern_tail(problem, grid)
+    search = latent._SEARCHES["matern-tail"]
+    finite = np.array([math.isfinite(m.zero_frequency) for m in search.models])
+    best_tail, best_matern = search.values[finite].max(), search.values[~finite].max()
+    assert best_tail - best_matern > 1.92, (best_tail, best_matern)
+    assert choice.scores.max() == best_tail
+    truth = latent.log_likelihood(true, d, np.array([lam]))[0][0]
+    assert 2.0 * (best_tail - truth) < 11.34
+    found = latent.estimate_matern_tail(problem, choice.lam).info
+    ratio = found["zero_frequency"] / true.zero_frequency
+    assert 0.5 <= ratio <= 2.0, found
+
+
+def test_tail_search_on_matern_data_keeps_the_matern_model(vehicle):
+    """On data drawn from the Matérn-3/2 prior (no zero), the zeros do not win decisively:
+    the best tail model's log p exceeds the best Matérn model's by less than χ²₁(0.99)/2 =
+    3.32 (Wilks, one extra parameter under the null)."""
+    lam = 1e-8
+    corner = latent.corner_grid(FS)[7]
+    true = latent.latent_force_model(vehicle, vehicle.default_sensors, FS, corner, corner)
+    d = _simulate(true, 3000, 1, np.random.default_rng(22), lam=lam)[1][:, 0]
+    latent.choose_matern_tail(_problem(vehicle, d), lam * np.logspace(-1.0, 1.0, 9))
+    search = latent._SEARCHES["matern-tail"]
+    finite = np.array([math.isfinite(m.zero_frequency) for m in search.models])
+    assert search.values[finite].max() - search.values[~finite].max() < 3.32
+
+
+@pytest.mark.parametrize("family", ["latent", "matern", "matern-tail"])
 def test_method_after_the_rule_equals_the_method_alone(vehicle, family):
     """The method reuses the rule's corner models, likelihoods and P_∞ when it follows the
     rule on the same problem (what vbi.identify does): its corner, forces, bands and draws
     against the method run on an equal but new problem, which builds and solves everything
     again (the same arithmetic: 1e-12 of the largest value). A record changed in place after
     the rule is not matched."""
-    models = _corner_models(vehicle, family)
-    d = _simulate(models[6], 300, 1, np.random.default_rng(16))[1][:, 0]
+    generator = (_tail_model(vehicle, 6, 2.0) if family == "matern-tail"
+                 else _corner_models(vehicle, family)[6])
+    d = _simulate(generator, 300, 1, np.random.default_rng(16))[1][:, 0]
     grid = LAM * np.logspace(-2.0, 2.0, 9)
     problem = _problem(vehicle, d.copy())
-    choose = latent.choose if family == "latent" else latent.choose_matern
-    estimate = latent.estimate if family == "latent" else latent.estimate_matern
+    choose, estimate = _RULES[family]
     lam = choose(problem, grid).lam
     after_rule = estimate(problem, lam)
     alone = estimate(_problem(vehicle, d.copy()), lam)
     assert after_rule.info["corner_frequency"] == alone.info["corner_frequency"]
+    assert after_rule.info["zero_frequency"] == alone.info["zero_frequency"]
     for got, want in [(after_rule.states, alone.states),
                       (after_rule.force_std, alone.force_std),
                       (after_rule.info["contact_displacement_draws"],

@@ -19,6 +19,22 @@ so that ``S_g(f) ∝ 1 / ((ω² + ω_L²)(ω² + ω_c²))``, one process per axl
   (Rasmussen & Williams 2006, Eq. 4.17 with ``ω = √3 / ℓ``): a stationary force with a
   flat spectrum below ``f_c`` and ``f⁻⁴`` above it.
 
+* ``"matern-tail"``: ``f_L = f_c`` and a zero ``f_z ≥ f_c`` in the shaping filter, the force
+  ``−F = g + ġ / ω_z`` (``ω_z = 2π f_z``), so that
+
+      S_F(f) ∝ (ω² + ω_z²) / (ω² + ω_c²)²
+
+  flat below ``f_c``, ``f⁻⁴`` between ``f_c`` and ``f_z``, ``f⁻²`` above ``f_z`` (the road's
+  ISO 8608 slope, w = 2, at a constant speed, which a tyre force above wheel hop would follow
+  if the wheel stood still: ``F ≈ k_t`` times the road); ``f_z = inf`` is the Matérn force,
+  ``f_z = f_c`` an Ornstein–Uhlenbeck force (``f⁻²`` above ``f_c``). The state is unchanged:
+  with ``ġ = −ω_L g + s``, ``−F = (1 − ω_L/ω_z) g + s/ω_z`` is a combination of the states,
+  and that combination (not ``g``) drives the vehicle, enters ``C`` and is read as the force
+  (``force_rows``, ``displacement_rows`` and the ``g`` of the method's states). A sum of a
+  Matérn and an independent Ornstein–Uhlenbeck force would give the same two slopes with one
+  more state per axle and one more hyperparameter (its corner); with the OU corner at
+  ``f_c`` it is this spectrum, ``ω_z² = ω_c² + (variance ratio)⁻¹``.
+
 ``g = −F`` are the negated dynamic contact forces of Eq. (1), which drive the vehicle
 ``M_v ÿ + C_v ẏ + K_v y = L g`` (tyres excluded, as in :mod:`vbi.identification.statespace`).
 The state ``x = {y, ẏ, g, s}`` (``2 n_dof + 2 n_axles``) obeys the linear SDE
@@ -45,6 +61,14 @@ grid, and method ``"latent"`` (``"matern"``) takes, at its λ, the ``f_c`` of la
 likelihood on :func:`corner_grid` (the same pair). When the method follows its rule on the
 same problem (as in :func:`vbi.identify`), it takes the rule's corner models, likelihoods and
 ``P_∞`` at its λ instead of computing them again (:class:`_CornerSearch`).
+
+The zero of ``"matern-tail"`` is searched where it can matter, within ≈ 1.5× the Matérn
+search's cost: at each λ of the grid, the 13 Matérn corners (``f_z = inf``), then
+``f_z / f_c`` ∈ :data:`TAIL_RATIOS` on the best Matérn corner at that λ and the one below
+(a tail adds power at high frequency, which a lower corner balances): 6 models more, each
+only at the λ where its corner is the Matérn's best. Rule ``"matern-tail-ml"`` maximises
+over that set and λ, the method takes at its λ the most likely model of the set searched at
+that λ (the same set, so the method alone and the method after the rule agree).
 
 Unobservable part and start. As for the random walk (:class:`~vbi.identification.statespace.
 ObservableSplit`), the free vehicle's rigid-body positions and velocities ``U`` cause no
@@ -88,7 +112,8 @@ __all__ = [
     "log_likelihood",
 ]
 
-#: The two families: name -> the low corner ``f_L`` as a function of ``f_c`` [Hz].
+#: The families without a zero: name -> the low corner ``f_L`` as a function of ``f_c`` [Hz]
+#: (``"matern-tail"`` adds the zeros of :data:`TAIL_RATIOS` to the Matérn family).
 FAMILIES = {"latent": lambda corner: 0.0, "matern": lambda corner: corner}
 
 #: Zeros of the ``"matern-tail"`` family searched, as multiples of the corner ``f_z / f_c``
