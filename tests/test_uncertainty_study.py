@@ -61,3 +61,28 @@ def test_report_tables(tmp_path):
     assert "| 30 | 15.0 | 15.0–15.0 | 0.50 |" in text  # f_c = v / 2 in the synthetic data
     for name in ("summary", "sweep_summary", "road", "matern", "cells"):
         assert (tmp_path / f"uncertainty_subset_{name}.csv").exists()
+
+
+def test_report_of_the_tail_prior_counts_its_zeros(tmp_path, monkeypatch):
+    """A study of matern and matern-tail (the variants restricted as the tail's section of
+    docs/uncertainty.md runs it): the tail's corner table gives the share of crossings whose
+    chosen model has a zero and the ratios f_z / f_c chosen, from synthetic f_c / f_z of 1/8
+    on the speed sweep's 10 m/s crossings and 0 (no zero) elsewhere."""
+    import dataclasses
+
+    from vbi.study import uncertainty
+
+    design = dataclasses.replace(uncertainty._DESIGNS["subset", False],
+                                 variants=("matern", "matern-tail"))
+    monkeypatch.setitem(uncertainty._DESIGNS, ("subset", False), design)
+    cases = subset_cases(False)
+    results = {}
+    for case in cases:
+        metrics = _metrics(case) | {"matern-tail_corner_frequency": 7.5,
+                                    "matern-tail_corner_over_zero":
+                                        0.125 if case.speed == 10.0 else 0.0}
+        results[case] = CaseResult(metrics=metrics)
+    text = subset_report(results, tmp_path, quick=False)
+    assert "| 10 | 7.5 | 7.5–7.5 | 0.75 | 100 | 8: 6 |" in text
+    assert "| 22 | 7.5 | 7.5–7.5 | 0.34 | 0 | – |" in text
+    assert (tmp_path / "uncertainty_subset_matern-tail.csv").exists()

@@ -138,13 +138,26 @@ def _road(results, cases) -> Table:
 
 
 def _latent(results, cases, name) -> Table:
+    """The corner chosen per speed; for a prior with a zero (``<name>_corner_over_zero`` in
+    every case) also the share of crossings whose chosen model has one and its ``f_z / f_c``."""
+    zeros = all(f"{name}_corner_over_zero" in results[case].metrics for case in cases)
     table = Table(["speed [m/s]", "corner frequency f_c (median) [Hz]",
-                   "f_c range [Hz]", "f_c / v [1/m]"])
+                   "f_c range [Hz]", "f_c / v [1/m]"]
+                  + (["zero chosen [% of crossings]", "f_z / f_c chosen (counts)"]
+                     if zeros else []))
     for speed in sorted({case.speed for case in cases}):
         cell = [case for case in cases if case.speed == speed]
         corner = _values(results, cell, f"{name}_corner_frequency")
-        table.add(f"{speed:g}", f"{np.median(corner):.1f}",
-                  f"{corner.min():.1f}–{corner.max():.1f}", f"{np.median(corner) / speed:.2f}")
+        row = [f"{speed:g}", f"{np.median(corner):.1f}",
+               f"{corner.min():.1f}–{corner.max():.1f}", f"{np.median(corner) / speed:.2f}"]
+        if zeros:
+            inverse = _values(results, cell, f"{name}_corner_over_zero")  # f_c / f_z, 0: none
+            ratios, counts = np.unique(np.round(1.0 / inverse[inverse > 0.0], 6),
+                                       return_counts=True)
+            row += [f"{100 * np.mean(inverse > 0.0):.0f}",
+                    ", ".join(f"{r:g}: {c}" for r, c in zip(ratios, counts, strict=True))
+                    or "–"]
+        table.add(*row)
     return table
 
 
