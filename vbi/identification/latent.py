@@ -363,14 +363,23 @@ class _CornerSearch:
 _SEARCHES: dict[str, _CornerSearch] = {}
 
 
-def _tail_models(problem: Problem, index: int) -> list[LatentForceModel]:
+def _tail_models(problem: Problem, index: int,
+                 built: dict[tuple[int, float], LatentForceModel]
+                 ) -> list[LatentForceModel]:
     """The zeros of :data:`TAIL_RATIOS` on the Matérn corners ``index − 1`` and ``index`` of
-    :func:`corner_grid` (the lower one only if it exists)."""
+    :func:`corner_grid` (the lower one only if it exists); ``built`` keeps the models built
+    by (corner index, ratio), so a corner shared by two λ is built once."""
     system = problem.system
-    sensor_matrix = road.sensor_matrix_of(problem)
-    corners = corner_grid(1.0 / system.time_step)[max(index - 1, 0) : index + 1]
-    return [_build(problem.vehicle, sensor_matrix, system.time_step, f_c, f_c, ratio * f_c)
-            for f_c in corners for ratio in TAIL_RATIOS]
+    corners = corner_grid(1.0 / system.time_step)
+    models = []
+    for k in range(max(index - 1, 0), index + 1):
+        for ratio in TAIL_RATIOS:
+            if (k, ratio) not in built:
+                built[k, ratio] = _build(problem.vehicle, road.sensor_matrix_of(problem),
+                                         system.time_step, corners[k], corners[k],
+                                         ratio * corners[k])
+            models.append(built[k, ratio])
+    return models
 
 
 def _search(problem: Problem, grid: np.ndarray, family: str
@@ -390,9 +399,10 @@ def _search(problem: Problem, grid: np.ndarray, family: str
         return models, values, predicted
     best = np.argmax(values, axis=0)  # (n_lam,): the best Matérn corner at each λ
     all_values, all_predicted = [values], [predicted]
+    built: dict[tuple[int, float], LatentForceModel] = {}
     for index in np.unique(best):
         at = best == index
-        extra = _tail_models(problem, int(index))
+        extra = _tail_models(problem, int(index), built)
         extra_values, _, extra_predicted = road._log_likelihoods(
             extra, problem.data, grid[at], problem.noise_variance)
         block = np.full((len(extra), grid.size), -np.inf)
