@@ -47,6 +47,7 @@ def main(argv: list[str] | None = None) -> int:
     grid = default_lam_grid(vehicle)
     print(f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}; "
           f"{measurement.n_samples} samples")
+    _true_force_slopes(truth, measurement.fs)
     print(f"{'f_L [Hz]':>9s} {'f_c [Hz]':>9s} {'f_z [Hz]':>9s} {'max log p':>11s} "
           f"{'λ':>10s} {'RMSE [%]':>9s} {'coverage':>9s}")
     started = time.process_time()
@@ -91,6 +92,25 @@ def main(argv: list[str] | None = None) -> int:
     print(f"log likelihood ratio, matern-tail over matern: "
           f"{best['matern-tail'] - best['matern']:+.1f}")
     return 0
+
+
+def _true_force_slopes(force: np.ndarray, fs: float) -> None:
+    """Print the true dynamic tyre force's spectrum per octave band (Welch, 1024 samples,
+    mean removed) and its slope d log S / d log f between neighbouring bands: what shape a
+    force prior should have (f⁻² is the ISO road's slope in time, f⁻⁴ the Matérn-3/2's)."""
+    import scipy.signal
+
+    f, psd = scipy.signal.welch(force - force.mean(axis=0), fs=fs, nperseg=1024, axis=0)
+    edges = [3.0, 6.0, 12.0, 24.0, 48.0, 96.0, 192.0]
+    pairs = list(zip(edges[:-1], edges[1:], strict=True))
+    bands = [psd[(f >= a) & (f < b)].mean(axis=0) for a, b in pairs]
+    print("true tyre force, PSD [N²/Hz] per octave band and slope to the next band (axles):")
+    for k, (a, b) in enumerate(pairs):
+        line = f"  {a:5.0f}–{b:3.0f} Hz  " + "  ".join(f"{x:9.3g}" for x in bands[k])
+        if k + 1 < len(bands):
+            slope = np.log(bands[k + 1] / bands[k]) / np.log(2.0)
+            line += "   slope " + "  ".join(f"{x:+5.2f}" for x in slope)
+        print(line)
 
 
 if __name__ == "__main__":

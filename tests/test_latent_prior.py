@@ -394,7 +394,8 @@ def test_compiled_draws_equal_the_numpy_path(model, case, monkeypatch):
     if case == "truck3":
         truck = vbi.load_vehicle("truck3")
         sensors = ("body1", "body2", "body3", "axle1", "axle2", "axle3")
-        model = latent.latent_force_model(truck, sensors, FS, CORNER, model.low_corner)
+        model = latent.latent_force_model(truck, sensors, FS, CORNER, model.low_corner,
+                                          model.zero_frequency)
     d = _simulate(model, 120, 1, np.random.default_rng(15))[1][:, 0]
     for rows in (model.force_rows, None):
         monkeypatch.setenv("VBI_NUMBA", "0")
