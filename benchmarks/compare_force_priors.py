@@ -15,7 +15,11 @@ registered searches (``lam="matern-ml", method="matern"`` and ``lam="matern-tail
 method="matern-tail"``) through :func:`vbi.identify`, with their CPU times (after one
 warm-up identification that compiles the kernels) and the log likelihood ratio.
 
+``--study-crossings`` instead compares the two searches on 21 crossings of ``vbi study
+uncertainty_subset`` (the first seed of each grid cell, and the sweep's 30 m/s crossings).
+
     python benchmarks/compare_force_priors.py [--low-corners 0,3,10] [--zero-ratios 1,2,4,8]
+    python benchmarks/compare_force_priors.py --study-crossings
 """
 
 from __future__ import annotations
@@ -39,7 +43,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--zero-ratios", default="",
                         help="comma-separated f_z / f_c to try with the Matérn poles (f_L = "
                              "f_c) beside every f_c: the zero of the f⁻² tail (default: none)")
+    parser.add_argument("--study-crossings", action="store_true",
+                        help="instead: the log likelihood ratio of the matern-tail-ml and "
+                             "matern-ml searches on crossings of vbi study uncertainty_subset "
+                             "(seed 0 of each grid cell, and the sweep's 30 m/s crossings)")
     args = parser.parse_args(argv)
+    if args.study_crossings:
+        return _study_crossings()
     scenario = vbi.Scenario.from_names("halfcar", "span25", road_class="A", seed=0)
     response = vbi.simulate(scenario, solver="wilson")
     measurement = response.measure(snr_db=20.0, seed=1)
@@ -91,6 +101,46 @@ def main(argv: list[str] | None = None) -> int:
               f"{rmse:9.3f} {100 * inside:8.1f}% {cpu:8.1f}")
     print(f"log likelihood ratio, matern-tail over matern: "
           f"{best['matern-tail'] - best['matern']:+.1f}")
+    return 0
+
+
+def _study_crossings() -> int:
+    """Print ``max log p`` of the ``"matern-ml"`` and ``"matern-tail-ml"`` searches, their
+    difference and the tail's chosen model on crossings of the uncertainty study's subset."""
+    from vbi.identification.registry import Problem
+    from vbi.identification.statespace import vehicle_state_space
+    from vbi.study import cases, uncertainty
+
+    design = uncertainty._DESIGNS["subset", False]
+    chosen = uncertainty._grid(design)[::design.seeds]  # the first seed of each cell
+    chosen += [case for case in uncertainty._sweep(design) if case.speed == 30.0]
+    print(f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}; "
+          f"{len(chosen)} crossings")
+    started = time.process_time()
+    ratios = []
+    for case in chosen:
+        crossing = cases.crossing_of(case)
+        measurement = crossing.measure(crossing.simulate())
+        vehicle = crossing.measured_vehicle
+        problem = Problem(system=vehicle_state_space(vehicle, measurement.sensors,
+                                                     measurement.fs),
+                          data=measurement.signals, vehicle=vehicle, initial_state=None,
+                          initial_force_known=False)
+        grid = default_lam_grid(vehicle)
+        matern = latent.choose_matern(problem, grid).scores.max()
+        tail = latent.choose_matern_tail(problem, grid).scores.max()
+        search = latent._SEARCHES["matern-tail"]
+        best = search.models[np.unravel_index(np.argmax(search.values),
+                                              search.values.shape)[0]]
+        ratios.append(tail - matern)
+        print(f"{case.bridge} {case.road_class} {case.speed:g} m/s: max log p matern "
+              f"{matern:.1f}, matern-tail {tail:.1f}, ratio {tail - matern:+.2f}; tail's "
+              f"f_c {best.corner_frequency:.2f} Hz, f_z / f_c "
+              f"{best.zero_frequency / best.corner_frequency:g}")
+    ratios = np.array(ratios)
+    print(f"log likelihood ratio: median {np.median(ratios):.2f}, max {ratios.max():.2f}; "
+          f"decisive (2 Δ > χ²₁(0.99) = 6.63) in {np.sum(2 * ratios > 6.63)} of {ratios.size}; "
+          f"CPU {time.process_time() - started:.0f} s")
     return 0
 
 
