@@ -25,7 +25,9 @@ def test_subset_is_the_grid_and_the_sweep_with_three_seeds():
             for c in STUDIES["uncertainty"].cases(False)}
     assert {(c.bridge, c.road_class, c.profile_seed, c.noise_seed, c.speed)
             for c in cases} <= full  # the same crossings as the full study
-    assert set(STUDIES["uncertainty"].cases(True)[0].variants) == set(UNCERTAINTY_VARIANTS)
+    # every variant but the f⁻² tail of the Matérn prior (run only on request)
+    assert set(STUDIES["uncertainty"].cases(True)[0].variants) == set(UNCERTAINTY_VARIANTS) - {
+        "matern-tail"}
     # quick: the full study's one quick case, so `vbi study all --quick` computes it once
     assert subset_cases(True) == STUDIES["uncertainty"].cases(True)
 

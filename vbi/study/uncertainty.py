@@ -9,7 +9,8 @@ G_d(n0) by maximum likelihood) and the latent-force prior (:mod:`vbi.identificat
 λ and the corner frequency by maximum likelihood, with the random-walk or the Matérn-3/2
 low-frequency shape). :class:`~vbi.study.cases.UncertaintyCase`
 lists the metrics. ``vbi study uncertainty_subset`` runs the Table 4 grid and the sweep with 3
-seeds and only GCV, the road and the Matérn-3/2 prior.
+seeds and only GCV, the road and the Matérn-3/2 prior. The Matérn force with an ``f⁻²`` tail
+(``"matern-tail"``) is a variant of the cases and of the reports, in neither study by default.
 """
 
 from __future__ import annotations
@@ -49,7 +50,10 @@ class _Design:
     variants: tuple[str, ...]
 
 
-_ALL = tuple(UNCERTAINTY_VARIANTS)
+#: Variants of the full study: every one but ``"matern-tail"``, which equals the Matérn prior
+#: on every target of issue 16 (docs/uncertainty.md, session 9) and is run by giving a design
+#: its variants (that section states how).
+_ALL = tuple(name for name in UNCERTAINTY_VARIANTS if name != "matern-tail")
 _DESIGNS = {
     # name, quick: full (issue 16: Table 4 grid × 10 seeds + sweep), quick (one crossing)
     ("full", False): _Design(SPANS, CLASSES, 10, SPEEDS, SPEED_CLASSES, _ALL),
