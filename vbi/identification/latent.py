@@ -48,13 +48,14 @@ is continuous with a continuous rate, and ``g_j`` is the force at the sample tim
 
 Hyperparameters. The corner(s) [Hz] and ``q``; ``q`` is written as a λ in the units of
 Eq. (11), the noise variance over the variance of the force increment over one step,
-``λ = σ² / Var[g(t + h) − g(t)]``, so the λ grid and the rules' contract are those of the
+``λ = σ² / Var[F(t + h) − F(t)]``, so the λ grid and the rules' contract are those of the
 random walk. For ``f_L = 0`` (``s`` stationary with variance ``q τ / 2``, ``τ = 1/ω_c``)
 
     Var[g(t + h) − g(t)] = q τ² (h − τ (1 − e^{−h/τ}))                    [N²]
 
-and for ``f_L > 0`` it is ``2 (Var g − Cov[g(t + h), g(t)])`` of the stationary process,
-from the discrete Lyapunov equation of the ``{g, s}`` block (Matérn-3/2:
+and for ``f_L > 0`` it is ``2 (Var F − Cov[F(t + h), F(t)])`` of the stationary process,
+from the discrete Lyapunov equation of the ``{g, s}`` block and the force's combination of it
+(``F = −g`` without a zero; Matérn-3/2:
 ``q (1 − (1 + ωh) e^{−ωh}) / (2 ω³)``). Both are chosen by maximum marginal likelihood: λ
 rule ``"latent-ml"`` (``"matern-ml"``) maximises ``max_{f_c} log p(d | λ, f_c)`` over the λ
 grid, and method ``"latent"`` (``"matern"``) takes, at its λ, the ``f_c`` of largest
@@ -158,7 +159,8 @@ class LatentForceModel:
     zero_frequency : float [Hz]
         ``f_z``, the zero of the shaping filter (``inf``: none; module docstring).
     increment_variance : float [s³]
-        ``Var[g(t + h) − g(t)]`` per unit ``q`` [N²/s³] (module docstring).
+        ``Var[F(t + h) − F(t)]`` per unit ``q`` [N²/s³] (module docstring; ``F = −g``
+        without a zero).
     n_dof : int
     """
 
@@ -188,7 +190,7 @@ class LatentForceModel:
         return self.transition.shape[0]
 
     def process_scale(self, lam: np.ndarray) -> np.ndarray:
-        """``q / σ² = 1 / (λ Var[g(t + h) − g(t)] / q)`` [1/(N² s³) per (m/s²)²]: the factor
+        """``q / σ² = 1 / (λ Var[F(t + h) − F(t)] / q)`` [1/(N² s³) per (m/s²)²]: the factor
         of ``Q_h`` in the filter with σ² = 1 (module docstring)."""
         return 1.0 / (np.asarray(lam) * self.increment_variance)
 
@@ -488,7 +490,8 @@ def estimate(problem: Problem, lam: float) -> Estimate:
     (``g = −F``), the standard deviations of the forces and (undamped contact) of ``w_v``
     from :data:`vbi.identification.road.DEFAULT_DRAWS` posterior draws, and in ``info``:
     ``noise_variance``, ``log_likelihood``, ``corner_frequency`` [Hz],
-    ``contact_displacement_draws`` (n_draws, n_samples, n_axles) [m] (undamped contact only).
+    ``contact_displacement_draws`` (n_draws, n_samples, n_axles) [m] (undamped contact only),
+    ``zero_frequency`` [Hz] (``inf`` for these families: no zero).
     The initial-state options of :func:`vbi.identify` do not change this prior (module
     docstring).
     """
