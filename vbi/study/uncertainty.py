@@ -9,7 +9,8 @@ G_d(n0) by maximum likelihood) and the latent-force prior (:mod:`vbi.identificat
 λ and the corner frequency by maximum likelihood, with the random-walk or the Matérn-3/2
 low-frequency shape). :class:`~vbi.study.cases.UncertaintyCase`
 lists the metrics. ``vbi study uncertainty_subset`` runs the Table 4 grid and the sweep with 3
-seeds and only GCV, the road and the Matérn-3/2 prior.
+seeds and only GCV, the road and the Matérn-3/2 prior. The Matérn force with an ``f⁻²`` tail
+(``"matern-tail"``) is a variant of the cases and of the reports, in neither study by default.
 """
 
 from __future__ import annotations
@@ -49,7 +50,10 @@ class _Design:
     variants: tuple[str, ...]
 
 
-_ALL = tuple(UNCERTAINTY_VARIANTS)
+#: Variants of the full study: every one but ``"matern-tail"``, which equals the Matérn prior
+#: on every target of issue 16 (docs/uncertainty.md, session 9) and is run by giving a design
+#: its variants (that section states how).
+_ALL = tuple(name for name in UNCERTAINTY_VARIANTS if name != "matern-tail")
 _DESIGNS = {
     # name, quick: full (issue 16: Table 4 grid × 10 seeds + sweep), quick (one crossing)
     ("full", False): _Design(SPANS, CLASSES, 10, SPEEDS, SPEED_CLASSES, _ALL),
@@ -138,13 +142,26 @@ def _road(results, cases) -> Table:
 
 
 def _latent(results, cases, name) -> Table:
+    """The corner chosen per speed; for a prior with a zero (``<name>_corner_over_zero`` in
+    every case) also the share of crossings whose chosen model has one and its ``f_z / f_c``."""
+    zeros = all(f"{name}_corner_over_zero" in results[case].metrics for case in cases)
     table = Table(["speed [m/s]", "corner frequency f_c (median) [Hz]",
-                   "f_c range [Hz]", "f_c / v [1/m]"])
+                   "f_c range [Hz]", "f_c / v [1/m]"]
+                  + (["zero chosen [% of crossings]", "f_z / f_c chosen (counts)"]
+                     if zeros else []))
     for speed in sorted({case.speed for case in cases}):
         cell = [case for case in cases if case.speed == speed]
         corner = _values(results, cell, f"{name}_corner_frequency")
-        table.add(f"{speed:g}", f"{np.median(corner):.1f}",
-                  f"{corner.min():.1f}–{corner.max():.1f}", f"{np.median(corner) / speed:.2f}")
+        row = [f"{speed:g}", f"{np.median(corner):.1f}",
+               f"{corner.min():.1f}–{corner.max():.1f}", f"{np.median(corner) / speed:.2f}"]
+        if zeros:
+            inverse = _values(results, cell, f"{name}_corner_over_zero")  # f_c / f_z, 0: none
+            ratios, counts = np.unique(np.round(1.0 / inverse[inverse > 0.0], 6),
+                                       return_counts=True)
+            row += [f"{100 * np.mean(inverse > 0.0):.0f}",
+                    ", ".join(f"{r:g}: {c}" for r, c in zip(ratios, counts, strict=True))
+                    or "–"]
+        table.add(*row)
     return table
 
 
@@ -188,7 +205,7 @@ def _report(design: _Design, results: Mapping[UncertaintyCase, CaseResult], fold
     if "road" in variants:
         parts += ["## Road prior: roughness, IRI intervals, bands (Table 4 grid, per class)", "",
                   _road(results, grid).write(folder, f"{prefix}_road"), ""]
-    for name in ("latent", "matern"):
+    for name in ("latent", "matern", "matern-tail"):
         if name in variants:
             parts += [f"## Prior `{name}`: the corner frequency chosen by maximum likelihood",
                       "", _latent(results, grid + sweep, name).write(folder, f"{prefix}_{name}"),
