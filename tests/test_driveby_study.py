@@ -21,7 +21,7 @@ from vbi.study.driveby import (
     driveby_report,
     loss_for_drop,
 )
-from vbi.study.driveby_figures import bridge_summary
+from vbi.study.driveby_figures import bridge_summary, state_summary
 
 
 def test_detectable_drop_has_the_stated_power_and_false_alarm_rate():
@@ -144,6 +144,19 @@ def test_bridge_summary_gives_medians_and_refusals():
     row = bridge_summary(results, METHODS)[2].split(" | ")
     assert row[:3] == ["| halfcar", "span25", "20"]
     assert row[-1] == f"{np.median(errors):.2f} (25 %) |"
+
+
+def test_state_summary_shows_an_estimator_held_by_its_nominal_model():
+    # the residual's estimates do not follow the damage (follows 0): exact on the healthy
+    # crossings up to scatter, low by the whole drop (1 − √0.9 = 5.13 %) on the damaged ones
+    results = _synthetic({m: 1e-4 for m in METHODS}, {"vehicle": 1.0, "contact": 1.0,
+                                                       "residual": 0.0, "joint": 1.0})
+    rows = {line.split(" | ")[1]: line.split(" | ") for line in state_summary(results, METHODS)[2:]}
+    drop = 100 * (1 / math.sqrt(0.9) - 1)  # (f_healthy − f_true) / f_true [%]
+    residual = METHODS.index("residual") + 3
+    assert rows["global 10 %"][residual].split(" / ")[1] == f"{drop:+.2f}"
+    assert float(rows["healthy"][residual].split(" / ")[0]) < 0.01
+    assert float(rows["global 10 %"][METHODS.index("joint") + 3].split(" / ")[0]) < 0.01
 
 
 def test_case_crossing_states_the_noise_and_the_damage():

@@ -292,7 +292,12 @@ def driveby_report(results: Mapping[DriveByCase, CaseResult], folder: Path, quic
     (detectable loss against speed) into ``folder``.
     """
     from vbi.driveby import compare_campaigns
-    from vbi.study.driveby_figures import bridge_summary, detection_figure, error_figure
+    from vbi.study.driveby_figures import (
+        bridge_summary,
+        detection_figure,
+        error_figure,
+        state_summary,
+    )
     from vbi.study.report import Table
 
     lines = ["## f1 error per estimator (all crossings, healthy and damaged)", "",
@@ -313,6 +318,8 @@ def driveby_report(results: Mapping[DriveByCase, CaseResult], folder: Path, quic
     error_figure(results, METHODS, folder / "driveby_f1_error.png")
     lines += ["", "Per vehicle and bridge (classes, speeds and damage states pooled):", "",
               *bridge_summary(results, METHODS), "",
+              "Per vehicle and damage state (the true f1 is the damaged bridge's):", "",
+              *state_summary(results, METHODS), "",
               "![median f1 error per estimator and speed](driveby_f1_error.png)"]
 
     cells = sorted({_cell(c) for c in results})

@@ -15,7 +15,7 @@ import numpy as np
 
 from vbi.study.report import figure, save_figure
 
-__all__ = ["bridge_summary", "detection_figure", "error_figure"]
+__all__ = ["bridge_summary", "detection_figure", "error_figure", "state_summary"]
 
 #: Marker per road class in :func:`detection_figure`.
 _CLASS_MARKERS = {"A": "o", "B": "s", "C": "^"}
@@ -44,6 +44,33 @@ def bridge_summary(results: Mapping, methods: Sequence[str]) -> list[str]:
             entries.append(f"{np.median(errors):.2f} ({refused:.0f} %)" if errors
                            else f"– ({refused:.0f} %)")
         lines.append(f"| {vehicle} | {bridge} | {len(group)} | " + " | ".join(entries) + " |")
+    return lines
+
+
+def state_summary(results: Mapping, methods: Sequence[str]) -> list[str]:
+    """Markdown table: per vehicle and damage state (healthy, or kind and loss), each
+    estimator's median |f1 error| [%] and its median signed error [%] (estimate − truth).
+
+    An estimator held by its nominal (healthy) model is accurate on the healthy crossings and
+    wrong by the whole frequency drop on the damaged ones: pooled medians hide that, this
+    table shows it."""
+    def state(case) -> str:
+        return ("healthy" if case.stiffness_loss == 0.0
+                else f"{case.damage} {100 * case.stiffness_loss:g} %")
+
+    lines = ["| vehicle | state | crossings | "
+             + " | ".join(f"{m}: median abs / signed [%]" for m in methods) + " |",
+             "|---|---|---|" + "---|" * len(methods)]
+    for vehicle, label in sorted({(c.vehicle, state(c)) for c in results}):
+        group = {c: r for c, r in results.items() if (c.vehicle, state(c)) == (vehicle, label)}
+        entries = []
+        for method in methods:
+            signed = [100.0 * (r.metrics[f"{method}_f1"] - r.metrics["f1_true"])
+                      / r.metrics["f1_true"] for r in group.values()
+                      if not r.metrics[f"{method}_failed"]]
+            entries.append(f"{np.median(np.abs(signed)):.2f} / {np.median(signed):+.2f}"
+                           if signed else "–")
+        lines.append(f"| {vehicle} | {label} | {len(group)} | " + " | ".join(entries) + " |")
     return lines
 
 
@@ -105,7 +132,8 @@ def detection_figure(best: Mapping[tuple, tuple[float, str]], kinds: Sequence[st
                     continue
                 _, bridge, road_class, speed = cell
                 shown = math.isfinite(loss)
-                ax.plot(speed + offsets[bridge] + shifts.get(road_class, 0.0), 100.0 * (loss if shown else cap),
+                x = speed + offsets[bridge] + shifts.get(road_class, 0.0)
+                ax.plot(x, 100.0 * (loss if shown else cap),
                         _CLASS_MARKERS.get(road_class, "x"), color=colours[bridge],
                         fillstyle="full" if shown else "none")
             ax.axhline(10.0, color="k", linestyle="--", linewidth=0.8)
