@@ -70,10 +70,8 @@ __all__ = ["BREAK_EVEN_WORK", "ENVIRONMENT_VARIABLE", "compile_into", "enabled",
 ENVIRONMENT_VARIABLE = "VBI_NUMBA"
 
 #: Helpers first, kernels after: a compiled kernel may call only compiled helpers.
-_HELPERS = ("_converged", "_mat_vec", "_mat_t_vec", "_matmul", "_matmul_nt", "_matmul_tn",
-            "_copy", "_symmetrise", "_inverse",
-            "_log_abs_det", "_solve", "_repeat_stationary", "_trace_product_last",
-            "_covariance_products")
+_HELPERS = ("_converged", "_matmul", "_matmul_nt", "_matmul_tn", "_copy", "_symmetrise",
+            "_inverse", "_log_abs_det", "_solve", "_trace_product_last", "_covariance_products")
 _KERNELS = (
     "dp_sweeps",
     "filter_gains",
@@ -177,27 +175,6 @@ def _converged(new: np.ndarray, old: np.ndarray, tol: float) -> bool:
             if np.abs(new[a, b] - old[a, b]) > tol * (scale_a * np.sqrt(np.abs(new[b, b]))):
                 return False
     return True
-
-
-def _mat_vec(matrix: np.ndarray, vector: np.ndarray, out: np.ndarray) -> None:
-    """``out = A x``."""
-    n_rows, n_cols = matrix.shape
-    for a in range(n_rows):
-        total = 0.0
-        for b in range(n_cols):
-            total += matrix[a, b] * vector[b]
-        out[a] = total
-
-
-def _mat_t_vec(matrix: np.ndarray, vector: np.ndarray, out: np.ndarray) -> None:
-    """``out = Aᵀ x``."""
-    n_rows, n_cols = matrix.shape
-    for b in range(n_cols):
-        out[b] = 0.0
-    for a in range(n_rows):
-        value = vector[a]
-        for b in range(n_cols):
-            out[b] += matrix[a, b] * value
 
 
 def _matmul(left: np.ndarray, right: np.ndarray, out: np.ndarray) -> None:
@@ -333,24 +310,6 @@ def _solve(matrix: np.ndarray, rhs: np.ndarray, out: np.ndarray) -> None:
         out[a] = total / matrix[a, a]
 
 
-def _repeat_stationary(array: np.ndarray, last: np.ndarray, first: int) -> None:
-    """``array[j, e, l] = array[last[l], e, l]`` for ``last[l] < j <= first`` (λ last): each
-    λ's stationary row repeated, row by row (contiguous writes)."""
-    n_entries, n_lam = array.shape[1], array.shape[2]
-    source = np.empty((n_entries, n_lam))
-    low = first + 1
-    for index in range(n_lam):
-        low = min(low, last[index] + 1)
-        for e in range(n_entries):
-            source[e, index] = array[last[index], e, index]
-    for j in range(low, first + 1):
-        row = array[j]
-        for e in range(n_entries):
-            for index in range(n_lam):
-                if j > last[index]:
-                    row[e, index] = source[e, index]
-
-
 def _trace_product_last(left: np.ndarray, right: np.ndarray, out: np.ndarray) -> None:
     """``out[l] = tr(A_l B_l)`` for matrices stored λ last, (n, n, n_lam) each."""
     n = left.shape[0]
@@ -396,9 +355,12 @@ def _covariance_products(qtq: np.ndarray, P: np.ndarray, PQ: np.ndarray, PQP: np
                 signal[index] += q * P[b, a, index]
 
 
+#: λ of :func:`dp_sweeps` whose sweeps are stepped together (lane innermost).
+DP_BLOCK = 16
+
+
 def dp_sweeps(
     transition: np.ndarray,
-    transition_t: np.ndarray,
     observation: np.ndarray,
     qtq: np.ndarray,
     weighted: np.ndarray,
@@ -413,11 +375,18 @@ def dp_sweeps(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Riccati recursion, both sweeps and the norms of Eq. (12–13) of ``dp.solve``, per λ.
 
-    ``transition`` ``T`` and its transpose (n_z, n_z), ``observation`` ``Q`` (m, n_z),
+    ``transition`` ``T`` (n_z, n_z), ``observation`` ``Q`` (m, n_z),
     ``qtq`` ``QᵀQ``, ``weighted`` ``d Q`` (n_samples, n_z), ``data`` (n_samples, m). The start:
     ``n_known`` −1 all of ``z_1`` optimised, ``n_z`` all known (``known``), else its first
     ``n_known`` entries known. ``steady_tol < 0``: the full recursion. ``z_out`` (n_samples,
     n_lam, n_z) receives the states when it has n_samples rows (else it is not touched).
+
+    The λ run in blocks of :data:`DP_BLOCK`: the Riccati recursion λ by λ (each until its own
+    ``R_j`` converges), its closed loops ``T − P K_j`` and ``H_j⁻¹`` recorded per λ and then
+    laid out step by step with the λ last (each λ's stationary gains repeated after its own
+    tail), and both sweeps for the whole block with the λ innermost (the products vectorise
+    over λ, and the recursions of the block's λ interleave instead of waiting on one another).
+    Each λ's arithmetic is that of its own recursion, in the same order, whatever its block.
 
     Returns ``residual_sq``, ``increment_sq`` (n_lam,) and, per λ, the step ``j`` whose gains
     hold for all earlier steps (0: none converged).
@@ -427,16 +396,28 @@ def dp_sweeps(
     n_f = n_forces
     g = n_z - n_f  # the forces are the last n_f entries of z
     n_lam = lam.size
+    n_sensors = data.shape[1]
     keep = z_out.shape[0] == n_samples
     residual_sq = np.zeros(n_lam)
     increment_sq = np.zeros(n_lam)
     steady = np.zeros(n_lam, dtype=np.int64)
-    capacity = min(n_samples - 1, 64)
-    k_history = np.empty((n_samples - 1, n_f))  # k_j = H_j⁻¹ Pᵀ s_{j+1}
-    s = np.empty(n_z)
-    s_next = np.empty(n_z)
-    z = np.empty(n_z)
-    z_next = np.empty(n_z)
+    lanes = min(DP_BLOCK, n_lam)
+    at_h = n_z * n_z  # offset of H_j⁻¹ in a recorded step, after T − P K_j
+    capacity = min(n_samples - 1, 256)
+    records = np.empty((lanes, capacity, n_z * n_z + n_f * n_f))  # per λ, steps N−1 downward
+    closed = np.empty((capacity, n_z, n_z, lanes))  # the block's records, λ last
+    h_inverses = np.empty((capacity, n_f, n_f, lanes))
+    n_tail = np.empty(lanes, dtype=np.int64)
+    R_first = np.empty((lanes, n_z, n_z))  # R_1 (stationary) per λ
+    k_history = np.empty((n_samples - 1, n_f, lanes))  # k_j = H_j⁻¹ Pᵀ s_{j+1}
+    s = np.empty((n_z, lanes))
+    s_next = np.empty((n_z, lanes))
+    z = np.empty((n_z, lanes))
+    z_next = np.empty((n_z, lanes))
+    total = np.empty(lanes)
+    residual_total = np.empty(lanes)
+    increment_total = np.empty(lanes)
+    z_one = np.empty(n_z)
     R = np.empty((n_z, n_z))
     RT = np.empty((n_z, n_z))
     H = np.empty((n_f, n_f))
@@ -445,118 +426,162 @@ def dp_sweeps(
     K = np.empty((n_f, n_z))
     M = np.empty((n_z, n_z))
     R_new = np.empty((n_z, n_z))
-    for index in range(n_lam):
-        # backward Riccati sweep (data independent), j = N−1 .. 1, until stationary; the
-        # closed loop T − P K_j is kept as is and transposed (both sweeps as column updates)
-        closed = np.empty((capacity, n_z, n_z))
-        closed_t = np.empty((capacity, n_z, n_z))
-        h_inverses = np.empty((capacity, n_f, n_f))
-        _copy(qtq, R)  # R_N = QᵀWQ
-        n_tail = 0
-        first = 0
-        for j in range(n_samples - 2, -1, -1):
-            for e in range(n_f):  # H_j = B + Pᵀ R_{j+1} P
-                for f in range(n_f):
-                    H[e, f] = R[g + e, g + f]
-                H[e, e] += lam[index]
-            _inverse(H, work, H_inv)
-            _matmul(R, transition, RT)  # R_{j+1} T
-            _matmul(H_inv, RT[g:, :], K)  # K_j = H_j⁻¹ Pᵀ R_{j+1} T
-            for a in range(n_z):  # R_{j+1} (T − P K_j)
-                for b in range(n_z):
-                    total = 0.0
+    for low in range(0, n_lam, lanes):
+        n_block = min(lanes, n_lam - low)
+        for lane in range(n_block):
+            index = low + lane
+            # backward Riccati sweep (data independent), j = N−1 .. 1, until stationary
+            _copy(qtq, R)  # R_N = QᵀWQ
+            count = 0
+            first = 0
+            for j in range(n_samples - 2, -1, -1):
+                for e in range(n_f):  # H_j = B + Pᵀ R_{j+1} P
                     for f in range(n_f):
-                        total += R[a, g + f] * K[f, b]
-                    M[a, b] = RT[a, b] - total
-            _matmul_tn(transition, M, R_new)  # R_j = QᵀWQ + Tᵀ R_{j+1} (T − P K_j)
-            for a in range(n_z):
-                for b in range(n_z):
-                    R_new[a, b] = qtq[a, b] + R_new[a, b]
-            _symmetrise(R_new)  # symmetric in exact arithmetic
-            if n_tail == closed.shape[0]:  # grow the stored tail
-                grown = np.empty((2 * n_tail, n_z, n_z))
-                for t in range(n_tail):
-                    _copy(closed[t], grown[t])
-                closed = grown
-                grown_t = np.empty((2 * n_tail, n_z, n_z))
-                for t in range(n_tail):
-                    _copy(closed_t[t], grown_t[t])
-                closed_t = grown_t
-                grown_h = np.empty((2 * n_tail, n_f, n_f))
-                for t in range(n_tail):
-                    _copy(h_inverses[t], grown_h[t])
-                h_inverses = grown_h
-            for a in range(n_z):  # T − P K_j
-                for b in range(n_z):
-                    value = transition[a, b] - (K[a - g, b] if a >= g else 0.0)
-                    closed[n_tail, a, b] = value
-                    closed_t[n_tail, b, a] = value
-            _copy(H_inv, h_inverses[n_tail])
-            n_tail += 1
-            done = steady_tol >= 0.0 and j % check_every == 0 and _converged(R_new, R,
-                                                                              steady_tol)
-            _copy(R_new, R)
-            if done:
-                first = j  # steps 0 .. j−1 use the gains of step j
-                break
-        steady[index] = first
+                        H[e, f] = R[g + e, g + f]
+                    H[e, e] += lam[index]
+                _inverse(H, work, H_inv)
+                _matmul(R, transition, RT)  # R_{j+1} T
+                _matmul(H_inv, RT[g:, :], K)  # K_j = H_j⁻¹ Pᵀ R_{j+1} T
+                for a in range(n_z):  # R_{j+1} (T − P K_j)
+                    for b in range(n_z):
+                        value = 0.0
+                        for f in range(n_f):
+                            value += R[a, g + f] * K[f, b]
+                        M[a, b] = RT[a, b] - value
+                _matmul_tn(transition, M, R_new)  # R_j = QᵀWQ + Tᵀ R_{j+1} (T − P K_j)
+                for a in range(n_z):
+                    for b in range(n_z):
+                        R_new[a, b] = qtq[a, b] + R_new[a, b]
+                _symmetrise(R_new)  # symmetric in exact arithmetic
+                if count == capacity:  # grow the records (all lanes)
+                    grown = np.empty((lanes, min(n_samples - 1, 4 * capacity),
+                                      records.shape[2]))
+                    for other in range(lanes):
+                        for t in range(capacity):
+                            for e in range(records.shape[2]):
+                                grown[other, t, e] = records[other, t, e]
+                    records = grown
+                    capacity = grown.shape[1]
+                record = records[lane, count]
+                for a in range(n_z):  # T − P K_j
+                    for b in range(n_z):
+                        record[a * n_z + b] = transition[a, b] - (K[a - g, b] if a >= g
+                                                                  else 0.0)
+                for e in range(n_f):
+                    for f in range(n_f):
+                        record[at_h + e * n_f + f] = H_inv[e, f]
+                count += 1
+                done = steady_tol >= 0.0 and j % check_every == 0 and _converged(R_new, R,
+                                                                                  steady_tol)
+                _copy(R_new, R)
+                if done:
+                    first = j  # steps 0 .. j−1 use the gains of step j
+                    break
+            steady[index] = first
+            n_tail[lane] = count
+            _copy(R, R_first[lane])
+        longest = 0
+        for lane in range(n_block):
+            longest = max(longest, n_tail[lane])
+        if closed.shape[0] < longest:
+            closed = np.empty((capacity, n_z, n_z, lanes))
+            h_inverses = np.empty((capacity, n_f, n_f, lanes))
+        for t in range(longest):  # the records λ last, each λ's stationary step repeated
+            for lane in range(n_block):
+                record = records[lane, min(t, n_tail[lane] - 1)]
+                for a in range(n_z):
+                    for b in range(n_z):
+                        closed[t, a, b, lane] = record[a * n_z + b]
+                for e in range(n_f):
+                    for f in range(n_f):
+                        h_inverses[t, e, f, lane] = record[at_h + e * n_f + f]
         # backward sweep: s_N = −QᵀW d_N, s_j = −QᵀW d_j + (T − P K_j)ᵀ s_{j+1}
         for a in range(n_z):
-            s[a] = -weighted[n_samples - 1, a]
+            for lane in range(n_block):
+                s[a, lane] = -weighted[n_samples - 1, a]
         for j in range(n_samples - 2, -1, -1):
-            t = min(n_samples - 2 - j, n_tail - 1)  # stored step (stationary below `first`)
+            t = min(n_samples - 2 - j, longest - 1)  # stored step (stationary below `first`)
+            C = closed[t]
             H_t = h_inverses[t]
             for f in range(n_f):  # k_j = H_j⁻¹ Pᵀ s_{j+1}
-                total = 0.0
+                for lane in range(n_block):
+                    total[lane] = 0.0
                 for e in range(n_f):
-                    total += H_t[f, e] * s[g + e]
-                k_history[j, f] = total
-            _mat_t_vec(closed[t], s, s_next)
+                    for lane in range(n_block):
+                        total[lane] += H_t[f, e, lane] * s[g + e, lane]
+                for lane in range(n_block):
+                    k_history[j, f, lane] = total[lane]
+            for b in range(n_z):  # (T − P K_j)ᵀ s_{j+1}
+                for lane in range(n_block):
+                    s_next[b, lane] = 0.0
             for a in range(n_z):
-                s[a] = s_next[a] - weighted[j, a]
-        # z_1 minimising zᵀ R_1 z + 2 zᵀ s_1 over its unknown part
-        if n_known == n_z:
+                for b in range(n_z):
+                    for lane in range(n_block):
+                        s_next[b, lane] += C[a, b, lane] * s[a, lane]
             for a in range(n_z):
-                z[a] = known[a]
-        else:  # R_gg g_1 = −(s_g + R_gX X_1) over the unknown entries (all when n_known = 0)
-            n_fixed = max(n_known, 0)
-            n_free = n_z - n_fixed
-            system = np.empty((n_free, n_free))
-            rhs = np.empty(n_free)
-            for a in range(n_free):
-                total = 0.0
-                for b in range(n_fixed):
-                    total += R[n_fixed + a, b] * known[b]
-                rhs[a] = -(s[n_fixed + a] + total)
-                for b in range(n_free):
-                    system[a, b] = R[n_fixed + a, n_fixed + b]
-            for a in range(n_fixed):
-                z[a] = known[a]
-            _solve(system, rhs, z[n_fixed:])
+                for lane in range(n_block):
+                    s[a, lane] = s_next[a, lane] - weighted[j, a]
+        # z_1 minimising zᵀ R_1 z + 2 zᵀ s_1 over its unknown part, λ by λ
+        for lane in range(n_block):
+            if n_known == n_z:
+                for a in range(n_z):
+                    z_one[a] = known[a]
+            else:  # R_gg g_1 = −(s_g + R_gX X_1) over the unknown entries (all: n_known = 0)
+                n_fixed = max(n_known, 0)
+                n_free = n_z - n_fixed
+                system = np.empty((n_free, n_free))
+                rhs = np.empty(n_free)
+                for a in range(n_free):
+                    value = 0.0
+                    for b in range(n_fixed):
+                        value += R_first[lane, n_fixed + a, b] * known[b]
+                    rhs[a] = -(s[n_fixed + a, lane] + value)
+                    for b in range(n_free):
+                        system[a, b] = R_first[lane, n_fixed + a, n_fixed + b]
+                for a in range(n_fixed):
+                    z_one[a] = known[a]
+                _solve(system, rhs, z_one[n_fixed:])
+            for a in range(n_z):
+                z[a, lane] = z_one[a]
         # forward sweep: z_{j+1} = (T − P K_j) z_j − P k_j, with the norms on the way
-        residual_total = 0.0
-        increment_total = 0.0
+        for lane in range(n_block):
+            residual_total[lane] = 0.0
+            increment_total[lane] = 0.0
         for j in range(n_samples):
             if keep:
+                for lane in range(n_block):
+                    for a in range(n_z):
+                        z_out[j, low + lane, a] = z[a, lane]
+            for c in range(n_sensors):  # d_j − Q X̂_j (Q U = 0)
+                for lane in range(n_block):
+                    total[lane] = 0.0
                 for a in range(n_z):
-                    z_out[j, index, a] = z[a]
-            for c in range(data.shape[1]):  # d_j − Q X̂_j (Q U = 0)
-                total = 0.0
-                for a in range(n_z):
-                    total += observation[c, a] * z[a]
-                residual = data[j, c] - total
-                residual_total += residual * residual
+                    q = observation[c, a]
+                    for lane in range(n_block):
+                        total[lane] += q * z[a, lane]
+                for lane in range(n_block):
+                    residual = data[j, c] - total[lane]
+                    residual_total[lane] += residual * residual
             if j == n_samples - 1:
                 break
-            t = min(n_samples - 2 - j, n_tail - 1)
-            _mat_t_vec(closed_t[t], z, z_next)
+            t = min(n_samples - 2 - j, longest - 1)
+            C = closed[t]
+            for b in range(n_z):  # (T − P K_j) z_j, summed in the order of z's entries
+                for lane in range(n_block):
+                    z_next[b, lane] = 0.0
+            for a in range(n_z):
+                for b in range(n_z):
+                    for lane in range(n_block):
+                        z_next[b, lane] += C[b, a, lane] * z[a, lane]
             for f in range(n_f):
-                z_next[g + f] -= k_history[j, f]
-                increment = z_next[g + f] - z[g + f]  # r_j = g_{j+1} − g_j
-                increment_total += increment * increment
+                for lane in range(n_block):
+                    z_next[g + f, lane] -= k_history[j, f, lane]
+                    increment = z_next[g + f, lane] - z[g + f, lane]  # r_j = g_{j+1} − g_j
+                    increment_total[lane] += increment * increment
             z, z_next = z_next, z
-        residual_sq[index] = residual_total
-        increment_sq[index] = increment_total
+        for lane in range(n_block):
+            residual_sq[low + lane] = residual_total[lane]
+            increment_sq[low + lane] = increment_total[lane]
     return residual_sq, increment_sq, steady
 
 
@@ -575,6 +600,7 @@ def filter_gains(
     gain: np.ndarray,
     closed: np.ndarray,
     log_det: np.ndarray,
+    history: np.ndarray,
 ) -> tuple[int, np.ndarray]:
     """Covariance recursion of ``smoother._filter_gains`` from ``P_1 = 0``, every λ.
 
@@ -589,7 +615,12 @@ def filter_gains(
     allocated by the caller: numpy backs large arrays with huge pages, a kernel's own allocation
     faults in 7 000 small pages per call here; rows ``0 .. first`` valid) and returns ``first``
     and per λ the row whose quantities are its stationary ones (the rows after it repeat it), or
-    ``first = −1`` when ``capacity`` rows were too few. The λ run on :data:`GAIN_BLOCK` lanes
+    ``first = −1`` when ``capacity`` rows were too few. ``history`` (n_lam, capacity,
+    2 n_z² + n_z m + m² + 1), also the caller's, holds each λ's steps as it runs, one record per
+    step (``P_j, L_j, K_j, F_j⁻¹, log det F_j``), contiguous per λ: a lane writes its step in a
+    few cache lines instead of one per entry of the λ-last arrays (measured: those scattered
+    stores were 40 % of the kernel's time); the λ-last arrays are written from it at the end,
+    row by row, with each λ's stationary record repeated. The λ run on :data:`GAIN_BLOCK` lanes
     stepped together with the lane innermost (the products vectorise; the inverse, its log det
     and the convergence test lane by lane); a lane whose λ has stopped takes the next λ, from
     the largest down (the large λ converge slowest: on the default grid from 247 to 992 steps),
@@ -615,6 +646,10 @@ def filter_gains(
     one_inverse = np.empty((m, m))
     work = np.empty((m, m))
     scale = np.empty((n_z, B))
+    at_closed = n_z * n_z  # offsets of L_j, K_j, F_j⁻¹ and log det F_j in a record
+    at_gain = 2 * n_z * n_z
+    at_inverse = at_gain + n_z * m
+    at_log_det = at_inverse + m * m
     rows = np.full(n_lam, -1, dtype=np.int64)  # rows stored per λ, −1 while running
     steps = np.full(n_lam, -1, dtype=np.int64)  # step c at which P converged, −1: never
     # lane → its λ (−1: empty) and that λ's step j; a lane whose λ has stopped takes the next
@@ -672,7 +707,7 @@ def filter_gains(
             _inverse(one, work, one_inverse)
             _symmetrise(one_inverse)
             if owner[lane] >= 0:
-                log_det[step[lane], owner[lane]] = _log_abs_det(one, work)
+                history[owner[lane], step[lane], at_log_det] = _log_abs_det(one, work)
             for c in range(m):
                 for d in range(m):
                     F_inv[c, d, lane] = one_inverse[c, d]
@@ -717,20 +752,21 @@ def filter_gains(
                 t = transition[a, b]
                 for lane in range(B):
                     L[a, b, lane] = t - L[a, b, lane]
-        for lane in range(B):  # store step j of each lane's λ
+        for lane in range(B):  # record step j of each lane's λ
             index = owner[lane]
             if index < 0:
                 continue
             j = step[lane]
+            record = history[index, j]
             for a in range(n_z):
                 for b in range(n_z):
-                    predicted[j, a, b, index] = P[a, b, lane]
-                    closed[j, a, b, index] = L[a, b, lane]
+                    record[a * n_z + b] = P[a, b, lane]
+                    record[at_closed + a * n_z + b] = L[a, b, lane]
                 for c in range(m):
-                    gain[j, a, c, index] = K[a, c, lane]
+                    record[at_gain + a * m + c] = K[a, c, lane]
             for c in range(m):
                 for d in range(m):
-                    inverse[j, c, d, index] = F_inv[c, d, lane]
+                    record[at_inverse + c * m + d] = F_inv[c, d, lane]
             if steps[index] >= 0 or j == n_samples - 1:
                 rows[index] = j + 1
                 owner[lane] = -1  # stopped: the lane is free
@@ -801,11 +837,19 @@ def filter_gains(
             last[index] = rows[index] - 1
         else:
             last[index] = converged + 1 if converged < first else converged
-    for array in (predicted, closed):  # stationary rows repeated down to `first`
-        _repeat_stationary(array.reshape((capacity, n_z * n_z, n_lam)), last, first)
-    _repeat_stationary(gain.reshape((capacity, n_z * m, n_lam)), last, first)
-    _repeat_stationary(inverse.reshape((capacity, m * m, n_lam)), last, first)
-    _repeat_stationary(log_det.reshape((capacity, 1, n_lam)), last, first)
+    for j in range(first + 1):  # the records, λ last, each λ's stationary one repeated
+        for index in range(n_lam):
+            record = history[index, min(j, last[index])]
+            for a in range(n_z):
+                for b in range(n_z):
+                    predicted[j, a, b, index] = record[a * n_z + b]
+                    closed[j, a, b, index] = record[at_closed + a * n_z + b]
+                for c in range(m):
+                    gain[j, a, c, index] = record[at_gain + a * m + c]
+            for c in range(m):
+                for d in range(m):
+                    inverse[j, c, d, index] = record[at_inverse + c * m + d]
+            log_det[j, index] = record[at_log_det]
     return first, last
 
 

@@ -294,13 +294,13 @@ def _compiled_sweeps(
     steady_tol: float | None,
     keep_states: bool,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, int]:
-    """:func:`_numpy_sweeps` by the compiled kernel :func:`._kernels.dp_sweeps`, λ by λ."""
+    """:func:`_numpy_sweeps` by the compiled kernel :func:`._kernels.dp_sweeps`, in blocks of λ."""
     n_z = T.shape[0]
     n_samples = data.shape[0]
     z_all = np.empty((n_samples if keep_states else 0, lam.size, n_z))
     n_known = -1 if known is None else known.size
     residual_sq, increment_sq, steady = _kernels.kernel("dp_sweeps")(
-        np.ascontiguousarray(T), np.ascontiguousarray(T.T), np.ascontiguousarray(Q),
+        np.ascontiguousarray(T), np.ascontiguousarray(Q),
         Q.T @ Q, data @ Q, np.ascontiguousarray(data), n_f, lam,
         np.zeros(0) if known is None else np.ascontiguousarray(known, dtype=float), n_known,
         -1.0 if steady_tol is None else float(steady_tol), _CHECK_EVERY, z_all,

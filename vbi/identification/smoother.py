@@ -306,8 +306,9 @@ def _compiled_filter_gains(T: np.ndarray, Q: np.ndarray, process: np.ndarray, n_
     while True:
         arrays = [np.empty((capacity, *shape, n_lam))
                   for shape in ((n_z, n_z), (m, m), (n_z, m), (n_z, n_z), ())]
+        history = np.empty((n_lam, capacity, 2 * n_z * n_z + n_z * m + m * m + 1))
         first, last = kernel(np.ascontiguousarray(T), np.ascontiguousarray(Q),
-                             np.ascontiguousarray(process), tol, n_samples, *arrays)
+                             np.ascontiguousarray(process), tol, n_samples, *arrays, history)
         if first >= 0:
             break
         capacity = min(n_samples, 4 * capacity)
