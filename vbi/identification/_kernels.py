@@ -27,12 +27,13 @@ stopping at its own convergence and its lane taking the next λ. ``tr H`` is sum
 information recursion (no stored ``N_j`` on the grid). For the λ rules
 (``smoother.grid_statistics``) two fused passes (:func:`grid_filter`, :func:`grid_smoother`)
 keep only the innovations: the fit is formed from them (``d_j − Q ẑ_j = v_j − Q P_j r_{j−1}``)
-instead of from stored means; their stationary steps (most of a record) run λ by λ, each λ's
-stationary gains copied once (measured 2.4× faster than the loops over λ there), the
-time-varying ones λ innermost. The single-λ posterior covariance of ``smoother.smooth`` is
-formed sample by sample (:func:`posterior_covariance`). Exact zeros of ``Q``, ``T`` and
-``QᵀQ`` (the force columns and rows) are skipped in the products (adding ``0 · x`` changes
-nothing).
+instead of from stored means; they store the innovations λ last for every step and run λ
+innermost throughout, the stationary steps (most of a record) with the stationary gains
+gathered λ last once. The DP sweeps (:func:`dp_sweeps`) run the same way in blocks of
+:data:`DP_BLOCK` λ, after each λ's Riccati recursion. The single-λ posterior covariance of
+``smoother.smooth`` is formed sample by sample (:func:`posterior_covariance`). Exact zeros
+of ``Q``, ``T`` and ``QᵀQ`` (the force columns and rows) are skipped in the products (adding
+``0 · x`` changes nothing).
 Where these differ from the numpy path's association beyond rounding of the same sums: the
 information matrix is formed as its upper triangle and mirrored (numpy averages the two
 triangles), ``log det F_j`` comes from the elimination of the kernels (numpy: LAPACK's LU),
@@ -585,8 +586,9 @@ def dp_sweeps(
     return residual_sq, increment_sq, steady
 
 
-#: Lanes of :func:`filter_gains`: λ stepped together (two cache lines of doubles).
-GAIN_BLOCK = 16
+#: Lanes of :func:`filter_gains`: λ stepped together (one cache line of doubles; measured
+#: faster than 16 on the default grid: fewer lanes idle while the last λ converge).
+GAIN_BLOCK = 8
 
 
 def filter_gains(
@@ -646,6 +648,8 @@ def filter_gains(
     one_inverse = np.empty((m, m))
     work = np.empty((m, m))
     scale = np.empty((n_z, B))
+    total = np.empty(B)
+    noise = np.zeros((n_z, n_z, B))  # P Pᵀ / λ of each lane's λ (0: an empty lane)
     at_closed = n_z * n_z  # offsets of L_j, K_j, F_j⁻¹ and log det F_j in a record
     at_gain = 2 * n_z * n_z
     at_inverse = at_gain + n_z * m
@@ -672,6 +676,7 @@ def filter_gains(
                 for a in range(n_z):
                     for b in range(n_z):
                         P[a, b, lane] = 0.0
+                        noise[a, b, lane] = process[waiting, a, b]
         if running == 0:
             break
         for lane in range(B):
@@ -770,6 +775,9 @@ def filter_gains(
             if steps[index] >= 0 or j == n_samples - 1:
                 rows[index] = j + 1
                 owner[lane] = -1  # stopped: the lane is free
+                for a in range(n_z):
+                    for b in range(n_z):
+                        noise[a, b, lane] = 0.0
                 running -= 1
         for a in range(n_z):  # P_{j+1} = L_j P_j L_jᵀ + K_j K_jᵀ + P Pᵀ / λ
             for b in range(n_z):
@@ -789,13 +797,12 @@ def filter_gains(
         for a in range(n_z):
             for b in range(n_z):
                 for lane in range(B):
-                    total = 0.0
-                    for c in range(m):
-                        total += K[a, c, lane] * K[b, c, lane]
-                    P_next[a, b, lane] = P_next[a, b, lane] + total
+                    total[lane] = 0.0
+                for c in range(m):
+                    for lane in range(B):
+                        total[lane] += K[a, c, lane] * K[b, c, lane]
                 for lane in range(B):
-                    if owner[lane] >= 0:
-                        P_next[a, b, lane] = P_next[a, b, lane] + process[owner[lane], a, b]
+                    P_next[a, b, lane] = (P_next[a, b, lane] + total[lane]) + noise[a, b, lane]
         for a in range(n_z):  # Joseph form, symmetrised
             for b in range(a + 1, n_z):
                 for lane in range(B):
@@ -837,19 +844,27 @@ def filter_gains(
             last[index] = rows[index] - 1
         else:
             last[index] = converged + 1 if converged < first else converged
+    source = np.empty(n_lam, dtype=np.int64)
     for j in range(first + 1):  # the records, λ last, each λ's stationary one repeated
         for index in range(n_lam):
-            record = history[index, min(j, last[index])]
-            for a in range(n_z):
-                for b in range(n_z):
-                    predicted[j, a, b, index] = record[a * n_z + b]
-                    closed[j, a, b, index] = record[at_closed + a * n_z + b]
-                for c in range(m):
-                    gain[j, a, c, index] = record[at_gain + a * m + c]
+            source[index] = min(j, last[index])
+        for a in range(n_z):  # row by row, each entry's λ contiguous
+            for b in range(n_z):
+                for index in range(n_lam):
+                    predicted[j, a, b, index] = history[index, source[index], a * n_z + b]
+                for index in range(n_lam):
+                    closed[j, a, b, index] = history[index, source[index],
+                                                     at_closed + a * n_z + b]
             for c in range(m):
-                for d in range(m):
-                    inverse[j, c, d, index] = record[at_inverse + c * m + d]
-            log_det[j, index] = record[at_log_det]
+                for index in range(n_lam):
+                    gain[j, a, c, index] = history[index, source[index], at_gain + a * m + c]
+        for c in range(m):
+            for d in range(m):
+                for index in range(n_lam):
+                    inverse[j, c, d, index] = history[index, source[index],
+                                                      at_inverse + c * m + d]
+        for index in range(n_lam):
+            log_det[j, index] = history[index, source[index], at_log_det]
     return first, last
 
 
@@ -1173,8 +1188,7 @@ def grid_filter(
     observation: np.ndarray,
     data: np.ndarray,
     start: np.ndarray,
-    head: np.ndarray,
-    tail: np.ndarray,
+    innovations: np.ndarray,
     gram: np.ndarray,
 ) -> None:
     """Filter pass of ``smoother.grid_statistics``: innovations and ``Σ v_rᵀ F_j⁻¹ v_q``.
@@ -1182,16 +1196,16 @@ def grid_filter(
     The recursion of :func:`filter_means` (``gain``, ``closed``, ``inverse``: ``K_j, L_j,
     F_j⁻¹`` λ last, stationary from ``first``; the λ run ``lam_start .. lam_start + n_lam``)
     without storing the predicted means (the grid needs only ``v_j``, and ``Q a_j = d_j − v_j``
-    for the data, ``−v_j`` for the diffuse columns). Writes the innovations of the steps
-    ``0 .. first − 1`` to ``head`` (first, n_rhs, m, n_lam), with λ innermost (the gains
-    change from step to step), those of the stationary steps ``first .. n_samples − 1`` to
-    ``tail`` (n_lam, n_samples − first, n_rhs, m), λ by λ (each λ's stationary gains copied
-    once, its recursion stepped through the record: the loops of one λ are faster than
-    those over λ here), and ``gram`` (n_rhs, n_rhs, n_lam), the sums over the samples of
-    ``v_rᵀ F_j⁻¹ v_q`` (the de Jong 1991 quantities of ``smoother._diffuse_solution``).
+    for the data, ``−v_j`` for the diffuse columns). Writes the innovations to
+    ``innovations`` (n_samples, n_rhs, m, n_lam) and ``gram`` (n_rhs, n_rhs, n_lam), the sums
+    over the samples of ``v_rᵀ F_j⁻¹ v_q`` (the de Jong 1991 quantities of
+    ``smoother._diffuse_solution``), all with λ innermost: the steps ``0 .. first − 1`` with
+    each step's gains (``a_{j+1} = T a_j + K_j v_j``), the stationary ones ``first ..
+    n_samples − 1`` with the stationary gains gathered λ last once (``a_{j+1} = L a_j +
+    K d_j``). (Measured on the default grid: 14 ms against 33 ms when the stationary steps ran
+    λ by λ into an array with λ first.)
     """
-    n_lam, n_stationary, n_rhs, m = tail.shape
-    n_samples = first + n_stationary
+    n_samples, n_rhs, m, n_lam = innovations.shape
     n_z = transition.shape[0]
     now = np.empty((n_rhs, n_z, n_lam))
     after = np.empty((n_rhs, n_z, n_lam))
@@ -1208,7 +1222,7 @@ def grid_filter(
         K = gain[j]
         F_inv = inverse[j]
         for rhs in range(n_rhs):
-            v = head[j, rhs]
+            v = innovations[j, rhs]
             for c in range(m):  # v_j = d_j − Q a_j
                 for index in range(n_lam):
                     total[index] = 0.0
@@ -1247,64 +1261,64 @@ def grid_filter(
             for q in range(n_rhs):
                 for c in range(m):
                     for index in range(n_lam):
-                        gram[rhs, q, index] += head[j, rhs, c, index] * weighted[q, c, index]
+                        gram[rhs, q, index] += (innovations[j, rhs, c, index]
+                                                * weighted[q, c, index])
         now, after = after, now
-    L = np.empty((n_z, n_z))  # one λ's stationary gains and state
-    K_s = np.empty((n_z, m))
-    F_s = np.empty((m, m))
-    state = np.empty((n_rhs, n_z))
-    state_next = np.empty((n_rhs, n_z))
-    weighted_s = np.empty((n_rhs, m))
-    sums = np.empty((n_rhs, n_rhs))
-    for index in range(n_lam):  # stationary: a_{j+1} = L a_j + K d_j (zero data for rhs > 0)
+    L = np.empty((n_z, n_z, n_lam))  # the stationary gains, λ last
+    K_s = np.empty((n_z, m, n_lam))
+    F_s = np.empty((m, m, n_lam))
+    for index in range(n_lam):
         column = lam_start + index
         for b in range(n_z):
             for e in range(n_z):
-                L[b, e] = closed[first, b, e, column]
+                L[b, e, index] = closed[first, b, e, column]
             for c in range(m):
-                K_s[b, c] = gain[first, b, c, column]
+                K_s[b, c, index] = gain[first, b, c, column]
         for c in range(m):
             for e in range(m):
-                F_s[c, e] = inverse[first, c, e, column]
+                F_s[c, e, index] = inverse[first, c, e, column]
+    for j in range(first, n_samples):  # stationary: a_{j+1} = L a_j + K d_j (0 for rhs > 0)
+        v = innovations[j]
         for rhs in range(n_rhs):
-            for b in range(n_z):
-                state[rhs, b] = now[rhs, b, index]
-            for q in range(n_rhs):
-                sums[rhs, q] = gram[rhs, q, index]
-        for t in range(n_stationary):
-            j = first + t
-            row = tail[index, t]
-            for rhs in range(n_rhs):
-                v = row[rhs]
-                for c in range(m):  # v_j = d_j − Q a_j
-                    total_s = 0.0
-                    for b in range(n_z):
-                        total_s += observation[c, b] * state[rhs, b]
-                    datum = data[j, c] if rhs == 0 else 0.0
-                    v[c] = datum - total_s
-                for c in range(m):  # F⁻¹ v_j
-                    total_s = 0.0
-                    for e in range(m):
-                        total_s += F_s[c, e] * v[e]
-                    weighted_s[rhs, c] = total_s
-                if j == n_samples - 1:
-                    continue
+            for c in range(m):  # v_j = d_j − Q a_j
+                for index in range(n_lam):
+                    total[index] = 0.0
                 for b in range(n_z):
-                    total_s = 0.0
-                    for e in range(n_z):
-                        total_s += L[b, e] * state[rhs, e]
-                    if rhs == 0:
-                        for c in range(m):
-                            total_s += K_s[b, c] * data[j, c]
-                    state_next[rhs, b] = total_s
-            for rhs in range(n_rhs):  # Σ v_rᵀ F⁻¹ v_q
-                for q in range(n_rhs):
+                    q = observation[c, b]
+                    for index in range(n_lam):
+                        total[index] += q * now[rhs, b, index]
+                datum = data[j, c] if rhs == 0 else 0.0
+                for index in range(n_lam):
+                    v[rhs, c, index] = datum - total[index]
+            for c in range(m):  # F⁻¹ v_j
+                for index in range(n_lam):
+                    total[index] = 0.0
+                for e in range(m):
+                    for index in range(n_lam):
+                        total[index] += F_s[c, e, index] * v[rhs, e, index]
+                for index in range(n_lam):
+                    weighted[rhs, c, index] = total[index]
+            if j == n_samples - 1:
+                continue
+            for b in range(n_z):
+                for index in range(n_lam):
+                    total[index] = 0.0
+                for e in range(n_z):
+                    for index in range(n_lam):
+                        total[index] += L[b, e, index] * now[rhs, e, index]
+                if rhs == 0:
                     for c in range(m):
-                        sums[rhs, q] += row[rhs, c] * weighted_s[q, c]
-            state, state_next = state_next, state
-        for rhs in range(n_rhs):
+                        datum = data[j, c]
+                        for index in range(n_lam):
+                            total[index] += K_s[b, c, index] * datum
+                for index in range(n_lam):
+                    after[rhs, b, index] = total[index]
+        for rhs in range(n_rhs):  # Σ v_rᵀ F⁻¹ v_q
             for q in range(n_rhs):
-                gram[rhs, q, index] = sums[rhs, q]
+                for c in range(m):
+                    for index in range(n_lam):
+                        gram[rhs, q, index] += v[rhs, c, index] * weighted[q, c, index]
+        now, after = after, now
 
 
 def grid_smoother(
@@ -1314,100 +1328,101 @@ def grid_smoother(
     first: int,
     lam_start: int,
     observation: np.ndarray,
-    head: np.ndarray,
-    tail: np.ndarray,
+    innovations: np.ndarray,
     delta: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Smoother pass of ``smoother.grid_statistics``: ``‖d − Q X̂‖²`` and ``Σ (Q M_j)ᵀ Q M_j``.
 
     The backward recursion of :func:`smoothed_means` (``r_{j−1} = Qᵀ F_j⁻¹ v_j + L_jᵀ r_j``)
-    on the innovations of :func:`grid_filter` (``head``, ``tail``, as written there: the
-    stationary steps λ by λ, then the time-varying ones with λ innermost), with the fit formed
+    on the innovations of :func:`grid_filter` (``innovations``, as written there; the
+    stationary steps first, with the stationary quantities gathered λ last once, then the
+    time-varying ones; λ innermost throughout), with the fit formed
     from the innovations: ``d_j − Q ẑ⁰_j = v_j − Q P_j r_{j−1}`` for the data and
     ``Q M_j = Q P_j r_{j−1} − v_j`` for each diffuse column, so that ``d_j − Q X̂_j =
     (v_j − Q P_j r_{j−1}) − Q M_j δ̂`` (``delta`` (n_δ, n_lam)). Returns the residual sums of
     squares (n_lam,) and the Gram matrices ``Σ_j (Q M_j)ᵀ (Q M_j)`` (n_δ, n_δ, n_lam), each
     summed from the last sample back.
     """
-    n_lam, n_stationary, n_rhs, m = tail.shape
+    n_samples, n_rhs, m, n_lam = innovations.shape
     n_z = observation.shape[1]
     n_diffuse = n_rhs - 1
     r = np.zeros((n_rhs, n_z, n_lam))
     residual_sq = np.zeros(n_lam)
     gram = np.zeros((n_diffuse, n_diffuse, n_lam))
-    L = np.empty((n_z, n_z))  # one λ's stationary quantities and its r
-    F_s = np.empty((m, m))
-    QP_s = np.empty((m, n_z))
-    r_s = np.zeros((n_rhs, n_z))
-    r_next_s = np.empty(n_z)
-    weighted_s = np.empty(m)
-    fit_s = np.empty((n_rhs, m))
-    gram_s = np.empty((n_diffuse, n_diffuse))
-    for index in range(n_lam):  # stationary steps n_samples − 1 .. first, λ by λ
+    L = np.empty((n_z, n_z, n_lam))  # the stationary quantities, λ last
+    F_s = np.empty((m, m, n_lam))
+    QP_s = np.empty((m, n_z, n_lam))
+    for index in range(n_lam):
         column = lam_start + index
         for b in range(n_z):
             for e in range(n_z):
-                L[b, e] = closed[first, b, e, column]
+                L[b, e, index] = closed[first, b, e, column]
         for c in range(m):
             for e in range(m):
-                F_s[c, e] = inverse[first, c, e, column]
+                F_s[c, e, index] = inverse[first, c, e, column]
             for b in range(n_z):
                 total_s = 0.0
                 for e in range(n_z):
                     total_s += observation[c, e] * predicted[first, e, b, column]
-                QP_s[c, b] = total_s
-        for rhs in range(n_rhs):
-            for b in range(n_z):
-                r_s[rhs, b] = 0.0
-        for p in range(n_diffuse):
-            for q in range(n_diffuse):
-                gram_s[p, q] = 0.0
-        residual_total = 0.0
-        for t in range(n_stationary - 1, -1, -1):
-            row = tail[index, t]
-            for rhs in range(n_rhs):
-                later = r_s[rhs]
-                v = row[rhs]
-                for c in range(m):  # F⁻¹ v_j
-                    total_s = 0.0
-                    for e in range(m):
-                        total_s += F_s[c, e] * v[e]
-                    weighted_s[c] = total_s
-                for b in range(n_z):  # L_jᵀ r_j
-                    r_next_s[b] = 0.0
-                for e in range(n_z):
-                    for b in range(n_z):
-                        r_next_s[b] += L[e, b] * later[e]
-                for b in range(n_z):  # r_{j−1} = Qᵀ F⁻¹ v_j + Lᵀ r_j
-                    total_s = 0.0
-                    for c in range(m):
-                        total_s += weighted_s[c] * observation[c, b]
-                    later[b] = total_s + r_next_s[b]
-                for c in range(m):  # Q P r_{j−1}
-                    total_s = 0.0
-                    for b in range(n_z):
-                        total_s += QP_s[c, b] * later[b]
-                    fit_s[rhs, c] = v[c] - total_s if rhs == 0 else total_s - v[c]
-            for c in range(m):  # d_j − Q X̂_j = (d_j − Q ẑ⁰_j) − Q M_j δ̂
-                total_s = fit_s[0, c]
-                for p in range(n_diffuse):
-                    total_s -= fit_s[1 + p, c] * delta[p, index]
-                residual_total += total_s * total_s
-                for p in range(n_diffuse):
-                    for q in range(n_diffuse):
-                        gram_s[p, q] += fit_s[1 + p, c] * fit_s[1 + q, c]
-        residual_sq[index] = residual_total
-        for rhs in range(n_rhs):
-            for b in range(n_z):
-                r[rhs, b, index] = r_s[rhs, b]
-        for p in range(n_diffuse):
-            for q in range(n_diffuse):
-                gram[p, q, index] = gram_s[p, q]
-    r_next = np.empty((n_z, n_lam))  # time-varying steps first − 1 .. 0, λ innermost
-    weighted = np.empty((m, n_lam))
+                QP_s[c, b, index] = total_s
     total = np.empty(n_lam)
-    QP = np.empty((m, n_z, n_lam))  # Q P_j of the current step
+    value = np.empty(n_lam)
+    weighted = np.empty((m, n_lam))
+    r_next = np.empty((n_z, n_lam))
     fit = np.empty((n_rhs, m, n_lam))  # v − Q P r (data), Q P r − v (diffuse columns)
+    for j in range(n_samples - 1, first - 1, -1):  # stationary steps n_samples − 1 .. first
+        v = innovations[j]
+        for rhs in range(n_rhs):
+            later = r[rhs]
+            for c in range(m):  # F⁻¹ v_j
+                for index in range(n_lam):
+                    total[index] = 0.0
+                for e in range(m):
+                    for index in range(n_lam):
+                        total[index] += F_s[c, e, index] * v[rhs, e, index]
+                for index in range(n_lam):
+                    weighted[c, index] = total[index]
+            for b in range(n_z):  # L_jᵀ r_j
+                for index in range(n_lam):
+                    r_next[b, index] = 0.0
+            for e in range(n_z):
+                for b in range(n_z):
+                    for index in range(n_lam):
+                        r_next[b, index] += L[e, b, index] * later[e, index]
+            for b in range(n_z):  # r_{j−1} = Qᵀ F⁻¹ v_j + Lᵀ r_j
+                for index in range(n_lam):
+                    total[index] = 0.0
+                for c in range(m):
+                    q = observation[c, b]
+                    for index in range(n_lam):
+                        total[index] += weighted[c, index] * q
+                for index in range(n_lam):
+                    later[b, index] = total[index] + r_next[b, index]
+            for c in range(m):  # Q P r_{j−1}
+                for index in range(n_lam):
+                    total[index] = 0.0
+                for b in range(n_z):
+                    for index in range(n_lam):
+                        total[index] += QP_s[c, b, index] * later[b, index]
+                for index in range(n_lam):
+                    if rhs == 0:
+                        fit[rhs, c, index] = v[rhs, c, index] - total[index]
+                    else:
+                        fit[rhs, c, index] = total[index] - v[rhs, c, index]
+        for c in range(m):  # d_j − Q X̂_j = (d_j − Q ẑ⁰_j) − Q M_j δ̂
+            for index in range(n_lam):
+                value[index] = fit[0, c, index]
+            for p in range(n_diffuse):
+                for index in range(n_lam):
+                    value[index] -= fit[1 + p, c, index] * delta[p, index]
+            for index in range(n_lam):
+                residual_sq[index] += value[index] * value[index]
+            for p in range(n_diffuse):
+                for q in range(n_diffuse):
+                    for index in range(n_lam):
+                        gram[p, q, index] += fit[1 + p, c, index] * fit[1 + q, c, index]
+    QP = np.empty((m, n_z, n_lam))  # Q P_j of the current step (time-varying steps
+    # first − 1 .. 0, λ innermost)
     for j in range(first - 1, -1, -1):
         F_inv = inverse[j]
         L_j = closed[j]
@@ -1424,7 +1439,7 @@ def grid_smoother(
                         QP[c, b, index] += q * P[e, b, lam_start + index]
         for rhs in range(n_rhs):
             later_all = r[rhs]
-            v_all = head[j, rhs]
+            v_all = innovations[j, rhs]
             for c in range(m):  # F_j⁻¹ v_j
                 for index in range(n_lam):
                     total[index] = 0.0

@@ -688,19 +688,18 @@ def _compiled_batch(
     n_rhs = 1 + prior.diffuse.shape[1]
     predicted, inverse, gain, closed = gains.lam_last
     first, m = gains.first, Q.shape[0]
-    head = np.empty((first, n_rhs, m, n_lam))  # innovations: time-varying steps, λ last;
-    tail = np.empty((n_lam, data.shape[0] - first, n_rhs, m))  # stationary ones, λ first
+    innovations = np.empty((data.shape[0], n_rhs, m, n_lam))  # λ last
     gram = np.empty((n_rhs, n_rhs, n_lam))
     observation = np.ascontiguousarray(Q)
     _kernels.kernel("grid_filter")(
         gain, closed, inverse, first, gains.offset, np.ascontiguousarray(T), observation,
         np.ascontiguousarray(data), np.concatenate([prior.mean[None], prior.diffuse.T]),
-        head, tail, gram)
+        innovations, gram)
     delta, S_inv, quadratic, log_det_s = _diffuse_from_gram(np.moveaxis(gram, -1, 0))
     residual_sq = np.full(n_lam, np.nan)
     if influence:
         residual_sq, fit_gram = _kernels.kernel("grid_smoother")(
-            inverse, closed, predicted, first, gains.offset, observation, head, tail,
+            inverse, closed, predicted, first, gains.offset, observation, innovations,
             np.ascontiguousarray(delta.T))
         # + Σ_j tr(Q M_j S_δ⁻¹ M_jᵀ Qᵀ)
         trace[batch] += np.einsum("lpq,pql->l", S_inv, fit_gram)
