@@ -122,6 +122,32 @@ def test_dp_with_known_force_and_full_recursion(monkeypatch, steady_tol):
         _close(getattr(compiled, field), getattr(pure, field))
 
 
+@needs_numba
+def test_dp_blocks_do_not_change_the_numbers(case, monkeypatch):
+    # dp_sweeps runs its λ in blocks of DP_BLOCK with the λ innermost, each λ's recursion its
+    # own whatever its block and its neighbours: the whole default grid (3 blocks), every
+    # other λ of it (2 blocks, other neighbours) and single λ give the same norms and states
+    # z_j bit for bit (reference: the same kernel, other blocks)
+    name, vehicle, system, data, grid, initial = case
+    monkeypatch.setenv(_kernels.ENVIRONMENT_VARIABLE, "1")
+    split = observable_split(system)
+    known = None if initial is None else (split.observable_basis.T @ initial)[:-system.n_forces]
+    full_grid = default_lam_grid(vehicle)  # the case's grid is every other λ of it
+    assert grid.size > _kernels.DP_BLOCK  # more than one block in both runs
+
+    def sweeps(lam):  # residual_sq, increment_sq, z (n_samples, n_lam, n_z)
+        return dp._compiled_sweeps(split.transition, split.observation, system.n_forces, lam,
+                                   data, known, 1e-10, True)[:3]
+
+    whole = sweeps(full_grid)
+    for mine, theirs in zip(sweeps(grid), whole, strict=True):
+        assert np.array_equal(mine, theirs[..., ::2] if theirs.ndim == 1 else theirs[:, ::2])
+    for index in (0, 17, full_grid.size - 1):
+        for mine, theirs in zip(sweeps(full_grid[index:index + 1]), whole, strict=True):
+            assert np.array_equal(mine, theirs[index:index + 1] if theirs.ndim == 1
+                                  else theirs[:, index:index + 1])
+
+
 def _smoother_case(case):
     """The case for the smoother: truck3 with an unknown start has no smoother solution (see
     :func:`test_smoother_refuses_truck3_with_an_unknown_start` on both paths), so truck3 starts

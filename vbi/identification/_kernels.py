@@ -620,9 +620,11 @@ def filter_gains(
     ``first = −1`` when ``capacity`` rows were too few. ``history`` (n_lam, capacity,
     2 n_z² + n_z m + m² + 1), also the caller's, holds each λ's steps as it runs, one record per
     step (``P_j, L_j, K_j, F_j⁻¹, log det F_j``), contiguous per λ: a lane writes its step in a
-    few cache lines instead of one per entry of the λ-last arrays (measured: those scattered
-    stores were 40 % of the kernel's time); the λ-last arrays are written from it at the end,
-    row by row, with each λ's stationary record repeated. The λ run on :data:`GAIN_BLOCK` lanes
+    few cache lines instead of one per entry of the λ-last arrays; the λ-last arrays are
+    written from it at the end, row by row and entry by entry (contiguous writes), with each
+    λ's stationary record repeated (measured on the default grid: the kernel 27 ms against
+    46 ms with the stores into the λ-last arrays as each lane ran). The λ run on
+    :data:`GAIN_BLOCK` lanes
     stepped together with the lane innermost (the products vectorise; the inverse, its log det
     and the convergence test lane by lane); a lane whose λ has stopped takes the next λ, from
     the largest down (the large λ converge slowest: on the default grid from 247 to 992 steps),
