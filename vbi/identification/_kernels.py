@@ -27,12 +27,13 @@ stopping at its own convergence and its lane taking the next λ. ``tr H`` is sum
 information recursion (no stored ``N_j`` on the grid). For the λ rules
 (``smoother.grid_statistics``) two fused passes (:func:`grid_filter`, :func:`grid_smoother`)
 keep only the innovations: the fit is formed from them (``d_j − Q ẑ_j = v_j − Q P_j r_{j−1}``)
-instead of from stored means; their stationary steps (most of a record) run λ by λ, each λ's
-stationary gains copied once (measured 2.4× faster than the loops over λ there), the
-time-varying ones λ innermost. The single-λ posterior covariance of ``smoother.smooth`` is
-formed sample by sample (:func:`posterior_covariance`). Exact zeros of ``Q``, ``T`` and
-``QᵀQ`` (the force columns and rows) are skipped in the products (adding ``0 · x`` changes
-nothing).
+instead of from stored means; they store the innovations λ last for every step and run λ
+innermost throughout, the stationary steps (most of a record) with the stationary gains
+gathered λ last once. The DP sweeps (:func:`dp_sweeps`) run the same way in blocks of
+:data:`DP_BLOCK` λ, after each λ's Riccati recursion. The single-λ posterior covariance of
+``smoother.smooth`` is formed sample by sample (:func:`posterior_covariance`). Exact zeros
+of ``Q``, ``T`` and ``QᵀQ`` (the force columns and rows) are skipped in the products (adding
+``0 · x`` changes nothing).
 Where these differ from the numpy path's association beyond rounding of the same sums: the
 information matrix is formed as its upper triangle and mirrored (numpy averages the two
 triangles), ``log det F_j`` comes from the elimination of the kernels (numpy: LAPACK's LU),
@@ -70,10 +71,8 @@ __all__ = ["BREAK_EVEN_WORK", "ENVIRONMENT_VARIABLE", "compile_into", "enabled",
 ENVIRONMENT_VARIABLE = "VBI_NUMBA"
 
 #: Helpers first, kernels after: a compiled kernel may call only compiled helpers.
-_HELPERS = ("_converged", "_mat_vec", "_mat_t_vec", "_matmul", "_matmul_nt", "_matmul_tn",
-            "_copy", "_symmetrise", "_inverse",
-            "_log_abs_det", "_solve", "_repeat_stationary", "_trace_product_last",
-            "_covariance_products")
+_HELPERS = ("_converged", "_matmul", "_matmul_nt", "_matmul_tn", "_copy", "_symmetrise",
+            "_inverse", "_log_abs_det", "_solve", "_trace_product_last", "_covariance_products")
 _KERNELS = (
     "dp_sweeps",
     "filter_gains",
@@ -177,27 +176,6 @@ def _converged(new: np.ndarray, old: np.ndarray, tol: float) -> bool:
             if np.abs(new[a, b] - old[a, b]) > tol * (scale_a * np.sqrt(np.abs(new[b, b]))):
                 return False
     return True
-
-
-def _mat_vec(matrix: np.ndarray, vector: np.ndarray, out: np.ndarray) -> None:
-    """``out = A x``."""
-    n_rows, n_cols = matrix.shape
-    for a in range(n_rows):
-        total = 0.0
-        for b in range(n_cols):
-            total += matrix[a, b] * vector[b]
-        out[a] = total
-
-
-def _mat_t_vec(matrix: np.ndarray, vector: np.ndarray, out: np.ndarray) -> None:
-    """``out = Aᵀ x``."""
-    n_rows, n_cols = matrix.shape
-    for b in range(n_cols):
-        out[b] = 0.0
-    for a in range(n_rows):
-        value = vector[a]
-        for b in range(n_cols):
-            out[b] += matrix[a, b] * value
 
 
 def _matmul(left: np.ndarray, right: np.ndarray, out: np.ndarray) -> None:
@@ -333,24 +311,6 @@ def _solve(matrix: np.ndarray, rhs: np.ndarray, out: np.ndarray) -> None:
         out[a] = total / matrix[a, a]
 
 
-def _repeat_stationary(array: np.ndarray, last: np.ndarray, first: int) -> None:
-    """``array[j, e, l] = array[last[l], e, l]`` for ``last[l] < j <= first`` (λ last): each
-    λ's stationary row repeated, row by row (contiguous writes)."""
-    n_entries, n_lam = array.shape[1], array.shape[2]
-    source = np.empty((n_entries, n_lam))
-    low = first + 1
-    for index in range(n_lam):
-        low = min(low, last[index] + 1)
-        for e in range(n_entries):
-            source[e, index] = array[last[index], e, index]
-    for j in range(low, first + 1):
-        row = array[j]
-        for e in range(n_entries):
-            for index in range(n_lam):
-                if j > last[index]:
-                    row[e, index] = source[e, index]
-
-
 def _trace_product_last(left: np.ndarray, right: np.ndarray, out: np.ndarray) -> None:
     """``out[l] = tr(A_l B_l)`` for matrices stored λ last, (n, n, n_lam) each."""
     n = left.shape[0]
@@ -396,9 +356,12 @@ def _covariance_products(qtq: np.ndarray, P: np.ndarray, PQ: np.ndarray, PQP: np
                 signal[index] += q * P[b, a, index]
 
 
+#: λ of :func:`dp_sweeps` whose sweeps are stepped together (lane innermost).
+DP_BLOCK = 16
+
+
 def dp_sweeps(
     transition: np.ndarray,
-    transition_t: np.ndarray,
     observation: np.ndarray,
     qtq: np.ndarray,
     weighted: np.ndarray,
@@ -413,11 +376,18 @@ def dp_sweeps(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Riccati recursion, both sweeps and the norms of Eq. (12–13) of ``dp.solve``, per λ.
 
-    ``transition`` ``T`` and its transpose (n_z, n_z), ``observation`` ``Q`` (m, n_z),
+    ``transition`` ``T`` (n_z, n_z), ``observation`` ``Q`` (m, n_z),
     ``qtq`` ``QᵀQ``, ``weighted`` ``d Q`` (n_samples, n_z), ``data`` (n_samples, m). The start:
     ``n_known`` −1 all of ``z_1`` optimised, ``n_z`` all known (``known``), else its first
     ``n_known`` entries known. ``steady_tol < 0``: the full recursion. ``z_out`` (n_samples,
     n_lam, n_z) receives the states when it has n_samples rows (else it is not touched).
+
+    The λ run in blocks of :data:`DP_BLOCK`: the Riccati recursion λ by λ (each until its own
+    ``R_j`` converges), its closed loops ``T − P K_j`` and ``H_j⁻¹`` recorded per λ and then
+    laid out step by step with the λ last (each λ's stationary gains repeated after its own
+    tail), and both sweeps for the whole block with the λ innermost (the products vectorise
+    over λ, and the recursions of the block's λ interleave instead of waiting on one another).
+    Each λ's arithmetic is that of its own recursion, in the same order, whatever its block.
 
     Returns ``residual_sq``, ``increment_sq`` (n_lam,) and, per λ, the step ``j`` whose gains
     hold for all earlier steps (0: none converged).
@@ -427,16 +397,28 @@ def dp_sweeps(
     n_f = n_forces
     g = n_z - n_f  # the forces are the last n_f entries of z
     n_lam = lam.size
+    n_sensors = data.shape[1]
     keep = z_out.shape[0] == n_samples
     residual_sq = np.zeros(n_lam)
     increment_sq = np.zeros(n_lam)
     steady = np.zeros(n_lam, dtype=np.int64)
-    capacity = min(n_samples - 1, 64)
-    k_history = np.empty((n_samples - 1, n_f))  # k_j = H_j⁻¹ Pᵀ s_{j+1}
-    s = np.empty(n_z)
-    s_next = np.empty(n_z)
-    z = np.empty(n_z)
-    z_next = np.empty(n_z)
+    lanes = min(DP_BLOCK, n_lam)
+    at_h = n_z * n_z  # offset of H_j⁻¹ in a recorded step, after T − P K_j
+    capacity = min(n_samples - 1, 256)
+    records = np.empty((lanes, capacity, n_z * n_z + n_f * n_f))  # per λ, steps N−1 downward
+    closed = np.empty((capacity, n_z, n_z, lanes))  # the block's records, λ last
+    h_inverses = np.empty((capacity, n_f, n_f, lanes))
+    n_tail = np.empty(lanes, dtype=np.int64)
+    R_first = np.empty((lanes, n_z, n_z))  # R_1 (stationary) per λ
+    k_history = np.empty((n_samples - 1, n_f, lanes))  # k_j = H_j⁻¹ Pᵀ s_{j+1}
+    s = np.empty((n_z, lanes))
+    s_next = np.empty((n_z, lanes))
+    z = np.empty((n_z, lanes))
+    z_next = np.empty((n_z, lanes))
+    total = np.empty(lanes)
+    residual_total = np.empty(lanes)
+    increment_total = np.empty(lanes)
+    z_one = np.empty(n_z)
     R = np.empty((n_z, n_z))
     RT = np.empty((n_z, n_z))
     H = np.empty((n_f, n_f))
@@ -445,123 +427,168 @@ def dp_sweeps(
     K = np.empty((n_f, n_z))
     M = np.empty((n_z, n_z))
     R_new = np.empty((n_z, n_z))
-    for index in range(n_lam):
-        # backward Riccati sweep (data independent), j = N−1 .. 1, until stationary; the
-        # closed loop T − P K_j is kept as is and transposed (both sweeps as column updates)
-        closed = np.empty((capacity, n_z, n_z))
-        closed_t = np.empty((capacity, n_z, n_z))
-        h_inverses = np.empty((capacity, n_f, n_f))
-        _copy(qtq, R)  # R_N = QᵀWQ
-        n_tail = 0
-        first = 0
-        for j in range(n_samples - 2, -1, -1):
-            for e in range(n_f):  # H_j = B + Pᵀ R_{j+1} P
-                for f in range(n_f):
-                    H[e, f] = R[g + e, g + f]
-                H[e, e] += lam[index]
-            _inverse(H, work, H_inv)
-            _matmul(R, transition, RT)  # R_{j+1} T
-            _matmul(H_inv, RT[g:, :], K)  # K_j = H_j⁻¹ Pᵀ R_{j+1} T
-            for a in range(n_z):  # R_{j+1} (T − P K_j)
-                for b in range(n_z):
-                    total = 0.0
+    for low in range(0, n_lam, lanes):
+        n_block = min(lanes, n_lam - low)
+        for lane in range(n_block):
+            index = low + lane
+            # backward Riccati sweep (data independent), j = N−1 .. 1, until stationary
+            _copy(qtq, R)  # R_N = QᵀWQ
+            count = 0
+            first = 0
+            for j in range(n_samples - 2, -1, -1):
+                for e in range(n_f):  # H_j = B + Pᵀ R_{j+1} P
                     for f in range(n_f):
-                        total += R[a, g + f] * K[f, b]
-                    M[a, b] = RT[a, b] - total
-            _matmul_tn(transition, M, R_new)  # R_j = QᵀWQ + Tᵀ R_{j+1} (T − P K_j)
-            for a in range(n_z):
-                for b in range(n_z):
-                    R_new[a, b] = qtq[a, b] + R_new[a, b]
-            _symmetrise(R_new)  # symmetric in exact arithmetic
-            if n_tail == closed.shape[0]:  # grow the stored tail
-                grown = np.empty((2 * n_tail, n_z, n_z))
-                for t in range(n_tail):
-                    _copy(closed[t], grown[t])
-                closed = grown
-                grown_t = np.empty((2 * n_tail, n_z, n_z))
-                for t in range(n_tail):
-                    _copy(closed_t[t], grown_t[t])
-                closed_t = grown_t
-                grown_h = np.empty((2 * n_tail, n_f, n_f))
-                for t in range(n_tail):
-                    _copy(h_inverses[t], grown_h[t])
-                h_inverses = grown_h
-            for a in range(n_z):  # T − P K_j
-                for b in range(n_z):
-                    value = transition[a, b] - (K[a - g, b] if a >= g else 0.0)
-                    closed[n_tail, a, b] = value
-                    closed_t[n_tail, b, a] = value
-            _copy(H_inv, h_inverses[n_tail])
-            n_tail += 1
-            done = steady_tol >= 0.0 and j % check_every == 0 and _converged(R_new, R,
-                                                                              steady_tol)
-            _copy(R_new, R)
-            if done:
-                first = j  # steps 0 .. j−1 use the gains of step j
-                break
-        steady[index] = first
+                        H[e, f] = R[g + e, g + f]
+                    H[e, e] += lam[index]
+                _inverse(H, work, H_inv)
+                _matmul(R, transition, RT)  # R_{j+1} T
+                _matmul(H_inv, RT[g:, :], K)  # K_j = H_j⁻¹ Pᵀ R_{j+1} T
+                for a in range(n_z):  # R_{j+1} (T − P K_j)
+                    for b in range(n_z):
+                        value = 0.0
+                        for f in range(n_f):
+                            value += R[a, g + f] * K[f, b]
+                        M[a, b] = RT[a, b] - value
+                _matmul_tn(transition, M, R_new)  # R_j = QᵀWQ + Tᵀ R_{j+1} (T − P K_j)
+                for a in range(n_z):
+                    for b in range(n_z):
+                        R_new[a, b] = qtq[a, b] + R_new[a, b]
+                _symmetrise(R_new)  # symmetric in exact arithmetic
+                if count == capacity:  # grow the records (all lanes)
+                    grown = np.empty((lanes, min(n_samples - 1, 4 * capacity),
+                                      records.shape[2]))
+                    for other in range(lanes):
+                        for t in range(capacity):
+                            for e in range(records.shape[2]):
+                                grown[other, t, e] = records[other, t, e]
+                    records = grown
+                    capacity = grown.shape[1]
+                record = records[lane, count]
+                for a in range(n_z):  # T − P K_j
+                    for b in range(n_z):
+                        record[a * n_z + b] = transition[a, b] - (K[a - g, b] if a >= g
+                                                                  else 0.0)
+                for e in range(n_f):
+                    for f in range(n_f):
+                        record[at_h + e * n_f + f] = H_inv[e, f]
+                count += 1
+                done = steady_tol >= 0.0 and j % check_every == 0 and _converged(R_new, R,
+                                                                                  steady_tol)
+                _copy(R_new, R)
+                if done:
+                    first = j  # steps 0 .. j−1 use the gains of step j
+                    break
+            steady[index] = first
+            n_tail[lane] = count
+            _copy(R, R_first[lane])
+        longest = 0
+        for lane in range(n_block):
+            longest = max(longest, n_tail[lane])
+        if closed.shape[0] < longest:
+            closed = np.empty((capacity, n_z, n_z, lanes))
+            h_inverses = np.empty((capacity, n_f, n_f, lanes))
+        for t in range(longest):  # the records λ last, each λ's stationary step repeated
+            for lane in range(n_block):
+                record = records[lane, min(t, n_tail[lane] - 1)]
+                for a in range(n_z):
+                    for b in range(n_z):
+                        closed[t, a, b, lane] = record[a * n_z + b]
+                for e in range(n_f):
+                    for f in range(n_f):
+                        h_inverses[t, e, f, lane] = record[at_h + e * n_f + f]
         # backward sweep: s_N = −QᵀW d_N, s_j = −QᵀW d_j + (T − P K_j)ᵀ s_{j+1}
         for a in range(n_z):
-            s[a] = -weighted[n_samples - 1, a]
+            for lane in range(n_block):
+                s[a, lane] = -weighted[n_samples - 1, a]
         for j in range(n_samples - 2, -1, -1):
-            t = min(n_samples - 2 - j, n_tail - 1)  # stored step (stationary below `first`)
+            t = min(n_samples - 2 - j, longest - 1)  # stored step (stationary below `first`)
+            C = closed[t]
             H_t = h_inverses[t]
             for f in range(n_f):  # k_j = H_j⁻¹ Pᵀ s_{j+1}
-                total = 0.0
+                for lane in range(n_block):
+                    total[lane] = 0.0
                 for e in range(n_f):
-                    total += H_t[f, e] * s[g + e]
-                k_history[j, f] = total
-            _mat_t_vec(closed[t], s, s_next)
+                    for lane in range(n_block):
+                        total[lane] += H_t[f, e, lane] * s[g + e, lane]
+                for lane in range(n_block):
+                    k_history[j, f, lane] = total[lane]
+            for b in range(n_z):  # (T − P K_j)ᵀ s_{j+1}
+                for lane in range(n_block):
+                    s_next[b, lane] = 0.0
             for a in range(n_z):
-                s[a] = s_next[a] - weighted[j, a]
-        # z_1 minimising zᵀ R_1 z + 2 zᵀ s_1 over its unknown part
-        if n_known == n_z:
+                for b in range(n_z):
+                    for lane in range(n_block):
+                        s_next[b, lane] += C[a, b, lane] * s[a, lane]
             for a in range(n_z):
-                z[a] = known[a]
-        else:  # R_gg g_1 = −(s_g + R_gX X_1) over the unknown entries (all when n_known = 0)
-            n_fixed = max(n_known, 0)
-            n_free = n_z - n_fixed
-            system = np.empty((n_free, n_free))
-            rhs = np.empty(n_free)
-            for a in range(n_free):
-                total = 0.0
-                for b in range(n_fixed):
-                    total += R[n_fixed + a, b] * known[b]
-                rhs[a] = -(s[n_fixed + a] + total)
-                for b in range(n_free):
-                    system[a, b] = R[n_fixed + a, n_fixed + b]
-            for a in range(n_fixed):
-                z[a] = known[a]
-            _solve(system, rhs, z[n_fixed:])
+                for lane in range(n_block):
+                    s[a, lane] = s_next[a, lane] - weighted[j, a]
+        # z_1 minimising zᵀ R_1 z + 2 zᵀ s_1 over its unknown part, λ by λ
+        for lane in range(n_block):
+            if n_known == n_z:
+                for a in range(n_z):
+                    z_one[a] = known[a]
+            else:  # R_gg g_1 = −(s_g + R_gX X_1) over the unknown entries (all: n_known = 0)
+                n_fixed = max(n_known, 0)
+                n_free = n_z - n_fixed
+                system = np.empty((n_free, n_free))
+                rhs = np.empty(n_free)
+                for a in range(n_free):
+                    value = 0.0
+                    for b in range(n_fixed):
+                        value += R_first[lane, n_fixed + a, b] * known[b]
+                    rhs[a] = -(s[n_fixed + a, lane] + value)
+                    for b in range(n_free):
+                        system[a, b] = R_first[lane, n_fixed + a, n_fixed + b]
+                for a in range(n_fixed):
+                    z_one[a] = known[a]
+                _solve(system, rhs, z_one[n_fixed:])
+            for a in range(n_z):
+                z[a, lane] = z_one[a]
         # forward sweep: z_{j+1} = (T − P K_j) z_j − P k_j, with the norms on the way
-        residual_total = 0.0
-        increment_total = 0.0
+        for lane in range(n_block):
+            residual_total[lane] = 0.0
+            increment_total[lane] = 0.0
         for j in range(n_samples):
             if keep:
+                for lane in range(n_block):
+                    for a in range(n_z):
+                        z_out[j, low + lane, a] = z[a, lane]
+            for c in range(n_sensors):  # d_j − Q X̂_j (Q U = 0)
+                for lane in range(n_block):
+                    total[lane] = 0.0
                 for a in range(n_z):
-                    z_out[j, index, a] = z[a]
-            for c in range(data.shape[1]):  # d_j − Q X̂_j (Q U = 0)
-                total = 0.0
-                for a in range(n_z):
-                    total += observation[c, a] * z[a]
-                residual = data[j, c] - total
-                residual_total += residual * residual
+                    q = observation[c, a]
+                    for lane in range(n_block):
+                        total[lane] += q * z[a, lane]
+                for lane in range(n_block):
+                    residual = data[j, c] - total[lane]
+                    residual_total[lane] += residual * residual
             if j == n_samples - 1:
                 break
-            t = min(n_samples - 2 - j, n_tail - 1)
-            _mat_t_vec(closed_t[t], z, z_next)
+            t = min(n_samples - 2 - j, longest - 1)
+            C = closed[t]
+            for b in range(n_z):  # (T − P K_j) z_j, summed in the order of z's entries
+                for lane in range(n_block):
+                    z_next[b, lane] = 0.0
+            for a in range(n_z):
+                for b in range(n_z):
+                    for lane in range(n_block):
+                        z_next[b, lane] += C[b, a, lane] * z[a, lane]
             for f in range(n_f):
-                z_next[g + f] -= k_history[j, f]
-                increment = z_next[g + f] - z[g + f]  # r_j = g_{j+1} − g_j
-                increment_total += increment * increment
+                for lane in range(n_block):
+                    z_next[g + f, lane] -= k_history[j, f, lane]
+                    increment = z_next[g + f, lane] - z[g + f, lane]  # r_j = g_{j+1} − g_j
+                    increment_total[lane] += increment * increment
             z, z_next = z_next, z
-        residual_sq[index] = residual_total
-        increment_sq[index] = increment_total
+        for lane in range(n_block):
+            residual_sq[low + lane] = residual_total[lane]
+            increment_sq[low + lane] = increment_total[lane]
     return residual_sq, increment_sq, steady
 
 
-#: Lanes of :func:`filter_gains`: λ stepped together (two cache lines of doubles).
-GAIN_BLOCK = 16
+#: Lanes of :func:`filter_gains`: λ stepped together (one cache line of doubles; measured
+#: faster than 16 on the default grid: fewer lanes idle while the last λ converge).
+GAIN_BLOCK = 8
 
 
 def filter_gains(
@@ -575,6 +602,7 @@ def filter_gains(
     gain: np.ndarray,
     closed: np.ndarray,
     log_det: np.ndarray,
+    history: np.ndarray,
 ) -> tuple[int, np.ndarray]:
     """Covariance recursion of ``smoother._filter_gains`` from ``P_1 = 0``, every λ.
 
@@ -589,7 +617,14 @@ def filter_gains(
     allocated by the caller: numpy backs large arrays with huge pages, a kernel's own allocation
     faults in 7 000 small pages per call here; rows ``0 .. first`` valid) and returns ``first``
     and per λ the row whose quantities are its stationary ones (the rows after it repeat it), or
-    ``first = −1`` when ``capacity`` rows were too few. The λ run on :data:`GAIN_BLOCK` lanes
+    ``first = −1`` when ``capacity`` rows were too few. ``history`` (n_lam, capacity,
+    2 n_z² + n_z m + m² + 1), also the caller's, holds each λ's steps as it runs, one record per
+    step (``P_j, L_j, K_j, F_j⁻¹, log det F_j``), contiguous per λ: a lane writes its step in a
+    few cache lines instead of one per entry of the λ-last arrays; the λ-last arrays are
+    written from it at the end, row by row and entry by entry (contiguous writes), with each
+    λ's stationary record repeated (measured on the default grid: the kernel 27 ms against
+    46 ms with the stores into the λ-last arrays as each lane ran). The λ run on
+    :data:`GAIN_BLOCK` lanes
     stepped together with the lane innermost (the products vectorise; the inverse, its log det
     and the convergence test lane by lane); a lane whose λ has stopped takes the next λ, from
     the largest down (the large λ converge slowest: on the default grid from 247 to 992 steps),
@@ -615,6 +650,12 @@ def filter_gains(
     one_inverse = np.empty((m, m))
     work = np.empty((m, m))
     scale = np.empty((n_z, B))
+    total = np.empty(B)
+    noise = np.zeros((n_z, n_z, B))  # P Pᵀ / λ of each lane's λ (0: an empty lane)
+    at_closed = n_z * n_z  # offsets of L_j, K_j, F_j⁻¹ and log det F_j in a record
+    at_gain = 2 * n_z * n_z
+    at_inverse = at_gain + n_z * m
+    at_log_det = at_inverse + m * m
     rows = np.full(n_lam, -1, dtype=np.int64)  # rows stored per λ, −1 while running
     steps = np.full(n_lam, -1, dtype=np.int64)  # step c at which P converged, −1: never
     # lane → its λ (−1: empty) and that λ's step j; a lane whose λ has stopped takes the next
@@ -637,6 +678,7 @@ def filter_gains(
                 for a in range(n_z):
                     for b in range(n_z):
                         P[a, b, lane] = 0.0
+                        noise[a, b, lane] = process[waiting, a, b]
         if running == 0:
             break
         for lane in range(B):
@@ -672,7 +714,7 @@ def filter_gains(
             _inverse(one, work, one_inverse)
             _symmetrise(one_inverse)
             if owner[lane] >= 0:
-                log_det[step[lane], owner[lane]] = _log_abs_det(one, work)
+                history[owner[lane], step[lane], at_log_det] = _log_abs_det(one, work)
             for c in range(m):
                 for d in range(m):
                     F_inv[c, d, lane] = one_inverse[c, d]
@@ -717,23 +759,27 @@ def filter_gains(
                 t = transition[a, b]
                 for lane in range(B):
                     L[a, b, lane] = t - L[a, b, lane]
-        for lane in range(B):  # store step j of each lane's λ
+        for lane in range(B):  # record step j of each lane's λ
             index = owner[lane]
             if index < 0:
                 continue
             j = step[lane]
+            record = history[index, j]
             for a in range(n_z):
                 for b in range(n_z):
-                    predicted[j, a, b, index] = P[a, b, lane]
-                    closed[j, a, b, index] = L[a, b, lane]
+                    record[a * n_z + b] = P[a, b, lane]
+                    record[at_closed + a * n_z + b] = L[a, b, lane]
                 for c in range(m):
-                    gain[j, a, c, index] = K[a, c, lane]
+                    record[at_gain + a * m + c] = K[a, c, lane]
             for c in range(m):
                 for d in range(m):
-                    inverse[j, c, d, index] = F_inv[c, d, lane]
+                    record[at_inverse + c * m + d] = F_inv[c, d, lane]
             if steps[index] >= 0 or j == n_samples - 1:
                 rows[index] = j + 1
                 owner[lane] = -1  # stopped: the lane is free
+                for a in range(n_z):
+                    for b in range(n_z):
+                        noise[a, b, lane] = 0.0
                 running -= 1
         for a in range(n_z):  # P_{j+1} = L_j P_j L_jᵀ + K_j K_jᵀ + P Pᵀ / λ
             for b in range(n_z):
@@ -753,13 +799,12 @@ def filter_gains(
         for a in range(n_z):
             for b in range(n_z):
                 for lane in range(B):
-                    total = 0.0
-                    for c in range(m):
-                        total += K[a, c, lane] * K[b, c, lane]
-                    P_next[a, b, lane] = P_next[a, b, lane] + total
+                    total[lane] = 0.0
+                for c in range(m):
+                    for lane in range(B):
+                        total[lane] += K[a, c, lane] * K[b, c, lane]
                 for lane in range(B):
-                    if owner[lane] >= 0:
-                        P_next[a, b, lane] = P_next[a, b, lane] + process[owner[lane], a, b]
+                    P_next[a, b, lane] = (P_next[a, b, lane] + total[lane]) + noise[a, b, lane]
         for a in range(n_z):  # Joseph form, symmetrised
             for b in range(a + 1, n_z):
                 for lane in range(B):
@@ -801,11 +846,27 @@ def filter_gains(
             last[index] = rows[index] - 1
         else:
             last[index] = converged + 1 if converged < first else converged
-    for array in (predicted, closed):  # stationary rows repeated down to `first`
-        _repeat_stationary(array.reshape((capacity, n_z * n_z, n_lam)), last, first)
-    _repeat_stationary(gain.reshape((capacity, n_z * m, n_lam)), last, first)
-    _repeat_stationary(inverse.reshape((capacity, m * m, n_lam)), last, first)
-    _repeat_stationary(log_det.reshape((capacity, 1, n_lam)), last, first)
+    source = np.empty(n_lam, dtype=np.int64)
+    for j in range(first + 1):  # the records, λ last, each λ's stationary one repeated
+        for index in range(n_lam):
+            source[index] = min(j, last[index])
+        for a in range(n_z):  # row by row, each entry's λ contiguous
+            for b in range(n_z):
+                for index in range(n_lam):
+                    predicted[j, a, b, index] = history[index, source[index], a * n_z + b]
+                for index in range(n_lam):
+                    closed[j, a, b, index] = history[index, source[index],
+                                                     at_closed + a * n_z + b]
+            for c in range(m):
+                for index in range(n_lam):
+                    gain[j, a, c, index] = history[index, source[index], at_gain + a * m + c]
+        for c in range(m):
+            for d in range(m):
+                for index in range(n_lam):
+                    inverse[j, c, d, index] = history[index, source[index],
+                                                      at_inverse + c * m + d]
+        for index in range(n_lam):
+            log_det[j, index] = history[index, source[index], at_log_det]
     return first, last
 
 
@@ -1129,8 +1190,7 @@ def grid_filter(
     observation: np.ndarray,
     data: np.ndarray,
     start: np.ndarray,
-    head: np.ndarray,
-    tail: np.ndarray,
+    innovations: np.ndarray,
     gram: np.ndarray,
 ) -> None:
     """Filter pass of ``smoother.grid_statistics``: innovations and ``Σ v_rᵀ F_j⁻¹ v_q``.
@@ -1138,16 +1198,16 @@ def grid_filter(
     The recursion of :func:`filter_means` (``gain``, ``closed``, ``inverse``: ``K_j, L_j,
     F_j⁻¹`` λ last, stationary from ``first``; the λ run ``lam_start .. lam_start + n_lam``)
     without storing the predicted means (the grid needs only ``v_j``, and ``Q a_j = d_j − v_j``
-    for the data, ``−v_j`` for the diffuse columns). Writes the innovations of the steps
-    ``0 .. first − 1`` to ``head`` (first, n_rhs, m, n_lam), with λ innermost (the gains
-    change from step to step), those of the stationary steps ``first .. n_samples − 1`` to
-    ``tail`` (n_lam, n_samples − first, n_rhs, m), λ by λ (each λ's stationary gains copied
-    once, its recursion stepped through the record: the loops of one λ are faster than
-    those over λ here), and ``gram`` (n_rhs, n_rhs, n_lam), the sums over the samples of
-    ``v_rᵀ F_j⁻¹ v_q`` (the de Jong 1991 quantities of ``smoother._diffuse_solution``).
+    for the data, ``−v_j`` for the diffuse columns). Writes the innovations to
+    ``innovations`` (n_samples, n_rhs, m, n_lam) and ``gram`` (n_rhs, n_rhs, n_lam), the sums
+    over the samples of ``v_rᵀ F_j⁻¹ v_q`` (the de Jong 1991 quantities of
+    ``smoother._diffuse_solution``), all with λ innermost: the steps ``0 .. first − 1`` with
+    each step's gains (``a_{j+1} = T a_j + K_j v_j``), the stationary ones ``first ..
+    n_samples − 1`` with the stationary gains gathered λ last once (``a_{j+1} = L a_j +
+    K d_j``). (Measured on the default grid: 14 ms against 33 ms when the stationary steps ran
+    λ by λ into an array with λ first.)
     """
-    n_lam, n_stationary, n_rhs, m = tail.shape
-    n_samples = first + n_stationary
+    n_samples, n_rhs, m, n_lam = innovations.shape
     n_z = transition.shape[0]
     now = np.empty((n_rhs, n_z, n_lam))
     after = np.empty((n_rhs, n_z, n_lam))
@@ -1164,7 +1224,7 @@ def grid_filter(
         K = gain[j]
         F_inv = inverse[j]
         for rhs in range(n_rhs):
-            v = head[j, rhs]
+            v = innovations[j, rhs]
             for c in range(m):  # v_j = d_j − Q a_j
                 for index in range(n_lam):
                     total[index] = 0.0
@@ -1203,64 +1263,64 @@ def grid_filter(
             for q in range(n_rhs):
                 for c in range(m):
                     for index in range(n_lam):
-                        gram[rhs, q, index] += head[j, rhs, c, index] * weighted[q, c, index]
+                        gram[rhs, q, index] += (innovations[j, rhs, c, index]
+                                                * weighted[q, c, index])
         now, after = after, now
-    L = np.empty((n_z, n_z))  # one λ's stationary gains and state
-    K_s = np.empty((n_z, m))
-    F_s = np.empty((m, m))
-    state = np.empty((n_rhs, n_z))
-    state_next = np.empty((n_rhs, n_z))
-    weighted_s = np.empty((n_rhs, m))
-    sums = np.empty((n_rhs, n_rhs))
-    for index in range(n_lam):  # stationary: a_{j+1} = L a_j + K d_j (zero data for rhs > 0)
+    L = np.empty((n_z, n_z, n_lam))  # the stationary gains, λ last
+    K_s = np.empty((n_z, m, n_lam))
+    F_s = np.empty((m, m, n_lam))
+    for index in range(n_lam):
         column = lam_start + index
         for b in range(n_z):
             for e in range(n_z):
-                L[b, e] = closed[first, b, e, column]
+                L[b, e, index] = closed[first, b, e, column]
             for c in range(m):
-                K_s[b, c] = gain[first, b, c, column]
+                K_s[b, c, index] = gain[first, b, c, column]
         for c in range(m):
             for e in range(m):
-                F_s[c, e] = inverse[first, c, e, column]
+                F_s[c, e, index] = inverse[first, c, e, column]
+    for j in range(first, n_samples):  # stationary: a_{j+1} = L a_j + K d_j (0 for rhs > 0)
+        v = innovations[j]
         for rhs in range(n_rhs):
-            for b in range(n_z):
-                state[rhs, b] = now[rhs, b, index]
-            for q in range(n_rhs):
-                sums[rhs, q] = gram[rhs, q, index]
-        for t in range(n_stationary):
-            j = first + t
-            row = tail[index, t]
-            for rhs in range(n_rhs):
-                v = row[rhs]
-                for c in range(m):  # v_j = d_j − Q a_j
-                    total_s = 0.0
-                    for b in range(n_z):
-                        total_s += observation[c, b] * state[rhs, b]
-                    datum = data[j, c] if rhs == 0 else 0.0
-                    v[c] = datum - total_s
-                for c in range(m):  # F⁻¹ v_j
-                    total_s = 0.0
-                    for e in range(m):
-                        total_s += F_s[c, e] * v[e]
-                    weighted_s[rhs, c] = total_s
-                if j == n_samples - 1:
-                    continue
+            for c in range(m):  # v_j = d_j − Q a_j
+                for index in range(n_lam):
+                    total[index] = 0.0
                 for b in range(n_z):
-                    total_s = 0.0
-                    for e in range(n_z):
-                        total_s += L[b, e] * state[rhs, e]
-                    if rhs == 0:
-                        for c in range(m):
-                            total_s += K_s[b, c] * data[j, c]
-                    state_next[rhs, b] = total_s
-            for rhs in range(n_rhs):  # Σ v_rᵀ F⁻¹ v_q
-                for q in range(n_rhs):
+                    q = observation[c, b]
+                    for index in range(n_lam):
+                        total[index] += q * now[rhs, b, index]
+                datum = data[j, c] if rhs == 0 else 0.0
+                for index in range(n_lam):
+                    v[rhs, c, index] = datum - total[index]
+            for c in range(m):  # F⁻¹ v_j
+                for index in range(n_lam):
+                    total[index] = 0.0
+                for e in range(m):
+                    for index in range(n_lam):
+                        total[index] += F_s[c, e, index] * v[rhs, e, index]
+                for index in range(n_lam):
+                    weighted[rhs, c, index] = total[index]
+            if j == n_samples - 1:
+                continue
+            for b in range(n_z):
+                for index in range(n_lam):
+                    total[index] = 0.0
+                for e in range(n_z):
+                    for index in range(n_lam):
+                        total[index] += L[b, e, index] * now[rhs, e, index]
+                if rhs == 0:
                     for c in range(m):
-                        sums[rhs, q] += row[rhs, c] * weighted_s[q, c]
-            state, state_next = state_next, state
-        for rhs in range(n_rhs):
+                        datum = data[j, c]
+                        for index in range(n_lam):
+                            total[index] += K_s[b, c, index] * datum
+                for index in range(n_lam):
+                    after[rhs, b, index] = total[index]
+        for rhs in range(n_rhs):  # Σ v_rᵀ F⁻¹ v_q
             for q in range(n_rhs):
-                gram[rhs, q, index] = sums[rhs, q]
+                for c in range(m):
+                    for index in range(n_lam):
+                        gram[rhs, q, index] += v[rhs, c, index] * weighted[q, c, index]
+        now, after = after, now
 
 
 def grid_smoother(
@@ -1270,100 +1330,101 @@ def grid_smoother(
     first: int,
     lam_start: int,
     observation: np.ndarray,
-    head: np.ndarray,
-    tail: np.ndarray,
+    innovations: np.ndarray,
     delta: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Smoother pass of ``smoother.grid_statistics``: ``‖d − Q X̂‖²`` and ``Σ (Q M_j)ᵀ Q M_j``.
 
     The backward recursion of :func:`smoothed_means` (``r_{j−1} = Qᵀ F_j⁻¹ v_j + L_jᵀ r_j``)
-    on the innovations of :func:`grid_filter` (``head``, ``tail``, as written there: the
-    stationary steps λ by λ, then the time-varying ones with λ innermost), with the fit formed
+    on the innovations of :func:`grid_filter` (``innovations``, as written there; the
+    stationary steps first, with the stationary quantities gathered λ last once, then the
+    time-varying ones; λ innermost throughout), with the fit formed
     from the innovations: ``d_j − Q ẑ⁰_j = v_j − Q P_j r_{j−1}`` for the data and
     ``Q M_j = Q P_j r_{j−1} − v_j`` for each diffuse column, so that ``d_j − Q X̂_j =
     (v_j − Q P_j r_{j−1}) − Q M_j δ̂`` (``delta`` (n_δ, n_lam)). Returns the residual sums of
     squares (n_lam,) and the Gram matrices ``Σ_j (Q M_j)ᵀ (Q M_j)`` (n_δ, n_δ, n_lam), each
     summed from the last sample back.
     """
-    n_lam, n_stationary, n_rhs, m = tail.shape
+    n_samples, n_rhs, m, n_lam = innovations.shape
     n_z = observation.shape[1]
     n_diffuse = n_rhs - 1
     r = np.zeros((n_rhs, n_z, n_lam))
     residual_sq = np.zeros(n_lam)
     gram = np.zeros((n_diffuse, n_diffuse, n_lam))
-    L = np.empty((n_z, n_z))  # one λ's stationary quantities and its r
-    F_s = np.empty((m, m))
-    QP_s = np.empty((m, n_z))
-    r_s = np.zeros((n_rhs, n_z))
-    r_next_s = np.empty(n_z)
-    weighted_s = np.empty(m)
-    fit_s = np.empty((n_rhs, m))
-    gram_s = np.empty((n_diffuse, n_diffuse))
-    for index in range(n_lam):  # stationary steps n_samples − 1 .. first, λ by λ
+    L = np.empty((n_z, n_z, n_lam))  # the stationary quantities, λ last
+    F_s = np.empty((m, m, n_lam))
+    QP_s = np.empty((m, n_z, n_lam))
+    for index in range(n_lam):
         column = lam_start + index
         for b in range(n_z):
             for e in range(n_z):
-                L[b, e] = closed[first, b, e, column]
+                L[b, e, index] = closed[first, b, e, column]
         for c in range(m):
             for e in range(m):
-                F_s[c, e] = inverse[first, c, e, column]
+                F_s[c, e, index] = inverse[first, c, e, column]
             for b in range(n_z):
                 total_s = 0.0
                 for e in range(n_z):
                     total_s += observation[c, e] * predicted[first, e, b, column]
-                QP_s[c, b] = total_s
-        for rhs in range(n_rhs):
-            for b in range(n_z):
-                r_s[rhs, b] = 0.0
-        for p in range(n_diffuse):
-            for q in range(n_diffuse):
-                gram_s[p, q] = 0.0
-        residual_total = 0.0
-        for t in range(n_stationary - 1, -1, -1):
-            row = tail[index, t]
-            for rhs in range(n_rhs):
-                later = r_s[rhs]
-                v = row[rhs]
-                for c in range(m):  # F⁻¹ v_j
-                    total_s = 0.0
-                    for e in range(m):
-                        total_s += F_s[c, e] * v[e]
-                    weighted_s[c] = total_s
-                for b in range(n_z):  # L_jᵀ r_j
-                    r_next_s[b] = 0.0
-                for e in range(n_z):
-                    for b in range(n_z):
-                        r_next_s[b] += L[e, b] * later[e]
-                for b in range(n_z):  # r_{j−1} = Qᵀ F⁻¹ v_j + Lᵀ r_j
-                    total_s = 0.0
-                    for c in range(m):
-                        total_s += weighted_s[c] * observation[c, b]
-                    later[b] = total_s + r_next_s[b]
-                for c in range(m):  # Q P r_{j−1}
-                    total_s = 0.0
-                    for b in range(n_z):
-                        total_s += QP_s[c, b] * later[b]
-                    fit_s[rhs, c] = v[c] - total_s if rhs == 0 else total_s - v[c]
-            for c in range(m):  # d_j − Q X̂_j = (d_j − Q ẑ⁰_j) − Q M_j δ̂
-                total_s = fit_s[0, c]
-                for p in range(n_diffuse):
-                    total_s -= fit_s[1 + p, c] * delta[p, index]
-                residual_total += total_s * total_s
-                for p in range(n_diffuse):
-                    for q in range(n_diffuse):
-                        gram_s[p, q] += fit_s[1 + p, c] * fit_s[1 + q, c]
-        residual_sq[index] = residual_total
-        for rhs in range(n_rhs):
-            for b in range(n_z):
-                r[rhs, b, index] = r_s[rhs, b]
-        for p in range(n_diffuse):
-            for q in range(n_diffuse):
-                gram[p, q, index] = gram_s[p, q]
-    r_next = np.empty((n_z, n_lam))  # time-varying steps first − 1 .. 0, λ innermost
-    weighted = np.empty((m, n_lam))
+                QP_s[c, b, index] = total_s
     total = np.empty(n_lam)
-    QP = np.empty((m, n_z, n_lam))  # Q P_j of the current step
+    value = np.empty(n_lam)
+    weighted = np.empty((m, n_lam))
+    r_next = np.empty((n_z, n_lam))
     fit = np.empty((n_rhs, m, n_lam))  # v − Q P r (data), Q P r − v (diffuse columns)
+    for j in range(n_samples - 1, first - 1, -1):  # stationary steps n_samples − 1 .. first
+        v = innovations[j]
+        for rhs in range(n_rhs):
+            later = r[rhs]
+            for c in range(m):  # F⁻¹ v_j
+                for index in range(n_lam):
+                    total[index] = 0.0
+                for e in range(m):
+                    for index in range(n_lam):
+                        total[index] += F_s[c, e, index] * v[rhs, e, index]
+                for index in range(n_lam):
+                    weighted[c, index] = total[index]
+            for b in range(n_z):  # L_jᵀ r_j
+                for index in range(n_lam):
+                    r_next[b, index] = 0.0
+            for e in range(n_z):
+                for b in range(n_z):
+                    for index in range(n_lam):
+                        r_next[b, index] += L[e, b, index] * later[e, index]
+            for b in range(n_z):  # r_{j−1} = Qᵀ F⁻¹ v_j + Lᵀ r_j
+                for index in range(n_lam):
+                    total[index] = 0.0
+                for c in range(m):
+                    q = observation[c, b]
+                    for index in range(n_lam):
+                        total[index] += weighted[c, index] * q
+                for index in range(n_lam):
+                    later[b, index] = total[index] + r_next[b, index]
+            for c in range(m):  # Q P r_{j−1}
+                for index in range(n_lam):
+                    total[index] = 0.0
+                for b in range(n_z):
+                    for index in range(n_lam):
+                        total[index] += QP_s[c, b, index] * later[b, index]
+                for index in range(n_lam):
+                    if rhs == 0:
+                        fit[rhs, c, index] = v[rhs, c, index] - total[index]
+                    else:
+                        fit[rhs, c, index] = total[index] - v[rhs, c, index]
+        for c in range(m):  # d_j − Q X̂_j = (d_j − Q ẑ⁰_j) − Q M_j δ̂
+            for index in range(n_lam):
+                value[index] = fit[0, c, index]
+            for p in range(n_diffuse):
+                for index in range(n_lam):
+                    value[index] -= fit[1 + p, c, index] * delta[p, index]
+            for index in range(n_lam):
+                residual_sq[index] += value[index] * value[index]
+            for p in range(n_diffuse):
+                for q in range(n_diffuse):
+                    for index in range(n_lam):
+                        gram[p, q, index] += fit[1 + p, c, index] * fit[1 + q, c, index]
+    QP = np.empty((m, n_z, n_lam))  # Q P_j of the current step (time-varying steps
+    # first − 1 .. 0, λ innermost)
     for j in range(first - 1, -1, -1):
         F_inv = inverse[j]
         L_j = closed[j]
@@ -1380,7 +1441,7 @@ def grid_smoother(
                         QP[c, b, index] += q * P[e, b, lam_start + index]
         for rhs in range(n_rhs):
             later_all = r[rhs]
-            v_all = head[j, rhs]
+            v_all = innovations[j, rhs]
             for c in range(m):  # F_j⁻¹ v_j
                 for index in range(n_lam):
                     total[index] = 0.0
