@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from vbi.study.driveby import _estimates, _state
 from vbi.study.report import figure, save_figure
 
 __all__ = ["bridge_summary", "detection_figure", "error_figure", "state_summary"]
@@ -21,11 +22,16 @@ __all__ = ["bridge_summary", "detection_figure", "error_figure", "state_summary"
 _CLASS_MARKERS = {"A": "o", "B": "s", "C": "^"}
 
 
+def _signed_errors(results: Mapping, method: str) -> list[tuple]:
+    """``(case, f1 error [%])``, estimate − truth over truth, of every crossing ``method`` did
+    not refuse (:func:`vbi.study.driveby._estimates`)."""
+    return [(case, 100.0 * (f - true) / true)
+            for case, f, _, _, true in _estimates(results, method)]
+
+
 def _abs_errors(results: Mapping, method: str) -> list[tuple]:
     """``(case, |f1 error| [%])`` of every crossing ``method`` did not refuse."""
-    return [(case, abs(100.0 * (r.metrics[f"{method}_f1"] - r.metrics["f1_true"])
-                       / r.metrics["f1_true"]))
-            for case, r in results.items() if not r.metrics[f"{method}_failed"]]
+    return [(case, abs(error)) for case, error in _signed_errors(results, method)]
 
 
 def bridge_summary(results: Mapping, methods: Sequence[str]) -> list[str]:
@@ -54,9 +60,9 @@ def state_summary(results: Mapping, methods: Sequence[str]) -> list[str]:
     An estimator held by its nominal (healthy) model is accurate on the healthy crossings and
     wrong by the whole frequency drop on the damaged ones: pooled medians hide that, this
     table shows it."""
-    def state(case) -> str:
-        return ("healthy" if case.stiffness_loss == 0.0
-                else f"{case.damage} {100 * case.stiffness_loss:g} %")
+    def state(case) -> str:  # the label of :func:`vbi.study.driveby._state`
+        kind, loss = _state(case)
+        return kind if loss == 0.0 else f"{kind} {100 * loss:g} %"
 
     lines = ["| vehicle | state | crossings | "
              + " | ".join(f"{m}: median abs / signed [%]" for m in methods) + " |",
@@ -65,9 +71,7 @@ def state_summary(results: Mapping, methods: Sequence[str]) -> list[str]:
         group = {c: r for c, r in results.items() if (c.vehicle, state(c)) == (vehicle, label)}
         entries = []
         for method in methods:
-            signed = [100.0 * (r.metrics[f"{method}_f1"] - r.metrics["f1_true"])
-                      / r.metrics["f1_true"] for r in group.values()
-                      if not r.metrics[f"{method}_failed"]]
+            signed = [error for _, error in _signed_errors(group, method)]
             entries.append(f"{np.median(np.abs(signed)):.2f} / {np.median(signed):+.2f}"
                            if signed else "–")
         lines.append(f"| {vehicle} | {label} | {len(group)} | " + " | ".join(entries) + " |")
