@@ -543,3 +543,18 @@ def test_compiled_draws_in_several_blocks_equal_the_numpy_path(model, monkeypatc
     compiled = road.posterior_draws(model, d, LAM, SIGMA2, n_draws, seed=6,
                                     rows=model.displacement_rows)
     np.testing.assert_allclose(compiled, expected, rtol=0, atol=1e-10 * np.abs(expected).max())
+
+
+def test_an_unsolvable_stationary_riccati_equation_is_a_solver_error():
+    """truck5 with one accelerometer on each body and axle, Matérn corner 2 Hz, the fifth λ of
+    its default grid: the doubling leaves a residual far above its tolerance and scipy's Schur
+    solver fails too (found by trying every corner and λ alone); the failure is a SolverError
+    that says so and names the prior that works, not scipy's LinAlgError."""
+    from vbi.errors import SolverError
+    from vbi.study.trucks import sensors_of
+
+    truck = vbi.load_vehicle("truck5")
+    model = latent.latent_force_model(truck, sensors_of(truck), 1000.0, 2.0, 2.0)
+    fifth = vbi.identification.default_lam_grid(truck)[4:5]
+    with pytest.raises(SolverError, match=r"P_∞.*lam='gcv'"):
+        road.stationary_covariances(model, fifth)

@@ -384,9 +384,20 @@ def _doubling(T: np.ndarray, Cm: np.ndarray, process: np.ndarray) -> np.ndarray:
         residual = (T @ P @ np.swapaxes(T, 1, 2)
                     - TPC @ np.linalg.solve(F, np.swapaxes(TPC, 1, 2)) + process - P)
         relative = np.abs(residual).max(axis=(1, 2)) / np.abs(P).max(axis=(1, 2))
-    for index in np.flatnonzero(~(relative <= _RICCATI_RESIDUAL)):
-        solution = scipy.linalg.solve_discrete_are(T[index].T, Cm[index].T, process[index],
-                                                   np.eye(Cm.shape[1]))
+    failed = np.flatnonzero(~(relative <= _RICCATI_RESIDUAL))
+    for index in failed:
+        try:
+            solution = scipy.linalg.solve_discrete_are(T[index].T, Cm[index].T, process[index],
+                                                       np.eye(Cm.shape[1]))
+        except (np.linalg.LinAlgError, ValueError) as exc:
+            raise SolverError(
+                f"the stationary Riccati equation of the prior (P_∞) has no accurate solution "
+                f"for {failed.size} of its {n_batch} (model, λ) pairs: the doubling left a "
+                f"relative residual of up to {np.nanmax(relative[failed]):.1e} (accepted: "
+                f"<= {_RICCATI_RESIDUAL:.0e}) and scipy.linalg.solve_discrete_are failed "
+                f"({exc}). This happens with a large state that the sensors hardly observe "
+                "(the shipped trucks with the latent-force priors); the random-walk prior "
+                "(lam='gcv' or 'ml', method 'dp' or 'smoother') does not need P_∞") from exc
         P[index] = 0.5 * (solution + solution.T)
     return P
 
