@@ -8,7 +8,10 @@ chosen λ and the profile. The paper took 30 s in MATLAB; the target is <= 0.3 s
 It also prints the flop limit of the L-curve grid (issue 18, target 2): the arithmetic the
 DP of Eq. (11) cannot avoid (:func:`dp_flops`), divided by the rate this machine reaches, in
 this run, on a matrix product of the same small size in one thread's worth of work, and the
-ratio of the measured CPU time of the grid to that limit (target <= 3), and the CPU time of
+ratio of the measured CPU time of the grid to that limit (target <= 3); beside it the same
+arithmetic at one core's rate on a large matrix product (:func:`peak_rate`), a bound no small
+product reaches (the compiled kernels beat numpy's batched small product, so the first limit
+is not a bound for them); and the CPU time of
 the GCV and maximum-likelihood grids (the smoother's filter, and for GCV its smoother pass with
 the exact tr H) over the same grid, as multiples of the DP grid's (target <= 2 for GCV), and the
 default identification (GCV) with and without its bands (issue 16: <= 0.3 s).
@@ -65,6 +68,21 @@ def machine_rate(n_z: int, repeats: int = 5) -> float:
             a @ b
         best = min(best, (time.process_time() - start) / 5)
     return 2.0 * a.shape[0] * n_z**3 / best
+
+
+def peak_rate(size: int = 512, repeats: int = 5) -> float:
+    """Floating-point operations per CPU second of a large (size x size) matrix product (BLAS
+    dgemm): what a core reaches on the best-vectorised arithmetic there is, an upper bound of
+    any small-matrix rate. Per CPU second, so it is one core's rate whatever the BLAS threads.
+    """
+    rng = np.random.default_rng(0)
+    a, b = rng.normal(size=(size, size)), rng.normal(size=(size, size))
+    best = np.inf
+    for _ in range(repeats):
+        start = time.process_time()
+        a @ b
+        best = min(best, time.process_time() - start)
+    return 2.0 * size**3 / best
 
 
 def _path_figures(path: str, measurement, scenario, grid, system, repeats: int) -> dict:
@@ -129,6 +147,7 @@ def main(argv: list[str] | None = None) -> int:
                      grid.size, tail)
     rate = machine_rate(n_z)
     limit = flops / rate
+    peak = peak_rate()
     ident = figures["numpy"]["lcurve"][2]
     rmse = vbi.force_rmse_percent(ident.forces, response.tyre_force)
     print(f"machine: {platform.processor() or platform.machine()}, numpy {np.__version__}, "
@@ -138,7 +157,9 @@ def main(argv: list[str] | None = None) -> int:
           f"{rmse[0]:.2f} / {rmse[1]:.2f} %")
     print(f"flop limit of the {grid.size}-λ DP grid: {flops:.3g} flops (n_z = {n_z}, "
           f"{tail} time-varying Riccati steps at most) at {rate / 1e9:.2f} GFLOP/s (batched "
-          f"{n_z}x{n_z} products, measured now) = {1e3 * limit:.1f} ms")
+          f"{n_z}x{n_z} products, measured now) = {1e3 * limit:.1f} ms; at one core's "
+          f"dgemm rate, {peak / 1e9:.1f} GFLOP/s (512x512 product, measured now), "
+          f"{1e3 * flops / peak:.1f} ms")
     header = "".join(f"{path:>22s}" for path in paths)
     print(f"{'':52s}{header}")
 
@@ -149,6 +170,8 @@ def main(argv: list[str] | None = None) -> int:
         [f"{f['first'][0]:.3f} / {f['first'][1]:.3f}" for f in figures.values()])
     row("DP grid CPU [s] (x flop limit, target <= 3)",
         [f"{f['DP']:.4f} ({f['DP'] / limit:.1f} x)" for f in figures.values()])
+    row("DP grid CPU (x flops at the dgemm rate)",
+        [f"{f['DP'] * peak / flops:.1f} x" for f in figures.values()])
     for name in ("GCV", "ML"):
         row(f"{name} grid CPU [s] (x DP grid, target <= 2)",
             [f"{f[name]:.4f} ({f[name] / f['DP']:.2f} x)" for f in figures.values()])

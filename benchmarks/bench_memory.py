@@ -29,6 +29,12 @@ For each stage this prints
 Not run in CI (many minutes at 20 km). The machine is shared: CPU times are printed, with the
 load average.
 
+BLAS threads: one, as the ``vbi`` command gives itself (:func:`vbi.cli.one_blas_thread`),
+unless the environment sets them (printed). With OpenBLAS's default of one thread per core the
+process time of the Wilson-θ crossing counts a second thread that spins on products too small
+to share (span25 at 20 km: 62.5 s against 33.1 s of CPU on one thread, session 10), which is
+not the computation's own cost and bends its exponent (1.10 against 1.02).
+
 ``--time-only`` skips the traced run (the exponents alone, in a fraction of the time).
 
     python benchmarks/bench_memory.py [--min-length M] [--max-length M] [--crossing-only]
@@ -45,9 +51,13 @@ import sys
 import time
 import tracemalloc
 
-import numpy as np
+from vbi.cli import BLAS_THREAD_VARIABLES, one_blas_thread
 
-import vbi
+one_blas_thread()  # before numpy is loaded (module docstring)
+
+import numpy as np  # noqa: E402
+
+import vbi  # noqa: E402
 
 RULES = ("lcurve", "gcv", "ml")
 BRIDGES = {"rigid": None, "span25": "span25", "span20-30-20": "span20-30-20"}
@@ -163,7 +173,8 @@ def main(argv: list[str] | None = None) -> int:
                                             for length in lengths]
     print(f"load average (1 min): before {load_before[0]:.2f}, after {os.getloadavg()[0]:.2f} "
           f"on {os.cpu_count()} cores; lengths {', '.join(f'{x:.0f}' for x in lengths)} m; "
-          f"solver {args.solver}")
+          f"solver {args.solver}; BLAS threads: "
+          + ", ".join(f"{name}={os.environ.get(name, 'unset')}" for name in BLAS_THREAD_VARIABLES))
     for stage in memory[0]:
         n = np.array([row[stage][0] for row in memory], dtype=float)
         peak = np.array([row[stage][2] for row in memory], dtype=float)
