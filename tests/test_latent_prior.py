@@ -558,3 +558,25 @@ def test_an_unsolvable_stationary_riccati_equation_is_a_solver_error():
     fifth = vbi.identification.default_lam_grid(truck)[4:5]
     with pytest.raises(SolverError, match=r"P_∞.*lam='gcv'"):
         road.stationary_covariances(model, fifth)
+
+
+@pytest.mark.parametrize("lam, method", [("latent-ml", "latent"), ("matern-ml", "matern"),
+                                         (1e-9, "matern"), ("matern-tail-ml", "matern-tail")])
+def test_vehicles_with_indeterminate_forces_are_refused_before_any_work(lam, method):
+    """truck3 (a tandem on one rigid body: one self-equilibrated force combination) with an
+    accelerometer on each body and axle passes the identifiability check of vbi.identify, but
+    its indeterminate combination is a state the latent-force priors' data never see: refused
+    with a ParameterError that names the vehicle, the cause and the prior to use; the same
+    record is identified by the random-walk prior."""
+    from vbi.study.trucks import sensors_of
+
+    truck = vbi.load_vehicle("truck3")
+    sensors = sensors_of(truck)
+    n = 400
+    rng = np.random.default_rng(0)
+    positions = 22.0 * np.arange(n)[:, None] / 1000.0 + truck.axle_offsets[None, :]
+    record = vbi.Measurement(1e-2 * rng.standard_normal((n, len(sensors))), 1000.0, 22.0,
+                             sensors, positions)
+    with pytest.raises(ParameterError, match=r"'truck3'.*statically indeterminate.*lam='gcv'"):
+        vbi.identify(record, truck, lam=lam, method=method)
+    assert vbi.identify(record, truck, lam="gcv").forces.shape == (n, 3)

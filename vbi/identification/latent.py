@@ -93,6 +93,7 @@ import scipy.linalg
 from vbi import _checks
 from vbi.errors import ParameterError
 from vbi.identification import road
+from vbi.identification.identifiability import indeterminate_forces
 from vbi.identification.registry import Estimate, LamChoice, Problem
 from vbi.seeds import derived_seed
 from vbi.vehicle import Vehicle
@@ -307,12 +308,42 @@ def _build(vehicle: Vehicle, sensor_matrix: np.ndarray, h: float, corner_frequen
 
 
 def _models(problem: Problem, family: str) -> list[LatentForceModel]:
-    """One model of ``family`` (:data:`FAMILIES`) per corner frequency of :func:`corner_grid`."""
+    """One model of ``family`` (:data:`FAMILIES`) per corner frequency of :func:`corner_grid`.
+
+    Raises
+    ------
+    ParameterError
+        If the vehicle has statically indeterminate axle forces (:func:`_require_determinate`).
+    """
+    _require_determinate(problem.vehicle)
     system = problem.system
     sensor_matrix = road.sensor_matrix_of(problem)
     return [_build(problem.vehicle, sensor_matrix, system.time_step, f_c,
                    FAMILIES[family](f_c))
             for f_c in corner_grid(1.0 / system.time_step)]
+
+
+def _require_determinate(vehicle: Vehicle) -> None:
+    """Refuse a vehicle whose axle forces have statically indeterminate combinations.
+
+    A self-equilibrated combination (three axles on one rigid body, a tandem without axle
+    masses: :func:`vbi.identification.identifiability.indeterminate_forces`) causes no
+    acceleration, so under these priors it is a state the data never see. With the random walk
+    rolled off (``"latent"``) it is undetectable and the stationary Riccati equation has no
+    stabilising solution; with the Matérn force it is stable but, on the shipped trucks, neither
+    the doubling nor scipy's Schur solver reached an accurate ``P_∞`` for 209 of truck3's and
+    352 of truck5's 533 (corner, λ) pairs (session 10). The random-walk prior handles such
+    vehicles (it reports the determinate part).
+    """
+    n_indeterminate = indeterminate_forces(vehicle).shape[1]
+    if n_indeterminate:
+        raise ParameterError(
+            f"the latent-force priors (latent, matern, matern-tail) do not support vehicle "
+            f"{vehicle.name!r}: {n_indeterminate} combination(s) of its axle forces are "
+            "statically indeterminate (self-equilibrated, they cause no acceleration), and "
+            "the stationary Riccati equation of these priors then has no accurate solution; "
+            "use the random-walk prior (lam='gcv' or 'ml', method 'dp' or 'smoother'), which "
+            "identifies the determinate part")
 
 
 def log_likelihood(model: LatentForceModel, data: np.ndarray, lam_grid: np.ndarray,

@@ -395,9 +395,9 @@ def _doubling(T: np.ndarray, Cm: np.ndarray, process: np.ndarray) -> np.ndarray:
                 f"for {failed.size} of its {n_batch} (model, λ) pairs: the doubling left a "
                 f"relative residual of up to {np.nanmax(relative[failed]):.1e} (accepted: "
                 f"<= {_RICCATI_RESIDUAL:.0e}) and scipy.linalg.solve_discrete_are failed "
-                f"({exc}). This happens with a large state that the sensors hardly observe "
-                "(the shipped trucks with the latent-force priors); the random-walk prior "
-                "(lam='gcv' or 'ml', method 'dp' or 'smoother') does not need P_∞") from exc
+                f"({exc}). This happens with states that the sensors hardly observe (slow, "
+                "lightly damped modes of a large vehicle); the random-walk prior (lam='gcv' or "
+                "'ml', method 'dp' or 'smoother') does not need P_∞") from exc
         P[index] = 0.5 * (solution + solution.T)
     return P
 
