@@ -12,6 +12,8 @@ samples, Wilson-θ data, SNR 20 dB). Timed, best of ``--repeats``:
 * the latent-force priors (``lam="latent-ml", method="latent"`` and ``lam="matern-ml",
   method="matern"``): λ and the corner frequency by maximum likelihood (13 corners × the λ
   grid), bands and 200 posterior draws;
+* the Matérn-3/2 prior without posterior draws (``draws=0``: forces and their bands, no
+  profile std, bands or IRI intervals);
 * the Matérn-3/2 prior with an ``f⁻²`` tail (``lam="matern-tail-ml", method="matern-tail"``):
   the Matérn search and 6 more models with a zero (:data:`vbi.identification.latent.TAIL_RATIOS`
   on two corners) at each λ.
@@ -59,6 +61,9 @@ def main(argv: list[str] | None = None) -> int:
             lambda: vbi.identify(measurement, vehicle, lam="latent-ml", method="latent"),
         "Matérn-3/2 prior (matern-ml, matern; bands, 200 draws)":
             lambda: vbi.identify(measurement, vehicle, lam="matern-ml", method="matern"),
+        "Matérn-3/2 prior, no draws (matern-ml, matern, draws=0)":
+            lambda: vbi.identify(measurement, vehicle, lam="matern-ml", method="matern",
+                                 draws=0),
         "Matérn-3/2 prior with f⁻² tail (matern-tail-ml, matern-tail)":
             lambda: vbi.identify(measurement, vehicle, lam="matern-tail-ml",
                                  method="matern-tail"),

@@ -580,3 +580,45 @@ def test_vehicles_with_indeterminate_forces_are_refused_before_any_work(lam, met
     with pytest.raises(ParameterError, match=r"'truck3'.*statically indeterminate.*lam='gcv'"):
         vbi.identify(record, truck, lam=lam, method=method)
     assert vbi.identify(record, truck, lam="gcv").forces.shape == (n, 3)
+
+
+@pytest.fixture(scope="module")
+def short_record():
+    """The half-car on a rigid class-A road, 25 m at 22 m/s (1 137 samples), SNR 20 dB."""
+    scenario = vbi.Scenario.from_names("halfcar", None, road_class="A", seed=3,
+                                       approach_length=25.0)
+    return scenario.vehicle, vbi.simulate(scenario, solver="wilson").measure(snr_db=20.0,
+                                                                              seed=4)
+
+
+@pytest.mark.parametrize("lam, method", [("matern-ml", "matern"), (1e-9, "road")])
+def test_draws_on_request_change_nothing_else(short_record, lam, method):
+    """``draws=0`` keeps no draws and no profile std, ``draws=k`` keeps k; the posterior mean,
+    the force bands and (road prior) the roughness are the same numbers whatever the draws
+    (the draws are taken after the smoother, from their own stream)."""
+    vehicle, measurement = short_record
+    full = vbi.identify(measurement, vehicle, lam=lam, method=method)
+    none = vbi.identify(measurement, vehicle, lam=lam, method=method, draws=0)
+    some = vbi.identify(measurement, vehicle, lam=lam, method=method, draws=7)
+    n = measurement.n_samples
+    assert full.info["contact_displacement_draws"].shape == (road.DEFAULT_DRAWS, n, 2)
+    assert some.info["contact_displacement_draws"].shape == (7, n, 2)
+    assert "contact_displacement_draws" not in none.info
+    assert none.contact_displacement_std is None and full.contact_displacement_std is not None
+    for other in (none, some):
+        assert other.lam == full.lam
+        np.testing.assert_array_equal(other.forces, full.forces)
+        np.testing.assert_array_equal(other.force_std, full.force_std)
+        np.testing.assert_array_equal(other.contact_displacement, full.contact_displacement)
+        if method == "road":
+            assert other.info["roughness"] == full.info["roughness"]
+
+
+def test_bad_draws(short_record):
+    vehicle, measurement = short_record
+    with pytest.raises(ParameterError, match=r"draws is used only by .*'matern'.*method='dp'"):
+        vbi.identify(measurement, vehicle, lam=1e-9, draws=10)
+    with pytest.raises(ParameterError, match="draws must be >= 0, got -1"):
+        vbi.identify(measurement, vehicle, lam=1e-9, method="matern", draws=-1)
+    with pytest.raises(TypeError, match="draws must be an integer, got 2.5"):
+        vbi.identify(measurement, vehicle, lam=1e-9, method="matern", draws=2.5)

@@ -56,12 +56,21 @@ def in_range(name: str, value: Any, low: float, high: float, *, high_open: bool 
 
 def positive_int(name: str, value: Any) -> int:
     """Return ``value`` as an int >= 1, or raise naming ``name``."""
+    return _int_at_least(name, value, 1)
+
+
+def non_negative_int(name: str, value: Any) -> int:
+    """Return ``value`` as an int >= 0, or raise naming ``name``."""
+    return _int_at_least(name, value, 0)
+
+
+def _int_at_least(name: str, value: Any, low: int) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
         raise ParameterTypeError(
             f"{name} must be an integer, got {value!r} ({type(value).__name__})"
         )
-    if value < 1:
-        raise ParameterError(f"{name} must be >= 1, got {value!r}")
+    if value < low:
+        raise ParameterError(f"{name} must be >= {low}, got {value!r}")
     return int(value)
 
 

@@ -500,9 +500,9 @@ def _estimate(problem: Problem, lam: float, family: str) -> Estimate:
         "forces_at_samples": True,
     }
     w_std = None
-    if model.displacement_rows is not None:
+    if model.displacement_rows is not None and problem.draws:
         w_draws = road._posterior_draws(model, problem.data, lam, posterior.noise_variance,
-                                        road.DEFAULT_DRAWS,
+                                        problem.draws,
                                         derived_seed("latent draws", *problem.data.shape),
                                         rows=model.displacement_rows,
                                         predicted=predicted[best])
@@ -519,10 +519,11 @@ def estimate(problem: Problem, lam: float) -> Estimate:
     At λ, the corner frequency of largest likelihood on :func:`corner_grid` (``f_L = 0``),
     and the posterior under that prior: states ``X̂ = {y, ẏ, g}`` at the sample times
     (``g = −F``), the standard deviations of the forces and (undamped contact) of ``w_v``
-    from :data:`vbi.identification.road.DEFAULT_DRAWS` posterior draws, and in ``info``:
-    ``noise_variance``, ``log_likelihood``, ``corner_frequency`` [Hz],
-    ``contact_displacement_draws`` (n_draws, n_samples, n_axles) [m] (undamped contact only),
-    ``zero_frequency`` [Hz] (``inf`` for these families: no zero).
+    from ``problem.draws`` posterior draws, and in ``info``: ``noise_variance``,
+    ``log_likelihood``, ``corner_frequency`` [Hz], ``contact_displacement_draws``
+    (n_draws, n_samples, n_axles) [m] (undamped contact and ``problem.draws > 0`` only; with
+    0 draws neither they nor the std of ``w_v``), ``zero_frequency`` [Hz] (``inf`` for these
+    families: no zero).
     The initial-state options of :func:`vbi.identify` do not change this prior (module
     docstring).
     """

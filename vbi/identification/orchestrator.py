@@ -93,6 +93,7 @@ def identify(
     initial_state: str = "rest",
     drift_correction: tuple[float, float] | None = None,
     noise_std: float | Any = None,
+    draws: int | None = None,
 ) -> Identification:
     """Identify the dynamic axle forces and the profile under each wheel (paper §2.3–2.4).
 
@@ -128,6 +129,14 @@ def identify(
         Measurement noise standard deviation [m/s²] for the smoother (one value, or one per
         channel, whose mean square is used since Eq. (11) weighs channels equally); default
         estimated. Only with ``method="smoother"`` or ``lam="ml"``.
+    draws : int, optional
+        Posterior draws of the displacement under each wheel that the methods with draws
+        (``"road"``, ``"latent"``, ``"matern"``, ``"matern-tail"``) keep in
+        ``info["contact_displacement_draws"]`` for profile bands and IRI intervals
+        (:mod:`vbi.identification.posterior`); default
+        :data:`~vbi.identification.registry.DEFAULT_DRAWS` (200). ``0`` skips them, and with
+        them ``contact_displacement_std``: the draws are most of these methods' time (the
+        Matérn prior on the default record: 0.50 of 0.65 s). Only with those methods.
 
     Returns
     -------
@@ -165,6 +174,7 @@ def identify(
     rule, lam_value, grid = _parse_lam(lam, lam_grid, vehicle)
     drift = _parse_drift(drift_correction)
     noise_variance = _parse_noise(noise_std, method, rule, len(sensors))
+    n_draws = _parse_draws(draws, method)
 
     system = vehicle_state_space(vehicle, sensors, measurement.fs)
     indeterminate = require_identifiable(vehicle, sensors).indeterminate  # names missing sensors
@@ -178,7 +188,7 @@ def identify(
 
     problem = registry.Problem(system=system, data=data, vehicle=vehicle, initial_state=start,
                                initial_force_known=force_known, noise_variance=noise_variance,
-                               speed=measurement.speed)
+                               speed=measurement.speed, draws=n_draws)
     curve, scores = None, {}
     if rule != "given":  # a λ rule of the registry chooses λ on the grid
         choice = registry.get_lam_rule(rule)(problem, grid)
@@ -314,6 +324,18 @@ def _parse_drift(drift: Any) -> tuple[float, float] | None:
     if not x_a < x_b:
         raise ParameterError(f"drift_correction must have x_a < x_b, got ({x_a}, {x_b})")
     return x_a, x_b
+
+
+def _parse_draws(draws: Any, method: str) -> int:
+    """The number of posterior draws for the method (the default when None)."""
+    if draws is None:
+        return registry.DEFAULT_DRAWS
+    users = registry.draw_users()
+    if method not in users:
+        raise ParameterError(
+            f"draws is used only by the methods with posterior draws "
+            f"({', '.join(map(repr, users))}), got method={method!r}")
+    return _checks.non_negative_int("draws", draws)
 
 
 def _parse_noise(noise_std: Any, method: str, rule: str, n_sensors: int) -> float | None:

@@ -1,9 +1,10 @@
 """What the posterior draws of an identification give: profile bands and IRI with intervals.
 
-The draws are those of the simulation smoother (Durbin & Koopman 2002) under the road prior
-(:func:`vbi.identification.road.posterior_draws`, kept by :func:`vbi.identify` with
-``method="road"`` in ``info["contact_displacement_draws"]``): draws of the contact
-displacement ``w_v`` under each wheel, shape (n_draws, n_samples, n_axles) [m].
+The draws are those of the simulation smoother (Durbin & Koopman 2002) under the road or a
+latent-force prior (:func:`vbi.identification.road.posterior_draws`, kept by
+:func:`vbi.identify` with ``method="road"``, ``"latent"``, ``"matern"`` or ``"matern-tail"``
+in ``info["contact_displacement_draws"]``, unless it was given ``draws=0``): draws of the
+contact displacement ``w_v`` under each wheel, shape (n_draws, n_samples, n_axles) [m].
 
 * **Profile bands relative to the chord.** Accelerations do not observe the vehicle's
   rigid-body position on the road (a road offset and grade cause no acceleration), so the raw
@@ -37,14 +38,15 @@ def draws_of(identification: Any) -> np.ndarray:
     Raises
     ------
     ParameterError
-        If the identification holds none (only ``method="road"`` draws them).
+        If the identification holds none (a method without draws, or ``draws=0``).
     """
     draws = identification.info.get("contact_displacement_draws")
     if draws is None:
         raise ParameterError(
             f"the identification (method={identification.method!r}) holds no posterior "
-            "draws: identify with method='road' (lam='road-ml') for profile bands and IRI "
-            "intervals")
+            "draws: identify with a prior that draws them (method='matern' with "
+            "lam='matern-ml', or method='road' with lam='road-ml') and draws > 0 for profile "
+            "bands and IRI intervals")
     return np.asarray(draws)
 
 

@@ -36,15 +36,22 @@ if TYPE_CHECKING:
 __all__ = [
     "LAM_RULES",
     "METHODS",
+    "DEFAULT_DRAWS",
     "Entry",
     "Estimate",
     "LamChoice",
     "Problem",
     "describe",
+    "draw_users",
     "get_lam_rule",
     "get_method",
     "noise_variance_users",
 ]
+
+#: Posterior draws of the contact displacement that a method with draws keeps by default
+#: (:attr:`Problem.draws`): enough for a 90 % interval of the IRI and a 95 % profile band
+#: from their quantiles.
+DEFAULT_DRAWS = 200
 
 
 @dataclass(frozen=True)
@@ -60,11 +67,15 @@ class Entry:
     uses_noise_variance : bool
         Whether the implementation uses a given noise variance σ² (so that
         :func:`vbi.identify` accepts ``noise_std`` with it).
+    draws : bool
+        Whether the method draws from the posterior (:attr:`Problem.draws`, so that
+        :func:`vbi.identify` accepts ``draws`` with it).
     """
 
     target: str
     description: str
     uses_noise_variance: bool = False
+    draws: bool = False
 
     def __post_init__(self) -> None:
         module, _, function = str(self.target).partition(":")
@@ -101,6 +112,9 @@ class Problem:
         (``uses_noise_variance``); None: they estimate it.
     speed : float or None [m/s]
         Vehicle speed, for the priors that map the road from space to time (``"road"``).
+    draws : int
+        Posterior draws of the contact displacement that a method with draws (``draws``
+        of its :class:`Entry`) keeps; 0: none (the method then gives no profile std).
     """
 
     system: AugmentedStateSpace
@@ -110,6 +124,7 @@ class Problem:
     initial_force_known: bool
     noise_variance: float | None = None
     speed: float | None = None
+    draws: int = DEFAULT_DRAWS
 
 
 @dataclass(frozen=True)
@@ -163,20 +178,20 @@ METHODS: dict[str, Entry] = {
     "road": Entry("vbi.identification.road:estimate",
                   "smoother under the road-driven prior (ISO 8608 road under each wheel as a "
                   "state), with bands and the roughness G_d(n0)",
-                  uses_noise_variance=True),
+                  uses_noise_variance=True, draws=True),
     "latent": Entry("vbi.identification.latent:estimate",
                     "smoother under the latent-force prior (force rate an Ornstein-Uhlenbeck "
                     "process: a random walk rolled off above a corner frequency), with bands",
-                    uses_noise_variance=True),
+                    uses_noise_variance=True, draws=True),
     "matern": Entry("vbi.identification.latent:estimate_matern",
                     "smoother under the Matern-3/2 force prior (a stationary force, flat below "
                     "a corner frequency, f^-4 above), with bands",
-                    uses_noise_variance=True),
+                    uses_noise_variance=True, draws=True),
     "matern-tail": Entry("vbi.identification.latent:estimate_matern_tail",
                          "smoother under the Matern-3/2 force prior with a zero in its "
                          "shaping filter (flat, f^-4 above a corner, f^-2 above the zero), "
                          "with bands",
-                         uses_noise_variance=True),
+                         uses_noise_variance=True, draws=True),
 }
 
 #: λ rules, in report order: name -> implementation of the λ-rule contract.
@@ -222,6 +237,11 @@ def noise_variance_users() -> dict[str, tuple[str, ...]]:
         kind: tuple(name for name, entry in registry.items() if entry.uses_noise_variance)
         for kind, registry in (("method", METHODS), ("lam", LAM_RULES))
     }
+
+
+def draw_users() -> tuple[str, ...]:
+    """Names of the methods that draw from the posterior (``draws`` of their entry)."""
+    return tuple(name for name, entry in METHODS.items() if entry.draws)
 
 
 def describe(registry: Mapping[str, Entry]) -> str:

@@ -75,7 +75,7 @@ import scipy.linalg
 
 from vbi import _checks, _lti
 from vbi.errors import ParameterError, SolverError
-from vbi.identification import _kernels, _road_kernels
+from vbi.identification import _kernels, _road_kernels, registry
 from vbi.identification.registry import Estimate, LamChoice, Problem
 from vbi.profiles import ISO8608_CLASSES, ISO8608_REFERENCE_FREQUENCY
 from vbi.seeds import derived_seed
@@ -96,9 +96,10 @@ __all__ = [
     "smooth",
 ]
 
-#: Posterior draws that :func:`estimate` takes (the std of ``w`` from them has a relative
-#: standard error of ``1/√(2 (n − 1))`` ≈ 5 %).
-DEFAULT_DRAWS = 200
+#: Posterior draws that :func:`estimate` takes unless the problem asks for another number
+#: (:data:`vbi.identification.registry.DEFAULT_DRAWS`; the std of ``w`` from them has a
+#: relative standard error of ``1/√(2 (n − 1))`` ≈ 5 %).
+DEFAULT_DRAWS = registry.DEFAULT_DRAWS
 #: Points per decade of λ of the fine grid on which the roughness interval is read.
 _FINE_POINTS_PER_DECADE = 20
 #: Half-width of that fine grid around the best λ of the coarse grid [decades].
@@ -922,9 +923,12 @@ def estimate(problem: Problem, lam: float) -> Estimate:
     """Method ``"road"`` of :data:`vbi.identification.registry.METHODS` (its contract).
 
     The posterior under the road prior at λ: states ``X̂ = {y, ẏ, g}`` with ``g = −F`` at the
-    sample times, the standard deviations of the forces and of ``w`` (relative to the start),
-    and in ``info``: ``noise_variance``, ``log_likelihood``, ``roughness`` (G_d(n0) [m³] at
-    this λ), ``roughness_interval``, ``roughness_class``, ``roughness_class_probability``.
+    sample times, the standard deviations of the forces and of ``w`` (relative to the start,
+    from the posterior draws), and in ``info``: ``noise_variance``, ``log_likelihood``,
+    ``roughness`` (G_d(n0) [m³] at this λ), ``roughness_interval``, ``roughness_class``,
+    ``roughness_class_probability``, ``contact_displacement_draws`` (``problem.draws`` draws
+    of ``w``, shape (n_draws, n_samples, n_axles) [m]; with ``problem.draws = 0`` neither the
+    draws nor the std of ``w``).
     """
     model = _model_of(problem)
     lam = _checks.positive("lam", lam)
@@ -936,13 +940,8 @@ def estimate(problem: Problem, lam: float) -> Estimate:
     force_maps = model.force_rows @ model.observable_basis  # F = K_t (Lᵀ y − w) = (F V) z
     force_std = np.sqrt(np.maximum(np.einsum(
         "ai,jik,ak->ja", force_maps, posterior.observable_covariance, force_maps), 0.0))
-    w_draws = _posterior_draws(model, problem.data, lam, posterior.noise_variance,
-                               DEFAULT_DRAWS, derived_seed("posterior draws", *problem.data.shape),
-                               rows=model.displacement_rows,
-                               predicted=predicted)  # (n_draws, n_samples, n_axles)
-    w_std = np.std(w_draws, axis=0, ddof=1)
     rough = roughness(model, problem.data, lam, problem.noise_variance)
-    return Estimate(states=states, force_std=force_std, contact_displacement_std=w_std, info={
+    info = {
         "noise_variance": posterior.noise_variance,
         "log_likelihood": posterior.log_likelihood,
         "roughness": float(model.roughness(lam, posterior.noise_variance)),
@@ -950,5 +949,15 @@ def estimate(problem: Problem, lam: float) -> Estimate:
         "roughness_class": rough.road_class,
         "roughness_class_probability": rough.class_probability,
         "forces_at_samples": True,
-        "contact_displacement_draws": w_draws,
-    })
+    }
+    w_std = None
+    if problem.draws:
+        w_draws = _posterior_draws(model, problem.data, lam, posterior.noise_variance,
+                                   problem.draws,
+                                   derived_seed("posterior draws", *problem.data.shape),
+                                   rows=model.displacement_rows,
+                                   predicted=predicted)  # (n_draws, n_samples, n_axles)
+        w_std = np.std(w_draws, axis=0, ddof=1)
+        info["contact_displacement_draws"] = w_draws
+    return Estimate(states=states, force_std=force_std, contact_displacement_std=w_std,
+                    info=info)
