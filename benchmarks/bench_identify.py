@@ -13,8 +13,9 @@ arithmetic at one core's rate on a large matrix product (:func:`peak_rate`), a b
 product reaches (the compiled kernels beat numpy's batched small product, so the first limit
 is not a bound for them); and the CPU time of
 the GCV and maximum-likelihood grids (the smoother's filter, and for GCV its smoother pass with
-the exact tr H) over the same grid, as multiples of the DP grid's (target <= 2 for GCV), and the
-default identification (GCV) with and without its bands (issue 16: <= 0.3 s).
+the exact tr H) over the same grid, as multiples of the DP grid's (target <= 2 for GCV), GCV with
+and without its bands, and the default identification (the Matérn-3/2 prior with its force
+bands; issue 16: <= 0.3 s).
 
 Every figure is printed for both paths side by side: numpy (``VBI_NUMBA=0``) and, when numba
 is installed, the compiled kernels (``VBI_NUMBA=1``; the first identifications of the process
@@ -91,11 +92,12 @@ def _path_figures(path: str, measurement, scenario, grid, system, repeats: int) 
     vehicle = scenario.vehicle
     start, start_cpu = time.perf_counter(), time.process_time()
     vbi.identify(measurement, vehicle, lam="lcurve", lam_grid=grid)  # first call: numba's
-    vbi.identify(measurement, vehicle, method="smoother", lam_grid=grid)  # import, cache load
+    vbi.identify(measurement, vehicle, lam="gcv", method="smoother", lam_grid=grid)  # import,
+    vbi.identify(measurement, vehicle, lam_grid=grid)  # numba's cache load
     first = (time.perf_counter() - start, time.process_time() - start_cpu)
     figures: dict = {"first": first}
-    for label, options in (("lcurve", {"lam": "lcurve"}), ("default", {}),
-                           ("bands", {"method": "smoother"})):
+    for label, options in (("lcurve", {"lam": "lcurve"}), ("gcv", {"lam": "gcv"}),
+                           ("bands", {"lam": "gcv", "method": "smoother"}), ("default", {})):
         wall, cpu = [], []
         for _ in range(repeats):
             start, start_cpu = time.perf_counter(), time.process_time()
@@ -176,8 +178,9 @@ def main(argv: list[str] | None = None) -> int:
         row(f"{name} grid CPU [s] (x DP grid, target <= 2)",
             [f"{f[name]:.4f} ({f[name] / f['DP']:.2f} x)" for f in figures.values()])
     for key, label in (("lcurve", "identify, L-curve (paper) [s wall/CPU]"),
-                       ("default", "identify, default (GCV, dp) [s wall/CPU]"),
-                       ("bands", "identify, GCV with bands (smoother) [s wall/CPU]")):
+                       ("gcv", "identify, GCV (dp) [s wall/CPU]"),
+                       ("bands", "identify, GCV with bands (smoother) [s wall/CPU]"),
+                       ("default", "identify, default (Matérn, force bands) [s wall/CPU]")):
         row(label, [f"{f[key][0]:.3f} / {f[key][1]:.3f}" for f in figures.values()])
     if "compiled" in figures:
         numpy_, compiled = figures["numpy"], figures["compiled"]

@@ -3,27 +3,24 @@
 Default crossing (half-car, span25, ISO class A, 100 m approach, 22 m/s, 1000 Hz, about 5 700
 samples, Wilson-θ data, SNR 20 dB). Timed, best of ``--repeats``:
 
-* DP only at one given λ (the λ the default rule picks): the cheapest identification;
-* the default, ``vbi.identify(m, vehicle)`` (rule :data:`DEFAULT_LAM_RULE`, method ``dp``);
-* the default rule with bands (``method="smoother"``);
+* DP only at one given λ (the λ GCV picks): the cheapest identification;
+* the default, ``vbi.identify(m, vehicle)`` (the Matérn-3/2 prior, λ and corner by maximum
+  likelihood, forces with their bands, no posterior draws);
+* GCV by DP (the default until session 10), and with bands (``method="smoother"``);
 * L-curve by DP (the paper's method);
-* the road prior (``lam="road-ml", method="road"``): G_d(n0) with its interval, bands and
+* the road prior (``lam="road-ml"``, its method ``road``): G_d(n0) with its interval, bands and
   200 posterior draws;
-* the latent-force priors (``lam="latent-ml", method="latent"`` and ``lam="matern-ml",
-  method="matern"``): λ and the corner frequency by maximum likelihood (13 corners × the λ
-  grid), bands and 200 posterior draws;
-* the Matérn-3/2 prior without posterior draws (``draws=0``: forces and their bands, no
-  profile std, bands or IRI intervals);
-* the Matérn-3/2 prior with an ``f⁻²`` tail (``lam="matern-tail-ml", method="matern-tail"``):
-  the Matérn search and 6 more models with a zero (:data:`vbi.identification.latent.TAIL_RATIOS`
-  on two corners) at each λ.
+* the latent-force priors (``lam="latent-ml"`` and ``lam="matern-ml"``): λ and the corner
+  frequency by maximum likelihood (13 corners × the λ grid), bands and 200 posterior draws;
+* the Matérn-3/2 prior with an ``f⁻²`` tail (``lam="matern-tail-ml"``): the Matérn search and
+  6 more models with a zero (:data:`vbi.identification.latent.TAIL_RATIOS` on two corners) at
+  each λ, and 200 draws.
 
 Each line prints the best wall time, the CPU time of that call (``time.process_time``: the
 machine may be shared), and the wall-time ratio to DP only; the load average, the path
 (``VBI_NUMBA``) and the BLAS threads (``OPENBLAS_NUM_THREADS``; the ``vbi`` command sets one)
-are printed first. Targets (issue 16): the default including bands <= 0.3 s, the road and
-latent-force priors <= 1 s each, and the Matérn prior <= 0.5 s compiled (the bar for making it
-the default), on an idle machine.
+are printed first. Targets (issue 16): the default including its force bands <= 0.3 s, the
+road and latent-force priors <= 1 s each, on an idle machine.
 
     OPENBLAS_NUM_THREADS=1 VBI_NUMBA=0 python benchmarks/bench_uncertainty.py [--repeats N]
 """
@@ -36,7 +33,7 @@ import platform
 import time
 
 import vbi
-from vbi.identification.orchestrator import DEFAULT_LAM_RULE
+from vbi.identification.registry import DEFAULT_DRAWS
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -48,25 +45,25 @@ def main(argv: list[str] | None = None) -> int:
     measurement = response.measure(snr_db=20.0, seed=1)
     vehicle = scenario.vehicle
     default = vbi.identify(measurement, vehicle)  # warm-up: imports, caches
-    lam = default.lam
+    lam = vbi.identify(measurement, vehicle, lam="gcv").lam
+    draws = DEFAULT_DRAWS
     cases = {
         f"DP only, given λ = {lam:.3g}": lambda: vbi.identify(measurement, vehicle, lam=lam),
-        f"default ({DEFAULT_LAM_RULE}, dp)": lambda: vbi.identify(measurement, vehicle),
-        f"default rule with bands ({DEFAULT_LAM_RULE}, smoother)":
-            lambda: vbi.identify(measurement, vehicle, method="smoother"),
+        f"default ({default.lam_rule}, {default.method}; force bands, no draws)":
+            lambda: vbi.identify(measurement, vehicle),
+        "GCV, dp (the default until session 10)":
+            lambda: vbi.identify(measurement, vehicle, lam="gcv"),
+        "GCV with bands (gcv, smoother)":
+            lambda: vbi.identify(measurement, vehicle, lam="gcv", method="smoother"),
         "L-curve, dp (paper)": lambda: vbi.identify(measurement, vehicle, lam="lcurve"),
-        "road prior (road-ml, road; bands, G_d, 200 draws)":
-            lambda: vbi.identify(measurement, vehicle, lam="road-ml", method="road"),
-        "latent-force prior (latent-ml, latent; bands, 200 draws)":
-            lambda: vbi.identify(measurement, vehicle, lam="latent-ml", method="latent"),
-        "Matérn-3/2 prior (matern-ml, matern; bands, 200 draws)":
-            lambda: vbi.identify(measurement, vehicle, lam="matern-ml", method="matern"),
-        "Matérn-3/2 prior, no draws (matern-ml, matern, draws=0)":
-            lambda: vbi.identify(measurement, vehicle, lam="matern-ml", method="matern",
-                                 draws=0),
-        "Matérn-3/2 prior with f⁻² tail (matern-tail-ml, matern-tail)":
-            lambda: vbi.identify(measurement, vehicle, lam="matern-tail-ml",
-                                 method="matern-tail"),
+        f"road prior (road-ml, road; bands, G_d, {draws} draws)":
+            lambda: vbi.identify(measurement, vehicle, lam="road-ml", draws=draws),
+        f"latent-force prior (latent-ml, latent; bands, {draws} draws)":
+            lambda: vbi.identify(measurement, vehicle, lam="latent-ml", draws=draws),
+        f"Matérn-3/2 prior (matern-ml, matern; bands, {draws} draws)":
+            lambda: vbi.identify(measurement, vehicle, lam="matern-ml", draws=draws),
+        f"Matérn-3/2 prior with f⁻² tail (matern-tail-ml, matern-tail; {draws} draws)":
+            lambda: vbi.identify(measurement, vehicle, lam="matern-tail-ml", draws=draws),
     }
     print(f"vbi {vbi.__version__}; {platform.machine()}, {os.cpu_count()} CPUs, "
           f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}, "

@@ -33,6 +33,7 @@ import numpy as np
 from scipy.signal import csd, welch
 
 from vbi.identification.posterior import draws_of
+from vbi.identification.registry import DEFAULT_DRAWS
 from vbi.metrics import iri
 from vbi.metrics.iri import GOLDEN_CAR, IRI_BASE_LENGTH, IRI_SPEED
 from vbi.profiles import Profile
@@ -88,7 +89,7 @@ def spectra(x: np.ndarray, truth: np.ndarray, mean: np.ndarray, draws: np.ndarra
 
 def main(n_seeds: int = 4) -> None:
     variants = {"gcv": {"lam": "gcv", "method": "smoother"},
-                "matern": {"lam": "matern-ml", "method": "matern"}}
+                "matern": {"lam": "matern-ml", "method": "matern", "draws": DEFAULT_DRAWS}}
     rows = []
     started, cpu = time.perf_counter(), time.process_time()
     for road_class in CLASSES:

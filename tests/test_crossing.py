@@ -89,7 +89,9 @@ def test_arrays_use_the_one_vocabulary_and_write_round_trips(default_result, tmp
 
 
 def test_reidentify_changes_only_the_identification(default_result):
-    again = default_result.with_identification(lam=default_result.identification.lam)
+    # the default rule's method at its λ (a given λ alone would take "dp", the random walk)
+    again = default_result.with_identification(lam=default_result.identification.lam,
+                                               method=default_result.identification.method)
     assert again.response is default_result.response
     assert_allclose(again.identification.forces, default_result.identification.forces,
                     rtol=1e-10, atol=1e-9)

@@ -300,10 +300,11 @@ def _short(response, n=200):
         ({"drift_correction": (5.0, 1.0)}, ParameterError, "x_a < x_b"),
         ({"drift_correction": (1.0, 500.0)}, ParameterError, "within the path of every wheel"),
         ({"drift_correction": 3.0}, ParameterError, "two road coordinates"),
-        ({"noise_std": 0.1}, ParameterError,
+        ({"lam": "gcv", "noise_std": 0.1}, ParameterError,
          "only by method='smoother' and method='road' and method='latent' and method='matern' "
          "and method='matern-tail' and lam='ml'"),
         ({"method": "smoother", "noise_std": [0.1, 0.2, 0.3]}, ParameterError, "one per channel"),
+        ({"lam": "gcv", "draws": 5}, ParameterError, "draws is used only by"),
         ({"lam": "lcurve", "unknown_option": 1}, TypeError, "unknown_option"),
     ],
 )

@@ -307,7 +307,8 @@ def test_rule_and_method_through_identify(default_crossing, method):
     n = 1500
     m = response.measure(snr_db=20.0, seed=1)
     measurement = vbi.Measurement(m.signals[:n], m.fs, m.speed, m.sensors, m.axle_positions[:n])
-    result = vbi.identify(measurement, scenario.vehicle, lam=f"{method}-ml", method=method)
+    result = vbi.identify(measurement, scenario.vehicle, lam=f"{method}-ml", method=method,
+                          draws=road.DEFAULT_DRAWS)
     assert result.forces.shape == result.force_std.shape == (n, 2)
     assert result.info["corner_frequency"] in latent.corner_grid(measurement.fs)
     assert result.info["contact_displacement_draws"].shape == (road.DEFAULT_DRAWS, n, 2)
@@ -421,13 +422,13 @@ def test_pairs_solved_together_equal_each_lam_solved_alone(vehicle):
                                        atol=1e-14 * np.abs(alone).max())
 
 
-def _problem(vehicle, data):
+def _problem(vehicle, data, draws=road.DEFAULT_DRAWS):
     from vbi.identification.registry import Problem
     from vbi.identification.statespace import vehicle_state_space
 
     system = vehicle_state_space(vehicle, vehicle.default_sensors, FS)
     return Problem(system=system, data=data, vehicle=vehicle, initial_state=None,
-                   initial_force_known=False)
+                   initial_force_known=False, draws=draws)
 
 
 #: Rule and method of each family.
@@ -593,12 +594,12 @@ def short_record():
 
 @pytest.mark.parametrize("lam, method", [("matern-ml", "matern"), (1e-9, "road")])
 def test_draws_on_request_change_nothing_else(short_record, lam, method):
-    """``draws=0`` keeps no draws and no profile std, ``draws=k`` keeps k; the posterior mean,
-    the force bands and (road prior) the roughness are the same numbers whatever the draws
-    (the draws are taken after the smoother, from their own stream)."""
+    """``draws`` asked for are kept (``DEFAULT_DRAWS``, or k), none by default, and then no
+    profile std either; the posterior mean, the force bands and (road prior) the roughness are
+    the same numbers whatever the draws (taken after the smoother, from their own stream)."""
     vehicle, measurement = short_record
-    full = vbi.identify(measurement, vehicle, lam=lam, method=method)
-    none = vbi.identify(measurement, vehicle, lam=lam, method=method, draws=0)
+    full = vbi.identify(measurement, vehicle, lam=lam, method=method, draws=road.DEFAULT_DRAWS)
+    none = vbi.identify(measurement, vehicle, lam=lam, method=method)
     some = vbi.identify(measurement, vehicle, lam=lam, method=method, draws=7)
     n = measurement.n_samples
     assert full.info["contact_displacement_draws"].shape == (road.DEFAULT_DRAWS, n, 2)
@@ -617,7 +618,7 @@ def test_draws_on_request_change_nothing_else(short_record, lam, method):
 def test_bad_draws(short_record):
     vehicle, measurement = short_record
     with pytest.raises(ParameterError, match=r"draws is used only by .*'matern'.*method='dp'"):
-        vbi.identify(measurement, vehicle, lam=1e-9, draws=10)
+        vbi.identify(measurement, vehicle, lam=1e-9, draws=10)  # a given λ: "dp"
     with pytest.raises(ParameterError, match="draws must be >= 0, got -1"):
         vbi.identify(measurement, vehicle, lam=1e-9, method="matern", draws=-1)
     with pytest.raises(TypeError, match="draws must be an integer, got 2.5"):

@@ -51,7 +51,7 @@ __all__ = ["ARRAY_NAMES", "Crossing", "CrossingResult", "Scores", "noise_seed"]
 
 #: Options of :func:`vbi.identify` that a crossing passes on.
 IDENTIFY_OPTIONS = ("lam", "lam_grid", "method", "initial_state", "drift_correction",
-                    "noise_std")
+                    "noise_std", "draws")
 
 #: The one array vocabulary of vbi: name -> meaning [unit]; shape (n_samples,),
 #: (n_samples, n_axles) or (n_samples, n_sensors) unless stated. In CSV files a per-axle array

@@ -165,11 +165,22 @@ def metric(function: Callable[..., Any], *args: Any, **kwargs: Any) -> tuple[Any
 
 
 def identify(measurement, vehicle, args: argparse.Namespace, lam, method):
-    """:func:`vbi.identify` with the ``--initial-state`` and ``--drift-correction`` options."""
+    """:func:`vbi.identify` with the ``--initial-state`` and ``--drift-correction`` options,
+    and with :data:`~vbi.identification.registry.DEFAULT_DRAWS` posterior draws when
+    ``--iri-threshold`` asks for IRI intervals and the method draws them."""
+    from vbi.identification import registry
+    from vbi.identification.orchestrator import default_lam_rule
+
+    options = {}
+    if getattr(args, "iri_threshold", None):
+        rule = default_lam_rule(vehicle) if lam is None else lam
+        chosen = method or registry.method_of(rule if isinstance(rule, str) else "given")
+        if chosen in registry.draw_users():
+            options["draws"] = registry.DEFAULT_DRAWS
     return vbi.identify(
         measurement, vehicle, lam=lam, method=method, initial_state=args.initial_state,
         drift_correction=None if args.drift_correction is None else tuple(args.drift_correction),
-    )
+        **options)
 
 
 def lcurve_fallback(identification) -> str | None:
@@ -202,15 +213,28 @@ def segments_json(segments) -> list[dict[str, float]] | None:
             for a, b, v in zip(segments.starts, segments.ends, segments.values, strict=True)]
 
 
-def identification_work(n_samples: int, lam: str | float | None, method: str | None) -> int:
-    """Samples × λ values × prior models of one identification, for
-    :func:`vbi.identification._kernels.numpy_unless_it_pays`: a rule runs the default grid
-    (41 λ), a given λ one; the latent-force priors ("latent", "matern") search 13 corner
-    frequencies (:data:`vbi.identification.latent.CORNER_POINTS`) with each λ. None (the
-    default rule and method) counts as a rule on the default grid."""
-    from vbi.identification.latent import CORNER_POINTS
-    from vbi.identification.orchestrator import GRID_POINTS
+#: Work per λ-sample of a latent-force prior (its 13 corner models, no posterior draws) in the
+#: units of :data:`vbi.identification._kernels.BREAK_EVEN_WORK` (λ-samples of GCV): the
+#: Matérn-3/2 default of ``vbi run --no-plots`` breaks even at ≈ 6 800 samples × 41 λ, GCV at
+#: ≈ 10 000, so 10 000 / 6 800 ≈ 1.5 (measured, session 10, machine shared, load 1.7–2.4,
+#: fresh processes alternating, numpy path / compiled: 2.28–2.77 / 2.78–2.89 s at 5 682
+#: samples, 4.88–5.63 / 3.43–3.51 s at 14 773).
+LATENT_WORK_FACTOR = 1.5
 
-    n_lam = 1 if isinstance(lam, (int, float)) else GRID_POINTS
-    models = CORNER_POINTS if method in ("latent", "matern", "matern-tail") else 1
-    return int(n_samples) * n_lam * models
+
+def identification_work(n_samples: int, lam: str | float | None, method: str | None) -> int:
+    """Work of one identification in the units of
+    :data:`vbi.identification._kernels.BREAK_EVEN_WORK` (samples × λ values of the random-walk
+    rules), for :func:`vbi.identification._kernels.numpy_unless_it_pays`: a rule runs the
+    default grid (41 λ), a given λ one; the latent-force priors count
+    :data:`LATENT_WORK_FACTOR` per λ-sample. ``lam`` None is the default rule on the default
+    grid, ``method`` None the rule's own method."""
+    from vbi.identification import registry
+    from vbi.identification.orchestrator import DEFAULT_LAM_RULE, GRID_POINTS
+
+    given = isinstance(lam, (int, float))
+    n_lam = 1 if given else GRID_POINTS
+    if method is None:
+        method = registry.method_of("given" if given else lam or DEFAULT_LAM_RULE)
+    factor = LATENT_WORK_FACTOR if method in ("latent", "matern", "matern-tail") else 1.0
+    return int(n_samples * n_lam * factor)

@@ -1,9 +1,12 @@
 """``--iri-threshold T1,T2,...`` of ``vbi identify``: IRI per segment with a 90 % interval and
 the probability of exceeding each threshold, from posterior draws of the profile.
 
-The draws come from the road-driven prior (:func:`vbi.identification.road.posterior_draws`):
-the identification's own when it used ``--method road``, otherwise a second identification
-with ``--lam road-ml --method road`` on the same record (its mean profile is reported beside).
+The draws come from the simulation smoother of the identification's prior
+(:func:`vbi.identification.road.posterior_draws`): the identification's own when its method
+draws them (the default, the Matérn-3/2 force prior; ``--method road``, ``latent``, ...: the
+command then asks for :data:`vbi.identification.registry.DEFAULT_DRAWS`), otherwise a second
+identification with ``--lam road-ml --method road`` on the same record (its mean profile is
+reported beside).
 """
 
 from __future__ import annotations
@@ -45,18 +48,20 @@ def add_option(parser: argparse.ArgumentParser) -> None:
         "--iri-threshold", type=threshold_list, metavar="T1,T2",
         help="IRI thresholds [m/km]: report per segment the IRI's posterior mean, its "
              f"{100 * LEVEL:.0f} %% interval and P(IRI > T) from posterior draws of the "
-             "profile (road prior), in iri_exceedance.csv and .png")
+             "profile (the method's prior; the road prior for dp and smoother), in "
+             "iri_exceedance.csv and .png")
 
 
 def _draws(identification: Any, measurement: Any, vehicle: Any, args: Any) -> np.ndarray:
     import vbi
     from vbi.identification.posterior import draws_of
+    from vbi.identification.registry import DEFAULT_DRAWS
 
     try:
         return draws_of(identification)
     except ParameterError:
         road = vbi.identify(measurement, vehicle, lam="road-ml", method="road",
-                            initial_state=args.initial_state)
+                            initial_state=args.initial_state, draws=DEFAULT_DRAWS)
         return draws_of(road)
 
 

@@ -11,9 +11,15 @@ from typing import Any
 from vbi.cli.common import EXIT_INPUT
 from vbi.identification.registry import LAM_RULES, METHODS, describe
 
-#: Default λ rule and identification method (``vbi run`` and ``vbi identify``).
-DEFAULT_LAM = "gcv"  # vbi.identification.orchestrator.DEFAULT_LAM_RULE (measured best)
-DEFAULT_METHOD = "dp"
+#: Default λ rule and identification method (``vbi run`` and ``vbi identify``): None, those of
+#: :func:`vbi.identify` (``DEFAULT_LAM_RULE`` of vbi.identification.orchestrator, the
+#: measured best, with its own method; GCV for a vehicle with statically indeterminate forces).
+DEFAULT_LAM = None
+DEFAULT_METHOD = None
+#: How the defaults read in ``--help``.
+_DEFAULT_LAM_TEXT = ("matern-ml (the Matern-3/2 force prior), or gcv for a vehicle with "
+                     "statically indeterminate axle forces")
+_DEFAULT_METHOD_TEXT = "the rule's own: matern for matern-ml, road for road-ml, ..., else dp"
 #: Default length of the IRI segments [m].
 SEGMENT_LENGTH = 10.0
 
@@ -143,10 +149,10 @@ def add_identification_options(parser: argparse.ArgumentParser, defaults: bool) 
         "--lam", type=lam_option, default=None if not defaults else DEFAULT_LAM,
         metavar="RULE_OR_VALUE",
         help="regularisation parameter λ [(m/s²)²/N²]: a number, or the rule that chooses it: "
-             f"{describe(LAM_RULES)} (default: {DEFAULT_LAM})")
+             f"{describe(LAM_RULES)} (default: {_DEFAULT_LAM_TEXT})")
     parser.add_argument(
         "--method", choices=tuple(METHODS), default=None if not defaults else DEFAULT_METHOD,
-        help=f"{describe(METHODS)} (default: {DEFAULT_METHOD})")
+        help=f"{describe(METHODS)} (default: {_DEFAULT_METHOD_TEXT})")
     parser.add_argument(
         "--initial-state", choices=("rest", "unknown"), default="rest",
         help="rest: the vehicle is at static equilibrium at the first sample; unknown: "

@@ -153,8 +153,8 @@ class RunSettings:
     fs: float
     approach: float
     substeps: int | None
-    lam: str | float
-    method: str
+    lam: str | float | None  # None: vbi.identify's default rule
+    method: str | None  # None: the rule's own method
     profile: str
     tyre_patch: float
     initial_state: str = "rest"
@@ -215,7 +215,7 @@ def run_settings(args: argparse.Namespace) -> RunSettings:
                          f"got {values['solver']!r}")
     from vbi.identification.registry import METHODS
 
-    if values["method"] not in METHODS:
+    if values["method"] is not None and values["method"] not in METHODS:
         raise InputError(f"method must be one of {', '.join(METHODS)}, "
                          f"got {values['method']!r}")
     if values["bridge"].lower() == "none":

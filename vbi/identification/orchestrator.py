@@ -36,7 +36,7 @@ from vbi import _checks
 from vbi.errors import ParameterError, ParameterTypeError
 from vbi.identification import lcurve, registry
 from vbi.identification.contact import contact_displacement, linear_drift_correction
-from vbi.identification.identifiability import require_identifiable
+from vbi.identification.identifiability import indeterminate_forces, require_identifiable
 from vbi.identification.result import Identification
 from vbi.identification.statespace import AugmentedStateSpace, vehicle_state_space
 from vbi.response import Measurement
@@ -46,12 +46,18 @@ logger = logging.getLogger(__name__)
 
 #: Initial states accepted by :func:`identify` (see the module docstring).
 INITIAL_STATES = ("rest", "unknown")
-#: The λ rule of :func:`identify` when none is named: generalised cross-validation, the best
-#: measured over the Table 4 grid (``vbi study lambda_rules``, 150 crossings: force RMSE
-#: 4.74 % against the L-curve's 5.54 %, IRI error 0.83 % against 3.32 %, better than the
-#: L-curve on every crossing; docs/identification.md). The studies that reproduce the paper
-#: name ``lam="lcurve"`` (its Eq. 12–13) explicitly.
-DEFAULT_LAM_RULE = "gcv"
+#: The λ rule of :func:`identify` when none is named (with its method, ``"matern"``): the
+#: Matérn-3/2 force prior, λ and corner by maximum likelihood, the best measured over the
+#: Table 4 grid (``vbi study uncertainty``, 150 crossings, docs/uncertainty.md: force RMSE
+#: 4.65 % against GCV's 4.74 % and the L-curve's 5.54 %, IRI error 0.49 % against 0.83 % and
+#: 3.32 %, force bands covering 94.9–96.2 % in every cell, IRI within ±2 % at every speed).
+#: The studies that reproduce the paper name ``lam="lcurve"`` (its Eq. 12–13) explicitly.
+DEFAULT_LAM_RULE = "matern-ml"
+#: The λ rule when none is named and the vehicle has statically indeterminate axle forces,
+#: which the latent-force priors refuse (the shipped trucks, docs/uncertainty.md):
+#: generalised cross-validation with the random-walk prior (method ``"dp"``), the best of
+#: the random-walk rules (force RMSE 4.74 %, IRI error 0.83 %).
+FALLBACK_LAM_RULE = "gcv"
 #: Fewest samples accepted in a record.
 MIN_SAMPLES = 4
 #: Default grid: log-uniform, 4 values a decade from 10^-6 to 10^4 times λ_ref.
@@ -87,13 +93,13 @@ def identify(
     measurement: Measurement,
     vehicle: Vehicle | str | os.PathLike,
     *,
-    lam: str | float | Any = DEFAULT_LAM_RULE,
+    lam: str | float | Any = None,
     lam_grid: Any = None,
-    method: str = "dp",
+    method: str | None = None,
     initial_state: str = "rest",
     drift_correction: tuple[float, float] | None = None,
     noise_std: float | Any = None,
-    draws: int | None = None,
+    draws: int = 0,
 ) -> Identification:
     """Identify the dynamic axle forces and the profile under each wheel (paper §2.3–2.4).
 
@@ -108,18 +114,24 @@ def identify(
         ``sensors``, ``axle_positions``); at least as many channels as axles.
     vehicle : Vehicle, str or path
         The vehicle model, or a shipped name / TOML file for :func:`vbi.load_vehicle`.
-    lam : str, float or array_like
+    lam : str, float or array_like, optional
         λ [(m/s²)² / N²]: a rule of :data:`vbi.identification.LAM_RULES` (``"lcurve"``: the
-        paper's, ``"gcv"``, ``"ml"``, ``"road-ml"`` for ``method="road"``; default
-        :data:`DEFAULT_LAM_RULE`), one value (> 0), or an increasing grid on which the L-curve
-        chooses.
+        paper's, ``"gcv"``, ``"ml"``, ``"road-ml"``, ``"matern-ml"``, ...), one value (> 0),
+        or an increasing grid on which the L-curve chooses. Default :data:`DEFAULT_LAM_RULE`
+        (the Matérn-3/2 force prior), or :data:`FALLBACK_LAM_RULE` for a vehicle with
+        statically indeterminate axle forces, which that prior does not support (the rule
+        taken is ``lam_rule`` of the result, the reason ``info["default_rule"]``).
     lam_grid : array_like, optional
         Increasing grid (> 0) for the rules; default :func:`default_lam_grid`. Only with a rule.
-    method : {"dp", "smoother", "road"}
-        Dynamic programming, or the equivalent Rauch–Tung–Striebel smoother, which also gives
-        the posterior standard deviations (random-walk force prior of Eq. 11); or the
-        road-driven prior (:mod:`vbi.identification.road`), which also estimates the
-        roughness G_d(n0) and keeps posterior draws of the profiles (``info``).
+    method : str, optional
+        A method of :data:`vbi.identification.METHODS`: ``"dp"`` (dynamic programming) or
+        ``"smoother"`` (the equivalent Rauch–Tung–Striebel smoother, which also gives the
+        posterior standard deviations), both under the random-walk force prior of Eq. (11);
+        ``"road"``, the road-driven prior (:mod:`vbi.identification.road`), which also
+        estimates the roughness G_d(n0); ``"latent"``, ``"matern"``, ``"matern-tail"``, the
+        latent-force priors (:mod:`vbi.identification.latent`). Default: the method of the λ
+        rule (``"matern"`` for ``"matern-ml"``, ``"road"`` for ``"road-ml"``, ...; ``"dp"``
+        for the random-walk rules and a given λ).
     initial_state : {"rest", "unknown"}
         See the module docstring.
     drift_correction : (float, float), optional
@@ -129,14 +141,14 @@ def identify(
         Measurement noise standard deviation [m/s²] for the smoother (one value, or one per
         channel, whose mean square is used since Eq. (11) weighs channels equally); default
         estimated. Only with ``method="smoother"`` or ``lam="ml"``.
-    draws : int, optional
-        Posterior draws of the displacement under each wheel that the methods with draws
-        (``"road"``, ``"latent"``, ``"matern"``, ``"matern-tail"``) keep in
-        ``info["contact_displacement_draws"]`` for profile bands and IRI intervals
-        (:mod:`vbi.identification.posterior`); default
-        :data:`~vbi.identification.registry.DEFAULT_DRAWS` (200). ``0`` skips them, and with
-        them ``contact_displacement_std``: the draws are most of these methods' time (the
-        Matérn prior on the default record: 0.50 of 0.65 s). Only with those methods.
+    draws : int, default 0
+        Posterior draws of the displacement under each wheel for profile bands and IRI
+        intervals (:mod:`vbi.identification.posterior`), kept in
+        ``info["contact_displacement_draws"]``, with ``contact_displacement_std`` from them;
+        only the methods with draws take them (``"road"``, ``"latent"``, ``"matern"``,
+        ``"matern-tail"``; :data:`~vbi.identification.registry.DEFAULT_DRAWS` = 200 is enough
+        for a 90 % interval). They are asked for because they cost most of these methods'
+        time (the Matérn prior on the default record: 0.50 of 0.65 s).
 
     Returns
     -------
@@ -169,9 +181,10 @@ def identify(
         raise ParameterError(
             f"measurement has {n_samples} samples; identification needs at least {MIN_SAMPLES}"
         )
-    estimator = registry.get_method(method)
     initial_state = _checks.choice("initial_state", initial_state, INITIAL_STATES)
     rule, lam_value, grid = _parse_lam(lam, lam_grid, vehicle)
+    method = registry.method_of(rule) if method is None else method
+    estimator = registry.get_method(method)
     drift = _parse_drift(drift_correction)
     noise_variance = _parse_noise(noise_std, method, rule, len(sensors))
     n_draws = _parse_draws(draws, method)
@@ -185,6 +198,11 @@ def identify(
         start, force_known = None, False
     info: dict[str, Any] = {"initial_state": initial_state, "drift_correction": drift,
                             "indeterminate_forces": indeterminate}
+    if lam is None:
+        info["default_rule"] = (
+            f"{rule}: the default rule {DEFAULT_LAM_RULE!r} does not support vehicles with "
+            f"statically indeterminate axle forces" if rule != DEFAULT_LAM_RULE
+            else f"{rule}: the default rule")
 
     problem = registry.Problem(system=system, data=data, vehicle=vehicle, initial_state=start,
                                initial_force_known=force_known, noise_variance=noise_variance,
@@ -295,8 +313,17 @@ def _check_grid(name: str, values: Any) -> np.ndarray:
     return grid
 
 
+def default_lam_rule(vehicle: Vehicle) -> str:
+    """The λ rule :func:`identify` takes for ``vehicle`` when none is named:
+    :data:`DEFAULT_LAM_RULE`, or :data:`FALLBACK_LAM_RULE` if the vehicle has statically
+    indeterminate axle forces (which the latent-force priors refuse)."""
+    return FALLBACK_LAM_RULE if indeterminate_forces(vehicle).shape[1] else DEFAULT_LAM_RULE
+
+
 def _parse_lam(lam: Any, lam_grid: Any, vehicle: Vehicle) -> tuple[str, float | None, Any]:
     """Return ``(rule, λ or None, grid or None)``, rejecting conflicting arguments."""
+    if lam is None:
+        lam = default_lam_rule(vehicle)
     if isinstance(lam, str):
         rule = _checks.choice("lam", lam, registry.LAM_RULES)
         grid = default_lam_grid(vehicle) if lam_grid is None else _check_grid("lam_grid", lam_grid)
@@ -327,15 +354,14 @@ def _parse_drift(drift: Any) -> tuple[float, float] | None:
 
 
 def _parse_draws(draws: Any, method: str) -> int:
-    """The number of posterior draws for the method (the default when None)."""
-    if draws is None:
-        return registry.DEFAULT_DRAWS
+    """The number of posterior draws, > 0 only for a method that draws."""
+    draws = _checks.non_negative_int("draws", draws)
     users = registry.draw_users()
-    if method not in users:
+    if draws and method not in users:
         raise ParameterError(
             f"draws is used only by the methods with posterior draws "
-            f"({', '.join(map(repr, users))}), got method={method!r}")
-    return _checks.non_negative_int("draws", draws)
+            f"({', '.join(map(repr, users))}), got draws={draws} with method={method!r}")
+    return draws
 
 
 def _parse_noise(noise_std: Any, method: str, rule: str, n_sensors: int) -> float | None:

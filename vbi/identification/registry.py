@@ -45,12 +45,13 @@ __all__ = [
     "draw_users",
     "get_lam_rule",
     "get_method",
+    "method_of",
     "noise_variance_users",
 ]
 
-#: Posterior draws of the contact displacement that a method with draws keeps by default
-#: (:attr:`Problem.draws`): enough for a 90 % interval of the IRI and a 95 % profile band
-#: from their quantiles.
+#: Posterior draws of the contact displacement to ask for (:attr:`Problem.draws`,
+#: ``vbi.identify(..., draws=...)``): enough for a 90 % interval of the IRI and a 95 %
+#: profile band from their quantiles.
 DEFAULT_DRAWS = 200
 
 
@@ -70,12 +71,17 @@ class Entry:
     draws : bool
         Whether the method draws from the posterior (:attr:`Problem.draws`, so that
         :func:`vbi.identify` accepts ``draws`` with it).
+    method : str
+        For a λ rule: the method :func:`vbi.identify` uses with it when none is named (the
+        prior whose hyperparameters the rule chooses; ``"dp"`` for the random walk of
+        Eq. 11).
     """
 
     target: str
     description: str
     uses_noise_variance: bool = False
     draws: bool = False
+    method: str = "dp"
 
     def __post_init__(self) -> None:
         module, _, function = str(self.target).partition(":")
@@ -114,7 +120,7 @@ class Problem:
         Vehicle speed, for the priors that map the road from space to time (``"road"``).
     draws : int
         Posterior draws of the contact displacement that a method with draws (``draws``
-        of its :class:`Entry`) keeps; 0: none (the method then gives no profile std).
+        of its :class:`Entry`) keeps; 0 (default): none, and no profile std.
     """
 
     system: AugmentedStateSpace
@@ -124,7 +130,7 @@ class Problem:
     initial_force_known: bool
     noise_variance: float | None = None
     speed: float | None = None
-    draws: int = DEFAULT_DRAWS
+    draws: int = 0
 
 
 @dataclass(frozen=True)
@@ -205,19 +211,19 @@ LAM_RULES: dict[str, Entry] = {
                 uses_noise_variance=True),
     "road-ml": Entry("vbi.identification.road:choose",
                      "maximum marginal likelihood of the road roughness G_d(n0) (road prior)",
-                     uses_noise_variance=True),
+                     uses_noise_variance=True, method="road"),
     "latent-ml": Entry("vbi.identification.latent:choose",
                        "maximum marginal likelihood of λ and the corner frequency "
                        "(latent-force prior)",
-                       uses_noise_variance=True),
+                       uses_noise_variance=True, method="latent"),
     "matern-ml": Entry("vbi.identification.latent:choose_matern",
                        "maximum marginal likelihood of λ and the corner frequency "
                        "(Matern-3/2 force prior)",
-                       uses_noise_variance=True),
+                       uses_noise_variance=True, method="matern"),
     "matern-tail-ml": Entry("vbi.identification.latent:choose_matern_tail",
                             "maximum marginal likelihood of λ, the corner and the zero "
                             "frequency (Matern-3/2 force prior with an f^-2 tail)",
-                            uses_noise_variance=True),
+                            uses_noise_variance=True, method="matern-tail"),
 }
 
 
@@ -229,6 +235,14 @@ def get_method(name: str) -> Callable[..., Estimate]:
 def get_lam_rule(name: str) -> Callable[..., LamChoice]:
     """The λ rule registered as ``name``; ``ParameterError`` listing the names otherwise."""
     return LAM_RULES[_checks.choice("lam", name, LAM_RULES)].load()
+
+
+def method_of(rule: str) -> str:
+    """The method that goes with λ rule ``rule`` when none is named (``method`` of its entry;
+    ``"dp"`` for a given λ, ``rule = "given"``, and for a name that is not a rule, which the
+    caller refuses)."""
+    entry = LAM_RULES.get(rule)
+    return "dp" if entry is None else entry.method
 
 
 def noise_variance_users() -> dict[str, tuple[str, ...]]:

@@ -96,9 +96,8 @@ __all__ = [
     "smooth",
 ]
 
-#: Posterior draws that :func:`estimate` takes unless the problem asks for another number
-#: (:data:`vbi.identification.registry.DEFAULT_DRAWS`; the std of ``w`` from them has a
-#: relative standard error of ``1/√(2 (n − 1))`` ≈ 5 %).
+#: Posterior draws to ask for (:data:`vbi.identification.registry.DEFAULT_DRAWS`; the std of
+#: ``w`` from them has a relative standard error of ``1/√(2 (n − 1))`` ≈ 5 %).
 DEFAULT_DRAWS = registry.DEFAULT_DRAWS
 #: Points per decade of λ of the fine grid on which the roughness interval is read.
 _FINE_POINTS_PER_DECADE = 20
@@ -320,6 +319,9 @@ def stationary_covariance(model: RoadModel, lam: float) -> np.ndarray:
 #: Iterations of the doubling algorithm before the per-λ fallback (it converges
 #: quadratically: 10–30 iterations for the vehicles of vbi).
 _DOUBLING_ITERATIONS = 60
+#: Floor of the profiled noise variance σ̂² [(m/s²)²]: the smallest normal float, reached only by
+#: a record of exact zeros (σ̂² = 0 would make the likelihood infinite).
+_SMALLEST_VARIANCE = float(np.finfo(float).tiny)
 #: Relative residual of the Riccati equation below which a doubling solution is accepted
 #: (the residual of scipy's Schur-method solution is ≈ 1e-13 for these models).
 _RICCATI_RESIDUAL = 1e-11
@@ -571,8 +573,10 @@ def _log_likelihoods(models: Sequence[RoadModel], data: np.ndarray, lam_grid: np
         quadratic = np.einsum("bmn,jbm,jbn->b", inverse, innovations, innovations,
                               optimize=True)
     n = data.size
-    sigma2 = quadratic / n if noise_variance is None else np.full(quadratic.size,
-                                                                  noise_variance)
+    # σ̂² floored at the smallest normal float: an all-zero record (a flat road, noise scaled
+    # to no signal) has σ̂² = 0, and its likelihood then ranks the pairs by log det F alone
+    sigma2 = (np.maximum(quadratic / n, _SMALLEST_VARIANCE) if noise_variance is None
+              else np.full(quadratic.size, noise_variance))
     value = -0.5 * (n * np.log(2.0 * np.pi * sigma2) + n_samples * log_det + quadratic / sigma2)
     shape = (len(models), lam.size)
     return value.reshape(shape), sigma2.reshape(shape), predicted
@@ -823,8 +827,8 @@ def _smooth(model: RoadModel, data: np.ndarray, lam: float, noise_variance: floa
     quadratic = float(np.einsum("jm,jmn,jn->", v[:, 0, 0], gains.innovation_inverse[index, 0],
                                 v[:, 0, 0]))
     n = data.size
-    sigma2 = quadratic / n if noise_variance is None else _checks.positive(
-        "noise_variance", noise_variance)
+    sigma2 = max(quadratic / n, _SMALLEST_VARIANCE) if noise_variance is None else (
+        _checks.positive("noise_variance", noise_variance))  # floor: see _log_likelihoods
     value = -0.5 * (n * math.log(2.0 * math.pi * sigma2) + gains.log_det[index, 0].sum()
                     + quadratic / sigma2)
     return RoadPosterior(lam=lam_value, states=states,

@@ -533,11 +533,14 @@ def _uncertainty(case: UncertaintyCase, shared: _Shared | None = None) -> CaseRe
     ``road_class_correct``, ``road_class_probability`` (of the true class).
     """
     from vbi.identification.posterior import draws_of, profile_bands
+    from vbi.identification.registry import DEFAULT_DRAWS, draw_users
     from vbi.metrics import iri
     from vbi.profiles import ISO8608_CLASSES, Profile, remove_chord
 
-    def options(name: str) -> dict[str, str]:
+    def options(name: str) -> dict[str, str | int]:
         lam, method = UNCERTAINTY_VARIANTS[name]
+        if method in draw_users():  # profile bands and IRI intervals from the draws
+            return {"lam": lam, "method": method, "draws": DEFAULT_DRAWS}
         return {"lam": lam, "method": method}
 
     crossing = crossing_of(case)
