@@ -56,6 +56,11 @@ def test_crossing_in_small_blocks_equals_one_block(name, monkeypatch):
             assert getattr(blocked, field).shape == reference.shape
             continue
         # same arithmetic per step; BLAS products over a block's rows may round differently
-        # with the number of rows (ulp level; measured <= 1e-15 relative)
+        # with the number of rows (ulp level: measured <= 3e-15 of the largest value for the
+        # vehicle, 3e-14 for the bridge displacements), and the recursion carries it on; the
+        # bridge acceleration carries it most, amplified by the beam's highest modes (measured
+        # 2.2e-12 and 2.8e-12 on an AMD EPYC with OpenBLAS 0.3.31 in session 10, below 1e-12 on the
+        # machine the test was written on)
+        tol = 1e-11 if field == "bridge_acceleration" else 1e-12
         assert_allclose(getattr(blocked, field), reference, rtol=0,
-                        atol=1e-12 * np.abs(reference).max(), err_msg=field)
+                        atol=tol * np.abs(reference).max(), err_msg=field)
