@@ -32,7 +32,7 @@ __all__ = ["SUBSET_VARIANTS", "subset_cases", "subset_report", "uncertainty_case
 #: Speed sweep [m/s] and its classes.
 SPEEDS = (10.0, 20.0, 30.0)
 SPEED_CLASSES = ("A", "C")
-#: Variants of the subset study: the default rule (GCV) beside the road prior and the
+#: Variants of the subset study: GCV (the default until session 10) beside the road prior and the
 #: Matérn-3/2 force prior (the latent-force family's best fit, benchmarks/compare_force_priors.py).
 SUBSET_VARIANTS = ("gcv", "road", "matern")
 
