@@ -623,3 +623,27 @@ def test_bad_draws(short_record):
         vbi.identify(measurement, vehicle, lam=1e-9, method="matern", draws=-1)
     with pytest.raises(TypeError, match="draws must be an integer, got 2.5"):
         vbi.identify(measurement, vehicle, lam=1e-9, method="matern", draws=2.5)
+
+
+def test_the_default_is_the_matern_prior_or_gcv_where_it_does_not_apply(short_record):
+    """No rule and no method named: the Matérn-3/2 rule with its own method for the half-car
+    (forces with bands, no draws unless asked), GCV with DP for truck3 (statically
+    indeterminate forces, which the latent-force priors refuse), each saying why."""
+    from vbi.study.trucks import sensors_of
+
+    vehicle, measurement = short_record
+    default = vbi.identify(measurement, vehicle)
+    assert (default.lam_rule, default.method) == ("matern-ml", "matern")
+    assert default.force_std is not None and "contact_displacement_draws" not in default.info
+    assert default.info["default_rule"] == "matern-ml: the default rule"
+    truck = vbi.load_vehicle("truck3")
+    sensors = sensors_of(truck)
+    n = 400
+    positions = 22.0 * np.arange(n)[:, None] / 1000.0 + truck.axle_offsets[None, :]
+    record = vbi.Measurement(1e-2 * np.random.default_rng(1).standard_normal((n, len(sensors))),
+                             1000.0, 22.0, sensors, positions)
+    fallback = vbi.identify(record, truck)
+    assert (fallback.lam_rule, fallback.method) == ("gcv", "dp")
+    assert "statically indeterminate" in fallback.info["default_rule"]
+    named = vbi.identify(measurement, vehicle, lam="gcv")  # a named rule: no default_rule
+    assert named.method == "dp" and "default_rule" not in named.info
