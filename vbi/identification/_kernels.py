@@ -633,7 +633,10 @@ def filter_gains(
     """
     n_lam, n_z = process.shape[0], transition.shape[0]
     m = observation.shape[0]
-    B = min(GAIN_BLOCK, n_lam)  # lanes (a single λ runs on one)
+    # lanes: always GAIN_BLOCK, a compile-time constant, so that the lane loops compile to
+    # whole vectors without a remainder (measured on the default grid: the kernel 21 ms
+    # against 30 ms with min(GAIN_BLOCK, n_lam) lanes); with fewer λ some lanes stay empty
+    B = GAIN_BLOCK
     capacity = predicted.shape[0]
     # the block's quantities, λ last (P_j, its successor and the products of one step)
     P = np.empty((n_z, n_z, B))
