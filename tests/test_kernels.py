@@ -232,18 +232,18 @@ def test_smoother_equals_numpy_path(case, monkeypatch):
 
 @needs_numba
 def test_gain_lanes_do_not_change_the_numbers(case, monkeypatch):
-    # filter_gains steps GAIN_BLOCK λ at once and gives a lane the next λ when its own stops:
-    # each λ's recursion is its own whatever the schedule, so the gains of the λ of every
-    # other grid point (other lanes, other neighbours) equal those of the whole grid bit for
-    # bit (reference: the same kernel, another schedule); and per λ the rows after its
-    # stationary row repeat it (what the information kernel relies on)
+    # filter_gains steps all λ at once, each step the lanes from the first λ still running
+    # on, and stores a stopped λ's rows as copies: each λ's recursion is its own whatever the
+    # others, so the gains of the λ of every other grid point (other lanes, other neighbours,
+    # other λ still running) equal those of the whole grid bit for bit (reference: the same
+    # kernel, another grid); and per λ the rows after its stationary row repeat it (what the
+    # information kernel relies on)
     name, vehicle, system, data, grid, initial = case
     monkeypatch.setenv(_kernels.ENVIRONMENT_VARIABLE, "1")
     split = observable_split(system)
     full_grid = default_lam_grid(vehicle)  # the case's grid is every other λ of it
     whole = smoother._filter_gains(split, full_grid, data.shape[0], smoother.STEADY_TOL)
     part = smoother._filter_gains(split, full_grid[::2], data.shape[0], smoother.STEADY_TOL)
-    assert full_grid[::2].size > _kernels.GAIN_BLOCK  # the lanes are refilled in both runs
     rows = min(whole.first, part.first) + 1
     for mine, theirs in zip(part.lam_last, whole.lam_last, strict=True):
         assert np.array_equal(mine[:rows], theirs[:rows, ..., ::2])

@@ -22,8 +22,8 @@ because numba compiles them slowly (they tripled the compile time).
 The smoother's kernels run a grid of λ with the λ axis innermost: the filter gains, the
 information recursion, ``tr H`` and the means store their arrays with λ last and contiguous
 (``(n_steps, n_z, n_z, n_λ)``), so that each small product is a loop over contiguous λ that
-vectorises, instead of λ by λ; the gains are stepped on :data:`GAIN_BLOCK` lanes, each λ
-stopping at its own convergence and its lane taking the next λ. ``tr H`` is summed inside the
+vectorises, instead of λ by λ; the gains are stepped for all λ at once, each λ stopping at
+its own convergence and the steps running the λ still running. ``tr H`` is summed inside the
 information recursion (no stored ``N_j`` on the grid). For the λ rules
 (``smoother.grid_statistics``) two fused passes (:func:`grid_filter`, :func:`grid_smoother`)
 keep only the innovations: the fit is formed from them (``d_j − Q ẑ_j = v_j − Q P_j r_{j−1}``)
@@ -586,11 +586,6 @@ def dp_sweeps(
     return residual_sq, increment_sq, steady
 
 
-#: Lanes of :func:`filter_gains`: λ stepped together (one cache line of doubles; measured
-#: faster than 16 on the default grid: fewer lanes idle while the last λ converge).
-GAIN_BLOCK = 8
-
-
 def filter_gains(
     transition: np.ndarray,
     observation: np.ndarray,
@@ -602,7 +597,6 @@ def filter_gains(
     gain: np.ndarray,
     closed: np.ndarray,
     log_det: np.ndarray,
-    history: np.ndarray,
 ) -> tuple[int, np.ndarray]:
     """Covariance recursion of ``smoother._filter_gains`` from ``P_1 = 0``, every λ.
 
@@ -617,210 +611,205 @@ def filter_gains(
     allocated by the caller: numpy backs large arrays with huge pages, a kernel's own allocation
     faults in 7 000 small pages per call here; rows ``0 .. first`` valid) and returns ``first``
     and per λ the row whose quantities are its stationary ones (the rows after it repeat it), or
-    ``first = −1`` when ``capacity`` rows were too few. ``history`` (n_lam, capacity,
-    2 n_z² + n_z m + m² + 1), also the caller's, holds each λ's steps as it runs, one record per
-    step (``P_j, L_j, K_j, F_j⁻¹, log det F_j``), contiguous per λ: a lane writes its step in a
-    few cache lines instead of one per entry of the λ-last arrays; the λ-last arrays are
-    written from it at the end, row by row and entry by entry (contiguous writes), with each
-    λ's stationary record repeated (measured on the default grid: the kernel 27 ms against
-    46 ms with the stores into the λ-last arrays as each lane ran). The λ run on
-    :data:`GAIN_BLOCK` lanes
-    stepped together with the lane innermost (the products vectorise; the inverse, its log det
-    and the convergence test lane by lane); a lane whose λ has stopped takes the next λ, from
-    the largest down (the large λ converge slowest: on the default grid from 247 to 992 steps),
-    so that the lanes stay busy until the last λ. Each λ's arithmetic is that of its own
-    recursion whatever its lane, so the results do not depend on the schedule.
+    ``first = −1`` when ``capacity`` rows were too few.
+
+    All λ start together, one lane each, stepped with the lane innermost (the products
+    vectorise; the inverse, its log det and the convergence test lane by lane), and step ``j``
+    writes row ``j`` of the λ-last arrays as it goes: the running lanes' quantities, and for the
+    λ that have stopped a copy of their row ``j − 1`` (their stationary quantities), each row's λ
+    contiguous. A step runs the lanes from the first λ still running to the last: the small λ
+    converge first (on the default grid from 247 steps at the smallest λ to 992 at the largest),
+    so the lanes stepped shrink with the λ still running; a λ that has stopped before a running
+    one is stepped on, its quantities not stored. (Measured on the default grid, in
+    ``grid_statistics``: the kernel 17 ms against 23 ms when 8 lanes were refilled as their λ
+    stopped, each λ's steps kept in a record of its own and laid out λ last at the end.) Each
+    λ's arithmetic is that of its own recursion whatever the others, so the results do not
+    depend on the grid around it.
     """
     n_lam, n_z = process.shape[0], transition.shape[0]
     m = observation.shape[0]
-    # lanes: always GAIN_BLOCK, a compile-time constant, so that the lane loops compile to
-    # whole vectors without a remainder (measured on the default grid: the kernel 21 ms
-    # against 30 ms with min(GAIN_BLOCK, n_lam) lanes); with fewer λ some lanes stay empty
-    B = GAIN_BLOCK
     capacity = predicted.shape[0]
-    # the block's quantities, λ last (P_j, its successor and the products of one step)
-    P = np.empty((n_z, n_z, B))
-    P_next = np.empty((n_z, n_z, B))
-    QP = np.empty((m, n_z, B))
-    F = np.empty((m, m, B))
-    F_inv = np.empty((m, m, B))
-    TP = np.empty((n_z, n_z, B))
-    TPQt = np.empty((n_z, m, B))
-    K = np.empty((n_z, m, B))
-    L = np.empty((n_z, n_z, B))
-    LP = np.empty((n_z, n_z, B))
+    # the grid's quantities, λ last (P_j, its successor and the products of one step)
+    P = np.zeros((n_z, n_z, n_lam))  # P_1 = 0
+    P_next = np.empty((n_z, n_z, n_lam))
+    QP = np.empty((m, n_z, n_lam))
+    F = np.empty((m, m, n_lam))
+    F_inv = np.empty((m, m, n_lam))
+    TP = np.empty((n_z, n_z, n_lam))
+    TPQt = np.empty((n_z, m, n_lam))
+    K = np.empty((n_z, m, n_lam))
+    L = np.empty((n_z, n_z, n_lam))
+    LP = np.empty((n_z, n_z, n_lam))
     one = np.empty((m, m))  # F_j of one λ, its inverse and elimination workspace
     one_inverse = np.empty((m, m))
     work = np.empty((m, m))
-    scale = np.empty((n_z, B))
-    total = np.empty(B)
-    noise = np.zeros((n_z, n_z, B))  # P Pᵀ / λ of each lane's λ (0: an empty lane)
-    at_closed = n_z * n_z  # offsets of L_j, K_j, F_j⁻¹ and log det F_j in a record
-    at_gain = 2 * n_z * n_z
-    at_inverse = at_gain + n_z * m
-    at_log_det = at_inverse + m * m
-    rows = np.full(n_lam, -1, dtype=np.int64)  # rows stored per λ, −1 while running
-    steps = np.full(n_lam, -1, dtype=np.int64)  # step c at which P converged, −1: never
-    # lane → its λ (−1: empty) and that λ's step j; a lane whose λ has stopped takes the next
-    # λ, from the largest down (the large λ converge slowest), from P_1 = 0
-    owner = np.full(B, -1, dtype=np.int64)
-    step = np.zeros(B, dtype=np.int64)
+    scale = np.empty((n_z, n_lam))
+    total = np.empty(n_lam)
+    noise = np.empty((n_z, n_z, n_lam))  # P Pᵀ / λ
     for a in range(n_z):
         for b in range(n_z):
-            for lane in range(B):
-                P[a, b, lane] = 0.0  # P_1 = 0; an empty lane stays at 0 (no process noise)
-    waiting = n_lam  # λ not started yet: indices waiting − 1 down to 0
-    running = 0
-    while True:
-        for lane in range(B):  # refill the empty lanes
-            if owner[lane] < 0 and waiting > 0:
-                waiting -= 1
-                owner[lane] = waiting
-                step[lane] = 0
-                running += 1
-                for a in range(n_z):
-                    for b in range(n_z):
-                        P[a, b, lane] = 0.0
-                        noise[a, b, lane] = process[waiting, a, b]
-        if running == 0:
-            break
-        for lane in range(B):
-            if owner[lane] >= 0 and step[lane] == capacity:
-                return -1, np.empty(0, np.int64)
+            for index in range(n_lam):
+                noise[a, b, index] = process[index, a, b]
+    rows = np.full(n_lam, -1, dtype=np.int64)  # rows stored per λ, −1 while running
+    steps = np.full(n_lam, -1, dtype=np.int64)  # step c at which P converged, −1: never
+    running = np.ones(n_lam, dtype=np.bool_)
+    low = 0  # the first λ still running: steps run the lanes low .. n_lam − 1
+    j = 0
+    while low < n_lam:
+        if j == capacity:
+            return -1, np.empty(0, np.int64)
         for c in range(m):  # F_j = Q P_j Qᵀ + σ² I
             for b in range(n_z):
-                for lane in range(B):
+                for lane in range(low, n_lam):
                     QP[c, b, lane] = 0.0
             for e in range(n_z):
                 q = observation[c, e]
                 if q == 0.0:  # an exact zero of Q or T adds nothing
                     continue
                 for b in range(n_z):
-                    for lane in range(B):
+                    for lane in range(low, n_lam):
                         QP[c, b, lane] += q * P[e, b, lane]
         for c in range(m):
             for d in range(m):
-                for lane in range(B):
+                for lane in range(low, n_lam):
                     F[c, d, lane] = 0.0
                 for b in range(n_z):
                     q = observation[d, b]
                     if q == 0.0:  # an exact zero of Q or T adds nothing
                         continue
-                    for lane in range(B):
+                    for lane in range(low, n_lam):
                         F[c, d, lane] += QP[c, b, lane] * q
-            for lane in range(B):
+            for lane in range(low, n_lam):
                 F[c, c, lane] += 1.0
-        for lane in range(B):  # F_j⁻¹ and log det F_j, λ by λ (pivoting); every lane,
-            for c in range(m):  # so that the stopped and the unused ones stay finite
+        for lane in range(low, n_lam):  # F_j⁻¹ and log det F_j, λ by λ (pivoting)
+            for c in range(m):
                 for d in range(m):
                     one[c, d] = F[c, d, lane]
             _inverse(one, work, one_inverse)
             _symmetrise(one_inverse)
-            if owner[lane] >= 0:
-                history[owner[lane], step[lane], at_log_det] = _log_abs_det(one, work)
+            if running[lane]:
+                log_det[j, lane] = _log_abs_det(one, work)
             for c in range(m):
                 for d in range(m):
                     F_inv[c, d, lane] = one_inverse[c, d]
         for a in range(n_z):  # K_j = T P_j Qᵀ F_j⁻¹
             for b in range(n_z):
-                for lane in range(B):
+                for lane in range(low, n_lam):
                     TP[a, b, lane] = 0.0
             for e in range(n_z):
                 t = transition[a, e]
                 if t == 0.0:  # an exact zero of Q or T adds nothing
                     continue
                 for b in range(n_z):
-                    for lane in range(B):
+                    for lane in range(low, n_lam):
                         TP[a, b, lane] += t * P[e, b, lane]
             for c in range(m):
-                for lane in range(B):
+                for lane in range(low, n_lam):
                     TPQt[a, c, lane] = 0.0
                 for b in range(n_z):
                     q = observation[c, b]
                     if q == 0.0:  # an exact zero of Q or T adds nothing
                         continue
-                    for lane in range(B):
+                    for lane in range(low, n_lam):
                         TPQt[a, c, lane] += TP[a, b, lane] * q
             for c in range(m):
-                for lane in range(B):
+                for lane in range(low, n_lam):
                     K[a, c, lane] = 0.0
             for d in range(m):
                 for c in range(m):
-                    for lane in range(B):
+                    for lane in range(low, n_lam):
                         K[a, c, lane] += TPQt[a, d, lane] * F_inv[d, c, lane]
             for b in range(n_z):  # L_j = T − K_j Q
-                for lane in range(B):
+                for lane in range(low, n_lam):
                     L[a, b, lane] = 0.0
             for c in range(m):
                 for b in range(n_z):
                     q = observation[c, b]
                     if q == 0.0:  # an exact zero of Q or T adds nothing
                         continue
-                    for lane in range(B):
+                    for lane in range(low, n_lam):
                         L[a, b, lane] += K[a, c, lane] * q
             for b in range(n_z):
                 t = transition[a, b]
-                for lane in range(B):
+                for lane in range(low, n_lam):
                     L[a, b, lane] = t - L[a, b, lane]
-        for lane in range(B):  # record step j of each lane's λ
-            index = owner[lane]
-            if index < 0:
+        # row j: the stopped λ before `low` repeat row j − 1, the lanes store step j
+        for a in range(n_z):
+            for b in range(n_z):
+                for index in range(low):
+                    predicted[j, a, b, index] = predicted[j - 1, a, b, index]
+                    closed[j, a, b, index] = closed[j - 1, a, b, index]
+                for lane in range(low, n_lam):
+                    predicted[j, a, b, lane] = P[a, b, lane]
+                    closed[j, a, b, lane] = L[a, b, lane]
+            for c in range(m):
+                for index in range(low):
+                    gain[j, a, c, index] = gain[j - 1, a, c, index]
+                for lane in range(low, n_lam):
+                    gain[j, a, c, lane] = K[a, c, lane]
+        for c in range(m):
+            for d in range(m):
+                for index in range(low):
+                    inverse[j, c, d, index] = inverse[j - 1, c, d, index]
+                for lane in range(low, n_lam):
+                    inverse[j, c, d, lane] = F_inv[c, d, lane]
+        for index in range(low):
+            log_det[j, index] = log_det[j - 1, index]
+        for lane in range(low, n_lam):
+            if running[lane]:
+                if steps[lane] >= 0 or j == n_samples - 1:  # its last step: it stops
+                    rows[lane] = j + 1
+                    running[lane] = False
                 continue
-            j = step[lane]
-            record = history[index, j]
+            # stopped before a running λ: its row j repeats row j − 1
             for a in range(n_z):
                 for b in range(n_z):
-                    record[a * n_z + b] = P[a, b, lane]
-                    record[at_closed + a * n_z + b] = L[a, b, lane]
+                    predicted[j, a, b, lane] = predicted[j - 1, a, b, lane]
+                    closed[j, a, b, lane] = closed[j - 1, a, b, lane]
                 for c in range(m):
-                    record[at_gain + a * m + c] = K[a, c, lane]
+                    gain[j, a, c, lane] = gain[j - 1, a, c, lane]
             for c in range(m):
                 for d in range(m):
-                    record[at_inverse + c * m + d] = F_inv[c, d, lane]
-            if steps[index] >= 0 or j == n_samples - 1:
-                rows[index] = j + 1
-                owner[lane] = -1  # stopped: the lane is free
-                for a in range(n_z):
-                    for b in range(n_z):
-                        noise[a, b, lane] = 0.0
-                running -= 1
+                    inverse[j, c, d, lane] = inverse[j - 1, c, d, lane]
+            log_det[j, lane] = log_det[j - 1, lane]
+        while low < n_lam and not running[low]:
+            low += 1
         for a in range(n_z):  # P_{j+1} = L_j P_j L_jᵀ + K_j K_jᵀ + P Pᵀ / λ
             for b in range(n_z):
-                for lane in range(B):
+                for lane in range(low, n_lam):
                     LP[a, b, lane] = 0.0
             for c in range(n_z):
                 for b in range(n_z):
-                    for lane in range(B):
+                    for lane in range(low, n_lam):
                         LP[a, b, lane] += L[a, c, lane] * P[c, b, lane]
         for a in range(n_z):
             for b in range(n_z):
-                for lane in range(B):
+                for lane in range(low, n_lam):
                     P_next[a, b, lane] = 0.0
                 for c in range(n_z):
-                    for lane in range(B):
+                    for lane in range(low, n_lam):
                         P_next[a, b, lane] += LP[a, c, lane] * L[b, c, lane]
         for a in range(n_z):
             for b in range(n_z):
-                for lane in range(B):
+                for lane in range(low, n_lam):
                     total[lane] = 0.0
                 for c in range(m):
-                    for lane in range(B):
+                    for lane in range(low, n_lam):
                         total[lane] += K[a, c, lane] * K[b, c, lane]
-                for lane in range(B):
+                for lane in range(low, n_lam):
                     P_next[a, b, lane] = (P_next[a, b, lane] + total[lane]) + noise[a, b, lane]
         for a in range(n_z):  # Joseph form, symmetrised
             for b in range(a + 1, n_z):
-                for lane in range(B):
+                for lane in range(low, n_lam):
                     mean = 0.5 * (P_next[a, b, lane] + P_next[b, a, lane])
                     P_next[a, b, lane] = mean
                     P_next[b, a, lane] = mean
         if steady_tol >= 0.0:  # |P_{j+1} − P_j| <= tol √(P_aa P_bb), as _converged
             for a in range(n_z):
-                for lane in range(B):
+                for lane in range(low, n_lam):
                     scale[a, lane] = np.sqrt(np.abs(P_next[a, a, lane]))
-            for lane in range(B):
-                index = owner[lane]
-                if index < 0 or steps[index] >= 0:
+            for lane in range(low, n_lam):
+                if not running[lane] or steps[lane] >= 0:
                     continue
                 done = True
                 for a in range(n_z):
@@ -832,10 +821,9 @@ def filter_gains(
                     if not done:
                         break
                 if done:
-                    steps[index] = step[lane]
+                    steps[lane] = j
         P, P_next = P_next, P
-        for lane in range(B):
-            step[lane] += 1
+        j += 1
     first = 0
     for index in range(n_lam):
         if steps[index] < 0:
@@ -849,27 +837,6 @@ def filter_gains(
             last[index] = rows[index] - 1
         else:
             last[index] = converged + 1 if converged < first else converged
-    source = np.empty(n_lam, dtype=np.int64)
-    for j in range(first + 1):  # the records, λ last, each λ's stationary one repeated
-        for index in range(n_lam):
-            source[index] = min(j, last[index])
-        for a in range(n_z):  # row by row, each entry's λ contiguous
-            for b in range(n_z):
-                for index in range(n_lam):
-                    predicted[j, a, b, index] = history[index, source[index], a * n_z + b]
-                for index in range(n_lam):
-                    closed[j, a, b, index] = history[index, source[index],
-                                                     at_closed + a * n_z + b]
-            for c in range(m):
-                for index in range(n_lam):
-                    gain[j, a, c, index] = history[index, source[index], at_gain + a * m + c]
-        for c in range(m):
-            for d in range(m):
-                for index in range(n_lam):
-                    inverse[j, c, d, index] = history[index, source[index],
-                                                      at_inverse + c * m + d]
-        for index in range(n_lam):
-            log_det[j, index] = history[index, source[index], at_log_det]
     return first, last
 
 

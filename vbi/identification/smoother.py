@@ -304,11 +304,16 @@ def _compiled_filter_gains(T: np.ndarray, Q: np.ndarray, process: np.ndarray, n_
     n_lam, n_z, m = process.shape[0], T.shape[0], Q.shape[0]
     capacity = min(n_samples, 1024)
     while True:
-        arrays = [np.empty((capacity, *shape, n_lam))
-                  for shape in ((n_z, n_z), (m, m), (n_z, m), (n_z, n_z), ())]
-        history = np.empty((n_lam, capacity, 2 * n_z * n_z + n_z * m + m * m + 1))
+        # one buffer for the five arrays: one large allocation, backed by huge pages (separate
+        # ones of 1 to 12 MB were mapped afresh at each call: 1 500 page faults, 7 ms)
+        shapes = ((n_z, n_z), (m, m), (n_z, m), (n_z, n_z), ())
+        sizes = [capacity * int(np.prod(shape, dtype=np.int64)) * n_lam for shape in shapes]
+        buffer = np.empty(sum(sizes))
+        offsets = np.cumsum([0, *sizes])
+        arrays = [buffer[start:stop].reshape(capacity, *shape, n_lam)
+                  for start, stop, shape in zip(offsets[:-1], offsets[1:], shapes, strict=True)]
         first, last = kernel(np.ascontiguousarray(T), np.ascontiguousarray(Q),
-                             np.ascontiguousarray(process), tol, n_samples, *arrays, history)
+                             np.ascontiguousarray(process), tol, n_samples, *arrays)
         if first >= 0:
             break
         capacity = min(n_samples, 4 * capacity)
