@@ -984,6 +984,7 @@ def smoother_information(
     inverse: np.ndarray,
     closed: np.ndarray,
     predicted: np.ndarray,
+    transition: np.ndarray,
     observation: np.ndarray,
     qtq: np.ndarray,
     first: int,
@@ -1003,12 +1004,21 @@ def smoother_information(
     test, all λ at once, so the same steps), and ``tr H`` given δ (n_lam,), summed on the way:
     ``V_j = P_j − P_j N_{j−1} P_j``, ``tr(Q V_j Qᵀ) = tr(QᵀQ P_j) − tr(P_j QᵀQ P_j N_{j−1})``
     (``qtq`` ``QᵀQ``), the stationary ``N`` of steps ``first .. stop − 1`` counted once, the
-    time-varying steps summed in their order; ``P_j QᵀQ P_j`` is formed at step ``j`` only for
-    the λ from the first whose ``P`` still changes there (``last``: per λ the row from which
-    its ``P`` is stationary), the others keep their stationary product (the same numbers: the
-    stored rows repeat it). λ innermost.
+    time-varying steps summed in their order; ``P_j QᵀQ P_j`` and ``Qᵀ F_j⁻¹ Q`` are formed at
+    step ``j`` only for the λ from the first whose ``P`` still changes there (``last``: per λ
+    the row from which its ``P`` is stationary), the others keep their stationary products (the
+    same numbers: the stored rows repeat them). The columns of ``L_j = T − K_j Q`` where ``Q``'s
+    column is zero are exactly ``transition``'s (``T``; ``K_j Q`` adds 0 there) and enter the
+    products as those numbers, without their exact zeros. λ innermost.
     """
     n_lam, n_z, m = closed.shape[3], closed.shape[1], inverse.shape[1]
+    # the columns of L_j = T − K_j Q where Q's column is zero: exactly T's (K_j Q adds 0 there)
+    fixed = np.empty(n_z, dtype=np.bool_)
+    for b in range(n_z):
+        fixed[b] = True
+        for c in range(m):
+            if observation[c, b] != 0.0:
+                fixed[b] = False
     information = np.empty((n_z, n_z, n_lam))  # Qᵀ F_j⁻¹ Q of the current step
     QtF = np.empty((n_z, m, n_lam))
     information_step = -1
@@ -1039,26 +1049,34 @@ def smoother_information(
     while j >= 0:
         i = min(j, first)
         L = closed[i]
-        if i != information_step:  # Qᵀ F_j⁻¹ Q, as (Qᵀ F_j⁻¹) Q
+        if j < first:
+            for index in range(low):  # the first λ whose P changes at step j or later
+                if last[index] >= j:
+                    low = index
+                    break
+        if i != information_step:  # Qᵀ F_j⁻¹ Q, as (Qᵀ F_j⁻¹) Q; at a time-varying step for
+            # the λ from `low` on only: the others' F_j is the stationary one, whose product
+            # they hold from the stationary steps (the same numbers: the stored rows repeat it)
+            start = low if j < first else 0
             for a in range(n_z):
                 for d in range(m):
-                    for index in range(n_lam):
+                    for index in range(start, n_lam):
                         QtF[a, d, index] = 0.0
                     for c in range(m):
                         q = observation[c, a]
                         if q == 0.0:  # an exact zero of Q or T adds nothing
                             continue
-                        for index in range(n_lam):
+                        for index in range(start, n_lam):
                             QtF[a, d, index] += q * inverse[i, c, d, index]
             for a in range(n_z):
                 for b in range(n_z):
-                    for index in range(n_lam):
+                    for index in range(start, n_lam):
                         information[a, b, index] = 0.0
                     for d in range(m):
                         q = observation[d, b]
                         if q == 0.0:  # an exact zero of Q or T adds nothing
                             continue
-                        for index in range(n_lam):
+                        for index in range(start, n_lam):
                             information[a, b, index] += QtF[a, d, index] * q
             information_step = i
         for a in range(n_z):  # Lᵀ N
@@ -1067,6 +1085,14 @@ def smoother_information(
                     LtN[a, b, index] = 0.0
         for c in range(n_z):
             for a in range(n_z):
+                if fixed[a]:  # L_ca = T_ca for every λ: one number, not a row of λ
+                    entry = transition[c, a]
+                    if entry == 0.0:  # an exact zero of Q or T adds nothing
+                        continue
+                    for b in range(n_z):
+                        for index in range(n_lam):
+                            LtN[a, b, index] += entry * N[c, b, index]
+                    continue
                 for b in range(n_z):
                     for index in range(n_lam):
                         LtN[a, b, index] += L[c, a, index] * N[c, b, index]
@@ -1078,6 +1104,13 @@ def smoother_information(
                     N_new[a, b, index] = 0.0
             for c in range(n_z):
                 for b in range(a, n_z):
+                    if fixed[b]:  # L_cb = T_cb for every λ
+                        entry = transition[c, b]
+                        if entry == 0.0:  # an exact zero of Q or T adds nothing
+                            continue
+                        for index in range(n_lam):
+                            N_new[a, b, index] += LtN[a, c, index] * entry
+                        continue
                     for index in range(n_lam):
                         N_new[a, b, index] += LtN[a, c, index] * L[c, b, index]
             for b in range(a, n_z):
@@ -1101,10 +1134,6 @@ def smoother_information(
                     for index in range(n_lam):
                         target[a, b, index] = N_new[a, b, index]
         if j < first:
-            for index in range(low):  # the first λ whose P changes at step j or later
-                if last[index] >= j:
-                    low = index
-                    break
             for index in range(low):
                 signal_values[j, index] = steady_signal[index]
             _covariance_products(qtq, predicted[j], PQ, PQP_step, signal_values[j], low)

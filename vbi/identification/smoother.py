@@ -476,8 +476,8 @@ def _compiled_information(gains: _Gains, split: ObservableSplit, n_samples: int,
     predicted, inverse, _, closed = gains.lam_last
     Q = np.ascontiguousarray(split.observation)
     return _kernels.kernel("smoother_information")(
-        inverse, closed, predicted, Q, Q.T @ Q, gains.first, gains.stationary_rows, n_samples,
-        tol, keep)
+        inverse, closed, predicted, np.ascontiguousarray(split.transition), Q, Q.T @ Q,
+        gains.first, gains.stationary_rows, n_samples, tol, keep)
 
 
 def _influence_trace(gains: _Gains, split: ObservableSplit, n_samples: int,
