@@ -1286,6 +1286,8 @@ def grid_filter(
                     total[index] = 0.0
                 for b in range(n_z):
                     q = observation[c, b]
+                    if q == 0.0:  # an exact zero of Q or T adds nothing
+                        continue
                     for index in range(n_lam):
                         total[index] += q * now[rhs, b, index]
                 datum = data[j, c] if rhs == 0 else 0.0
@@ -1395,6 +1397,8 @@ def grid_smoother(
                     total[index] = 0.0
                 for c in range(m):
                     q = observation[c, b]
+                    if q == 0.0:  # an exact zero of Q or T adds nothing
+                        continue
                     for index in range(n_lam):
                         total[index] += weighted[c, index] * q
                 for index in range(n_lam):
