@@ -304,8 +304,9 @@ def _compiled_filter_gains(T: np.ndarray, Q: np.ndarray, process: np.ndarray, n_
     n_lam, n_z, m = process.shape[0], T.shape[0], Q.shape[0]
     capacity = min(n_samples, 1024)
     while True:
-        # one buffer for the five arrays: one large allocation, backed by huge pages (separate
-        # ones of 1 to 12 MB were mapped afresh at each call: 1 500 page faults, 7 ms)
+        # one buffer for the five arrays, one allocation: separate ones of 1 to 12 MB were
+        # mapped afresh at each call (measured on the default grid: 1 500 page faults and 7 ms
+        # of system time per grid_statistics, against 60 and none with one buffer)
         shapes = ((n_z, n_z), (m, m), (n_z, m), (n_z, n_z), ())
         sizes = [capacity * int(np.prod(shape, dtype=np.int64)) * n_lam for shape in shapes]
         buffer = np.empty(sum(sizes))
