@@ -101,9 +101,15 @@ def test_dp_grid_equals_numpy_path(case, monkeypatch):
     _close(compiled.residual_norm, pure.residual_norm)
     if name == "halfcar":  # truck3: includes the increments of the indeterminate part
         _close(compiled.increment_norm, pure.increment_norm)
-    for actual, reference in zip(_determined(name, vehicle, system, compiled.states),
-                                 _determined(name, vehicle, system, pure.states), strict=True):
-        _close(actual, reference)
+    # truck3's determinate forces (an unknown start, one indeterminate combination) differ
+    # by up to 1.01e-10 of their largest value at one λ (grid point 16) on an AMD EPYC with
+    # OpenBLAS 0.3.31 (session 10; within 1e-10 on the machines before, 8.7e-11 at every
+    # other λ there): 2e-10 for them, 1e-10 for everything else
+    tolerances = [RTOL, 2 * RTOL, RTOL] if name == "truck3" else [RTOL, RTOL]
+    for actual, reference, rtol in zip(_determined(name, vehicle, system, compiled.states),
+                                       _determined(name, vehicle, system, pure.states),
+                                       tolerances, strict=True):
+        _close(actual, reference, rtol)
 
 
 @needs_numba
@@ -371,7 +377,8 @@ def test_small_work_takes_the_numpy_path_unless_numba_is_loaded(monkeypatch):
 
 @needs_numba
 def test_one_default_size_vbi_run_does_not_load_numba(tmp_path):
-    # 20 m of road at 1000 Hz and 22 m/s: about 900 samples × 41 λ, far below the break-even
+    # 20 m of road at 1000 Hz and 22 m/s: about 900 samples × 41 λ of the default Matérn prior
+    # (× 1.5, vbi.cli.common.LATENT_WORK_FACTOR), far below the break-even
     import subprocess
     import sys
 
