@@ -8,8 +8,10 @@ Stages, each at 4 record lengths L between ``--min-length`` and ``--max-length``
   alone), with ``--solver`` (default Wilson-θ);
 * ``simulate span25``, ``simulate span20-30-20``: the half-car over the bridge after an
   approach of length L (the bridge DOFs are integrated over the whole record);
-* ``identify lcurve``, ``identify gcv``, ``identify ml``: the rigid-road record at SNR 20 dB
-  identified with each λ rule (skipped with ``--crossing-only``).
+* ``identify lcurve``, ``identify gcv``, ``identify ml``, ``identify matern-ml``: the
+  rigid-road record at SNR 20 dB identified with each λ rule and its method (``matern-ml``:
+  the default, the Matérn-3/2 prior, its 13 corners × 41 λ and the smoother with force bands)
+  (skipped with ``--crossing-only``).
 
 For each stage this prints
 
@@ -59,7 +61,7 @@ import numpy as np  # noqa: E402
 
 import vbi  # noqa: E402
 
-RULES = ("lcurve", "gcv", "ml")
+RULES = ("lcurve", "gcv", "ml", "matern-ml")
 BRIDGES = {"rigid": None, "span25": "span25", "span20-30-20": "span20-30-20"}
 STAGES = (*(f"simulate {name}" for name in BRIDGES), *(f"identify {rule}" for rule in RULES))
 

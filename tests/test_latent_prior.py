@@ -647,3 +647,37 @@ def test_the_default_is_the_matern_prior_or_gcv_where_it_does_not_apply(short_re
     assert "statically indeterminate" in fallback.info["default_rule"]
     named = vbi.identify(measurement, vehicle, lam="gcv")  # a named rule: no default_rule
     assert named.method == "dp" and "default_rule" not in named.info
+
+
+@pytest.mark.parametrize("block", [road._POWER_BLOCK, 7])
+def test_projected_variances_are_those_of_the_covariances(model, block, monkeypatch):
+    """The force variances from ``_smooth(..., variances_of=A)`` (one cumulative sum of k
+    numbers per sample, no covariances kept; the powers in one block or in blocks of 7 steps)
+    equal ``diag(A V_j Aᵀ)`` of the full posterior covariances, to 1e-10 of the largest (two
+    orders of the same sums), on every family."""
+    monkeypatch.setattr(road, "_POWER_BLOCK", block)
+    d = _simulate(model, 300, 1, np.random.default_rng(21))[1][:, 0]
+    maps = model.force_rows @ model.observable_basis
+    full = road._smooth(model, d, LAM, SIGMA2)
+    projected = road._smooth(model, d, LAM, SIGMA2, variances_of=maps)
+    expected = np.einsum("ai,jik,ak->ja", maps, full.observable_covariance, maps)
+    assert projected.observable_covariance is None
+    np.testing.assert_allclose(projected.variances, expected, rtol=0,
+                               atol=1e-10 * np.abs(expected).max())
+    np.testing.assert_array_equal(projected.states, full.states)
+    assert projected.log_likelihood == full.log_likelihood
+
+
+@pytest.mark.parametrize("family", ["latent", "matern"])
+def test_likelihoods_in_batches_of_pairs_equal_one_batch(vehicle, family, monkeypatch):
+    """The numpy path takes the (model, λ) pairs in batches of bounded memory; batches of a
+    few pairs give the likelihoods of one batch (each pair's recursion is its own)."""
+    models = _corner_models(vehicle, family)
+    d = _simulate(models[6], 400, 1, np.random.default_rng(13))[1][:, 0]
+    grid = LAM * np.logspace(-2.0, 2.0, 7)
+    monkeypatch.setenv("VBI_NUMBA", "0")
+    one = road.log_likelihoods(models, d, grid)
+    monkeypatch.setattr(road, "_INNOVATION_CHUNK_BYTES", 8 * 400 * 2 * 5)  # 5 pairs a batch
+    batched = road.log_likelihoods(models, d, grid)
+    for got, want in zip(batched, one, strict=True):
+        np.testing.assert_allclose(got, want, rtol=1e-13)

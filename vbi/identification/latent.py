@@ -484,14 +484,13 @@ def _estimate(problem: Problem, lam: float, family: str) -> Estimate:
         values, predicted = values[:, 0], predicted[:, 0]
     best = int(np.argmax(values))
     model = models[best]
+    force_maps = model.force_rows @ model.observable_basis
     posterior = road._smooth(model, problem.data, lam, problem.noise_variance,
-                             predicted[best])
+                             predicted[best], variances_of=force_maps)
     n = model.n_dof
     # X̂ = {y, ẏ, g = −F} (with a zero, −F = g + ġ / ω_z is a combination of g and s)
     states = np.hstack([posterior.states[:, : 2 * n], -posterior.states @ model.force_rows.T])
-    force_maps = model.force_rows @ model.observable_basis
-    force_std = np.sqrt(np.maximum(np.einsum(
-        "ai,jik,ak->ja", force_maps, posterior.observable_covariance, force_maps), 0.0))
+    force_std = np.sqrt(np.maximum(posterior.variances, 0.0))
     info = {
         "noise_variance": posterior.noise_variance,
         "log_likelihood": posterior.log_likelihood,

@@ -319,6 +319,12 @@ def stationary_covariance(model: RoadModel, lam: float) -> np.ndarray:
 #: Iterations of the doubling algorithm before the per-λ fallback (it converges
 #: quadratically: 10–30 iterations for the vehicles of vbi).
 _DOUBLING_ITERATIONS = 60
+#: Steps of the matrix powers of :func:`_projected_variances` held at a time.
+_POWER_BLOCK = 4096
+#: Bytes of innovations (n_samples × pairs × sensors) that the numpy path of the likelihoods
+#: holds at a time: the (model, λ) pairs are taken in batches of that size, so that the 533
+#: pairs of the latent-force rules stay within a bounded memory per sample on long records.
+_INNOVATION_CHUNK_BYTES = 32 * 2**20
 #: Floor of the profiled noise variance σ̂² [(m/s²)²]: the smallest normal float, reached only by
 #: a record of exact zeros (σ̂² = 0 would make the likelihood infinite).
 _SMALLEST_VARIANCE = float(np.finfo(float).tiny)
@@ -466,6 +472,22 @@ def _smoothed(gains: _Gains, model: RoadModel, a: np.ndarray, v: np.ndarray) -> 
     return states
 
 
+def _output_powers(gains: _Gains, model: RoadModel, n_samples: int) -> np.ndarray:
+    """``H_k = C L^k`` of the first λ for ``k = 0 .. n_samples − 1``, shape (n_samples, m, n_z).
+
+    The rows of ``H_k`` obey ``h_kᵀ = Lᵀ h_{k−1}ᵀ``, an LTI recursion without forcing.
+    """
+    _, Cm, _ = model.observable
+    L = gains.closed[0, 0]
+    m, n_z = Cm.shape
+    H = np.empty((n_samples, m, n_z))
+    H[0] = Cm
+    if n_samples > 1:
+        H[1:] = _lti.stationary_recursion(L.T[None], np.zeros((n_samples - 1, 1, m, n_z)),
+                                          Cm[None])[:, 0]
+    return H
+
+
 def _reduction(gains: _Gains, model: RoadModel, n_samples: int) -> np.ndarray:
     """``P N_{j−1} P`` for every sample of the first λ, shape (n_samples, n_z, n_z).
 
@@ -473,19 +495,42 @@ def _reduction(gains: _Gains, model: RoadModel, n_samples: int) -> np.ndarray:
     recursion ``N_{j−1} = Cᵀ F⁻¹ C + Lᵀ N_j L`` from ``N_N = 0`` unrolled), so
     ``P N_{j−1} P = Σ_{k<N−j} G_kᵀ F⁻¹ G_k`` with ``G_k = C L^k P``: one cumulative sum.
     """
-    _, Cm, _ = model.observable
-    P, L, F_inv = gains.predicted[0, 0], gains.closed[0, 0], gains.innovation_inverse[0, 0]
-    m = Cm.shape[0]
-    # rows of H_k = C L^k: h_kᵀ = Lᵀ h_{k−1}ᵀ, an LTI recursion without forcing
-    H = np.empty((n_samples, m, P.shape[0]))
-    H[0] = Cm
-    if n_samples > 1:
-        H[1:] = _lti.stationary_recursion(L.T[None], np.zeros((n_samples - 1, 1, m, P.shape[0])),
-                                          Cm[None])[:, 0]
-    G = H @ P  # G_k = C L^k P
+    P, F_inv = gains.predicted[0, 0], gains.innovation_inverse[0, 0]
+    G = _output_powers(gains, model, n_samples) @ P  # G_k = C L^k P
     terms = np.swapaxes(G, 1, 2) @ F_inv @ G
     cumulative = np.cumsum(terms, axis=0)  # S_K = Σ_{k<K}, at K − 1
     return cumulative[::-1]  # sample j takes S_{N−j}
+
+
+def _projected_variances(gains: _Gains, model: RoadModel, maps: np.ndarray,
+                         n_samples: int) -> np.ndarray:
+    """``diag(A V_j Aᵀ)`` of the first λ for every sample, σ² = 1, shape (n_samples, k):
+    the posterior variances of ``A z_j`` for the rows ``A`` (k, n_z) (e.g. the forces), without
+    the covariances ``V_j = P − P N_{j−1} P`` themselves (n_z² numbers per sample).
+
+    As in :func:`_reduction`, ``a P N_{j−1} P aᵀ = Σ_{k<N−j} w_kᵀ F⁻¹ w_k`` with
+    ``w_k = C u_k``, ``u_k = L^k P aᵀ``: one cumulative sum of k numbers per sample. The
+    ``u_k`` are stepped in blocks of :data:`_POWER_BLOCK` (:func:`vbi._lti.stationary_recursion`
+    within a block, its last state carried to the next), so that only the k terms per sample
+    are kept.
+    """
+    _, Cm, _ = model.observable
+    P, F_inv, L = gains.predicted[0, 0], gains.innovation_inverse[0, 0], gains.closed[0, 0]
+    k, n_z = maps.shape
+    terms = np.empty((n_samples, k))
+    u = (P @ maps.T).T  # u_0, one row per map: (k, n_z)
+    for first in range(0, n_samples, _POWER_BLOCK):
+        count = min(_POWER_BLOCK, n_samples - first)
+        states = np.empty((count, k, n_z))
+        states[0] = u
+        if count > 1:  # u_{i+1} = L u_i
+            states[1:] = _lti.stationary_recursion(L[None], np.zeros((count - 1, 1, k, n_z)),
+                                                   u[None])[:, 0]
+        w = states @ Cm.T  # (count, k, m)
+        terms[first:first + count] = np.einsum("jkm,mn,jkn->jk", w, F_inv, w)
+        u = states[-1] @ L.T
+    cumulative = np.cumsum(terms, axis=0)[::-1]  # sample j takes S_{N−j}
+    return np.einsum("ka,ab,kb->k", maps, P, maps)[None] - cumulative
 
 
 def log_likelihood(model: RoadModel, data: np.ndarray, lam_grid: np.ndarray,
@@ -564,14 +609,20 @@ def _log_likelihoods(models: Sequence[RoadModel], data: np.ndarray, lam_grid: np
     if _kernels.enabled():
         quadratic = _road_kernels.kernel("innovation_quadratics")(
             closed, gain, observation, inverse, np.ascontiguousarray(data, dtype=float))
-    else:
-        innovations = np.broadcast_to(data[:, None], (n_samples, closed.shape[0],
-                                                      data.shape[1])).copy()
-        if n_samples > 1:  # v_j = d_j − C a_j, C a_1 = 0
-            innovations[1:] -= _lti.stationary_response(closed, gain, data[:-1], observation)
-        # Σ_j v_jᵀ F⁻¹ v_j = Σ_mn F⁻¹_mn Σ_j v_jm v_jn
-        quadratic = np.einsum("bmn,jbm,jbn->b", inverse, innovations, innovations,
-                              optimize=True)
+    else:  # the innovations of a bounded number of pairs at a time
+        n_pairs, m = closed.shape[0], data.shape[1]
+        size = max(1, _INNOVATION_CHUNK_BYTES // (8 * n_samples * m))
+        quadratic = np.empty(n_pairs)
+        for start in range(0, n_pairs, size):
+            pairs = slice(start, start + size)
+            innovations = np.broadcast_to(
+                data[:, None], (n_samples, len(range(n_pairs)[pairs]), m)).copy()
+            if n_samples > 1:  # v_j = d_j − C a_j, C a_1 = 0
+                innovations[1:] -= _lti.stationary_response(closed[pairs], gain[pairs],
+                                                            data[:-1], observation[pairs])
+            # Σ_j v_jᵀ F⁻¹ v_j = Σ_mn F⁻¹_mn Σ_j v_jm v_jn
+            quadratic[pairs] = np.einsum("bmn,jbm,jbn->b", inverse[pairs], innovations,
+                                         innovations, optimize=True)
     n = data.size
     # σ̂² floored at the smallest normal float: an all-zero record (a flat road, noise scaled
     # to no signal) has σ̂² = 0, and its likelihood then ranks the pairs by log det F alone
@@ -591,10 +642,12 @@ class RoadPosterior:
     lam : float [(m/s²)² / N²]
     states : ndarray, shape (n_samples, n_state)
         Posterior mean of ``{y, ẏ, w}``.
-    observable_covariance : ndarray, shape (n_samples, n_z, n_z)
+    observable_covariance : ndarray, shape (n_samples, n_z, n_z), or None
         Posterior covariance of each ``z_j = Vᵀ x_j`` (σ² included); the forces are maps of
         ``z`` (``F U = 0``). That of ``u`` (and so of ``w``) comes from
-        :func:`posterior_draws`.
+        :func:`posterior_draws`. None when only ``variances`` were asked for.
+    variances : ndarray, shape (n_samples, k), or None
+        Posterior variances of the rows ``A z_j`` asked for (σ² included), or None.
     noise_variance : float [(m/s²)²]
         Given, or the maximum-likelihood ``σ̂²``.
     log_likelihood : float
@@ -602,9 +655,10 @@ class RoadPosterior:
 
     lam: float
     states: np.ndarray
-    observable_covariance: np.ndarray
+    observable_covariance: np.ndarray | None
     noise_variance: float
     log_likelihood: float
+    variances: np.ndarray | None = None
 
 
 def _square_root(covariance: np.ndarray) -> np.ndarray:
@@ -810,8 +864,12 @@ def smooth(model: RoadModel, data: np.ndarray, lam: float,
 
 
 def _smooth(model: RoadModel, data: np.ndarray, lam: float, noise_variance: float | None = None,
-            predicted: np.ndarray | None = None) -> RoadPosterior:
-    """:func:`smooth`, with ``P_∞`` at λ (n_z, n_z) when it is known already."""
+            predicted: np.ndarray | None = None,
+            variances_of: np.ndarray | None = None) -> RoadPosterior:
+    """:func:`smooth`, with ``P_∞`` at λ (n_z, n_z) when it is known already; with
+    ``variances_of`` (rows ``A``, (k, n_z)) only the posterior variances of ``A z_j``
+    (:func:`_projected_variances`: k numbers per sample kept instead of the n_z² of the
+    covariances, so that long records stay within a bounded memory per sample)."""
     data = _checks.finite_array("data", data, ndim=2)
     if data.shape[1] != model.observation.shape[0]:
         raise ParameterError(
@@ -821,8 +879,13 @@ def _smooth(model: RoadModel, data: np.ndarray, lam: float, noise_variance: floa
                    None if predicted is None else predicted[None])
     a, v = _filter(gains, model, data[:, None])
     states = _smoothed(gains, model, a, v)[:, 0, 0]
-    covariance = gains.predicted[0, 0][None] - _reduction(gains, model, data.shape[0])
-    covariance = 0.5 * (covariance + np.swapaxes(covariance, 1, 2))
+    del a
+    if variances_of is None:
+        covariance = gains.predicted[0, 0][None] - _reduction(gains, model, data.shape[0])
+        covariance = 0.5 * (covariance + np.swapaxes(covariance, 1, 2))
+    else:
+        variances = _projected_variances(gains, model, np.atleast_2d(variances_of),
+                                         data.shape[0])
     index = gains.index(data.shape[0])
     quadratic = float(np.einsum("jm,jmn,jn->", v[:, 0, 0], gains.innovation_inverse[index, 0],
                                 v[:, 0, 0]))
@@ -831,6 +894,10 @@ def _smooth(model: RoadModel, data: np.ndarray, lam: float, noise_variance: floa
         _checks.positive("noise_variance", noise_variance))  # floor: see _log_likelihoods
     value = -0.5 * (n * math.log(2.0 * math.pi * sigma2) + gains.log_det[index, 0].sum()
                     + quadratic / sigma2)
+    if variances_of is not None:
+        return RoadPosterior(lam=lam_value, states=states, observable_covariance=None,
+                             noise_variance=float(sigma2), log_likelihood=float(value),
+                             variances=sigma2 * variances)
     return RoadPosterior(lam=lam_value, states=states,
                          observable_covariance=sigma2 * covariance,
                          noise_variance=float(sigma2), log_likelihood=float(value))
@@ -937,13 +1004,13 @@ def estimate(problem: Problem, lam: float) -> Estimate:
     model = _model_of(problem)
     lam = _checks.positive("lam", lam)
     predicted = stationary_covariance(model, lam)  # P_∞ once, for the smoother and the draws
-    posterior = _smooth(model, problem.data, lam, problem.noise_variance, predicted)
+    force_maps = model.force_rows @ model.observable_basis  # F = K_t (Lᵀ y − w) = (F V) z
+    posterior = _smooth(model, problem.data, lam, problem.noise_variance, predicted,
+                        variances_of=force_maps)
     n = model.n_dof
     forces = posterior.states @ model.force_rows.T
     states = np.hstack([posterior.states[:, : 2 * n], -forces])  # X̂ = {y, ẏ, g = −F}
-    force_maps = model.force_rows @ model.observable_basis  # F = K_t (Lᵀ y − w) = (F V) z
-    force_std = np.sqrt(np.maximum(np.einsum(
-        "ai,jik,ak->ja", force_maps, posterior.observable_covariance, force_maps), 0.0))
+    force_std = np.sqrt(np.maximum(posterior.variances, 0.0))
     rough = roughness(model, problem.data, lam, problem.noise_variance)
     info = {
         "noise_variance": posterior.noise_variance,
