@@ -133,7 +133,10 @@ def identify(
         rule (``"matern"`` for ``"matern-ml"``, ``"road"`` for ``"road-ml"``, ...; ``"dp"``
         for the random-walk rules and a given λ).
     initial_state : {"rest", "unknown"}
-        See the module docstring.
+        See the module docstring. The random-walk prior (``"dp"``, ``"smoother"``) only: the
+        road and latent-force priors (the default ``"matern"`` among them) start from their
+        stationary filter, a record read as a window of a longer drive, whatever this says
+        (:mod:`vbi.identification.road`, :mod:`vbi.identification.latent`).
     drift_correction : (float, float), optional
         Road coordinates ``x_a < x_b`` [m]: subtract from each wheel's displacement the line
         through its values there (paper's laboratory correction, between bridge entry and exit).
