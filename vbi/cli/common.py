@@ -169,14 +169,12 @@ def identify(measurement, vehicle, args: argparse.Namespace, lam, method):
     and with :data:`~vbi.identification.registry.DEFAULT_DRAWS` posterior draws when
     ``--iri-threshold`` asks for IRI intervals and the method draws them."""
     from vbi.identification import registry
-    from vbi.identification.orchestrator import default_lam_rule
+    from vbi.identification.orchestrator import method_for
 
     options = {}
-    if getattr(args, "iri_threshold", None):
-        rule = default_lam_rule(vehicle) if lam is None else lam
-        chosen = method or registry.method_of(rule if isinstance(rule, str) else "given")
-        if chosen in registry.draw_users():
-            options["draws"] = registry.DEFAULT_DRAWS
+    if (getattr(args, "iri_threshold", None)
+            and method_for(lam, method, vehicle) in registry.draw_users()):
+        options["draws"] = registry.DEFAULT_DRAWS
     return vbi.identify(
         measurement, vehicle, lam=lam, method=method, initial_state=args.initial_state,
         drift_correction=None if args.drift_correction is None else tuple(args.drift_correction),
@@ -229,12 +227,9 @@ def identification_work(n_samples: int, lam: str | float | None, method: str | N
     default grid (41 λ), a given λ one; the latent-force priors count
     :data:`LATENT_WORK_FACTOR` per λ-sample. ``lam`` None is the default rule on the default
     grid, ``method`` None the rule's own method."""
-    from vbi.identification import registry
-    from vbi.identification.orchestrator import DEFAULT_LAM_RULE, GRID_POINTS
+    from vbi.identification.orchestrator import GRID_POINTS, method_for
 
-    given = isinstance(lam, (int, float))
-    n_lam = 1 if given else GRID_POINTS
-    if method is None:
-        method = registry.method_of("given" if given else lam or DEFAULT_LAM_RULE)
-    factor = LATENT_WORK_FACTOR if method in ("latent", "matern", "matern-tail") else 1.0
+    n_lam = 1 if isinstance(lam, (int, float)) else GRID_POINTS
+    latent = method_for(lam, method) in ("latent", "matern", "matern-tail")
+    factor = LATENT_WORK_FACTOR if latent else 1.0
     return int(n_samples * n_lam * factor)

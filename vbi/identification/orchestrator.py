@@ -323,6 +323,18 @@ def default_lam_rule(vehicle: Vehicle) -> str:
     return FALLBACK_LAM_RULE if indeterminate_forces(vehicle).shape[1] else DEFAULT_LAM_RULE
 
 
+def method_for(lam: Any, method: str | None, vehicle: Vehicle | None = None) -> str:
+    """The method :func:`identify` uses for its arguments ``lam`` and ``method``: ``method``
+    if named, else the method of the rule (:func:`vbi.identification.registry.method_of`;
+    ``lam`` None: the default rule for ``vehicle``, :data:`DEFAULT_LAM_RULE` without one; a
+    value or a grid: ``"dp"``)."""
+    if method is not None:
+        return method
+    if lam is None:
+        lam = DEFAULT_LAM_RULE if vehicle is None else default_lam_rule(vehicle)
+    return registry.method_of(lam if isinstance(lam, str) else "given")
+
+
 def _parse_lam(lam: Any, lam_grid: Any, vehicle: Vehicle) -> tuple[str, float | None, Any]:
     """Return ``(rule, λ or None, grid or None)``, rejecting conflicting arguments."""
     if lam is None:

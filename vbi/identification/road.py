@@ -400,13 +400,14 @@ def _doubling(T: np.ndarray, Cm: np.ndarray, process: np.ndarray) -> np.ndarray:
                                                        np.eye(Cm.shape[1]))
         except (np.linalg.LinAlgError, ValueError) as exc:
             raise SolverError(
-                f"the stationary Riccati equation of the prior (P_∞) has no accurate solution "
-                f"for {failed.size} of its {n_batch} (model, λ) pairs: the doubling left a "
-                f"relative residual of up to {np.nanmax(relative[failed]):.1e} (accepted: "
-                f"<= {_RICCATI_RESIDUAL:.0e}) and scipy.linalg.solve_discrete_are failed "
-                f"({exc}). This happens with states that the sensors hardly observe (slow, "
-                "lightly damped modes of a large vehicle); the random-walk prior (lam='gcv' or "
-                "'ml', method 'dp' or 'smoother') does not need P_∞") from exc
+                f"the stationary Riccati equation of the prior (P_∞) has no accurate solution: "
+                f"the doubling left a relative residual above {_RICCATI_RESIDUAL:.0e} for "
+                f"{failed.size} of its {n_batch} (model, λ) pairs (up to "
+                f"{np.nanmax(relative[failed]):.1e}), and scipy.linalg.solve_discrete_are "
+                f"failed on one of them ({exc}). This happens with states that the sensors "
+                "hardly observe (slow, lightly damped modes of a large vehicle); the random-walk "
+                "prior (lam='gcv' or 'ml', method 'dp' or 'smoother') does not need P_∞"
+            ) from exc
         P[index] = 0.5 * (solution + solution.T)
     return P
 
@@ -472,22 +473,6 @@ def _smoothed(gains: _Gains, model: RoadModel, a: np.ndarray, v: np.ndarray) -> 
     return states
 
 
-def _output_powers(gains: _Gains, model: RoadModel, n_samples: int) -> np.ndarray:
-    """``H_k = C L^k`` of the first λ for ``k = 0 .. n_samples − 1``, shape (n_samples, m, n_z).
-
-    The rows of ``H_k`` obey ``h_kᵀ = Lᵀ h_{k−1}ᵀ``, an LTI recursion without forcing.
-    """
-    _, Cm, _ = model.observable
-    L = gains.closed[0, 0]
-    m, n_z = Cm.shape
-    H = np.empty((n_samples, m, n_z))
-    H[0] = Cm
-    if n_samples > 1:
-        H[1:] = _lti.stationary_recursion(L.T[None], np.zeros((n_samples - 1, 1, m, n_z)),
-                                          Cm[None])[:, 0]
-    return H
-
-
 def _reduction(gains: _Gains, model: RoadModel, n_samples: int) -> np.ndarray:
     """``P N_{j−1} P`` for every sample of the first λ, shape (n_samples, n_z, n_z).
 
@@ -495,8 +480,16 @@ def _reduction(gains: _Gains, model: RoadModel, n_samples: int) -> np.ndarray:
     recursion ``N_{j−1} = Cᵀ F⁻¹ C + Lᵀ N_j L`` from ``N_N = 0`` unrolled), so
     ``P N_{j−1} P = Σ_{k<N−j} G_kᵀ F⁻¹ G_k`` with ``G_k = C L^k P``: one cumulative sum.
     """
-    P, F_inv = gains.predicted[0, 0], gains.innovation_inverse[0, 0]
-    G = _output_powers(gains, model, n_samples) @ P  # G_k = C L^k P
+    _, Cm, _ = model.observable
+    P, L, F_inv = gains.predicted[0, 0], gains.closed[0, 0], gains.innovation_inverse[0, 0]
+    m = Cm.shape[0]
+    # rows of H_k = C L^k: h_kᵀ = Lᵀ h_{k−1}ᵀ, an LTI recursion without forcing
+    H = np.empty((n_samples, m, P.shape[0]))
+    H[0] = Cm
+    if n_samples > 1:
+        H[1:] = _lti.stationary_recursion(L.T[None], np.zeros((n_samples - 1, 1, m, P.shape[0])),
+                                          Cm[None])[:, 0]
+    G = H @ P  # G_k = C L^k P
     terms = np.swapaxes(G, 1, 2) @ F_inv @ G
     cumulative = np.cumsum(terms, axis=0)  # S_K = Σ_{k<K}, at K − 1
     return cumulative[::-1]  # sample j takes S_{N−j}
@@ -616,7 +609,7 @@ def _log_likelihoods(models: Sequence[RoadModel], data: np.ndarray, lam_grid: np
         for start in range(0, n_pairs, size):
             pairs = slice(start, start + size)
             innovations = np.broadcast_to(
-                data[:, None], (n_samples, len(range(n_pairs)[pairs]), m)).copy()
+                data[:, None], (n_samples, closed[pairs].shape[0], m)).copy()
             if n_samples > 1:  # v_j = d_j − C a_j, C a_1 = 0
                 innovations[1:] -= _lti.stationary_response(closed[pairs], gain[pairs],
                                                             data[:-1], observation[pairs])
@@ -880,6 +873,7 @@ def _smooth(model: RoadModel, data: np.ndarray, lam: float, noise_variance: floa
     a, v = _filter(gains, model, data[:, None])
     states = _smoothed(gains, model, a, v)[:, 0, 0]
     del a
+    covariance = variances = None
     if variances_of is None:
         covariance = gains.predicted[0, 0][None] - _reduction(gains, model, data.shape[0])
         covariance = 0.5 * (covariance + np.swapaxes(covariance, 1, 2))
@@ -894,13 +888,11 @@ def _smooth(model: RoadModel, data: np.ndarray, lam: float, noise_variance: floa
         _checks.positive("noise_variance", noise_variance))  # floor: see _log_likelihoods
     value = -0.5 * (n * math.log(2.0 * math.pi * sigma2) + gains.log_det[index, 0].sum()
                     + quadratic / sigma2)
-    if variances_of is not None:
-        return RoadPosterior(lam=lam_value, states=states, observable_covariance=None,
-                             noise_variance=float(sigma2), log_likelihood=float(value),
-                             variances=sigma2 * variances)
-    return RoadPosterior(lam=lam_value, states=states,
-                         observable_covariance=sigma2 * covariance,
-                         noise_variance=float(sigma2), log_likelihood=float(value))
+    return RoadPosterior(
+        lam=lam_value, states=states,
+        observable_covariance=None if covariance is None else sigma2 * covariance,
+        noise_variance=float(sigma2), log_likelihood=float(value),
+        variances=None if variances is None else sigma2 * variances)
 
 
 @dataclass(frozen=True)
