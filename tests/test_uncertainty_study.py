@@ -10,7 +10,14 @@ import pytest
 
 from vbi.errors import ParameterError
 from vbi.study.cache import CaseResult
-from vbi.study.cases import UNCERTAINTY_VARIANTS, UncertaintyCase
+from vbi.study.cases import (
+    UNCERTAINTY_SUBSTEPS,
+    UNCERTAINTY_VARIANTS,
+    LambdaRulesCase,
+    UncertaintyCase,
+    crossing_of,
+    simulation_key,
+)
 from vbi.study.runner import STUDIES
 from vbi.study.uncertainty import SUBSET_VARIANTS, subset_cases, subset_report
 
@@ -37,6 +44,29 @@ def test_variants_are_checked():
         UncertaintyCase(variants=("gcv", "kalman"))
     with pytest.raises(ParameterError, match="variants"):
         UncertaintyCase(variants=())
+
+
+def test_substeps_are_checked():
+    for bad in (0, -1, 2.5):
+        with pytest.raises((ParameterError, TypeError), match="substeps"):
+            UncertaintyCase(substeps=bad)
+
+
+def test_the_uncertainty_crossings_have_their_own_finer_step():
+    case = UncertaintyCase(bridge="span15", road_class="C", profile_seed=5, noise_seed=6)
+    scenario = crossing_of(case).scenario
+    assert scenario.substeps == UNCERTAINTY_SUBSTEPS > 1
+    assert scenario.fs == 1000.0  # the data are still the 1000 Hz samples
+    assert scenario.step == pytest.approx(1e-3 / UNCERTAINTY_SUBSTEPS)
+    # shared by the cases of one crossing whatever their variants; not with the grid's
+    # one-step-per-sample crossing of the λ rules, nor with another step
+    assert simulation_key(case) == simulation_key(UncertaintyCase(
+        bridge="span15", road_class="C", profile_seed=5, noise_seed=7, variants=("gcv",)))
+    rules = LambdaRulesCase(bridge="span15", road_class="C", profile_seed=5, noise_seed=6)
+    assert crossing_of(rules).scenario.substeps == 1
+    assert len({simulation_key(case), simulation_key(rules),
+                simulation_key(UncertaintyCase(bridge="span15", road_class="C", profile_seed=5,
+                                               noise_seed=6, substeps=1))}) == 3
 
 
 def _metrics(case: UncertaintyCase) -> dict[str, float]:

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from vbi import _checks
 from vbi.errors import ParameterError, ParameterTypeError
 from vbi.identification.registry import LAM_RULES
 from vbi.study.cache import CaseResult
@@ -173,6 +174,12 @@ UNCERTAINTY_VARIANTS = {
     "matern": ("matern-ml", "matern"),
     "matern-tail": ("matern-tail-ml", "matern-tail"),
 }
+#: Wilson-θ steps per 1 ms sample of the uncertainty study's crossings (a 0.1 ms step). The
+#: identification models the continuous vehicle, exactly discretised; at one step per sample
+#: Wilson-θ's own error (period elongation near the wheel-hop modes) is part of the data and
+#: moved the identified IRI by −0.10 to −0.27 % of itself (docs/uncertainty.md, session 11);
+#: 10 and 40 steps give the same metrics to three digits.
+UNCERTAINTY_SUBSTEPS = 10
 #: Nominal probability of the force and profile bands, and of the IRI intervals.
 BAND_LEVEL = 0.95
 IRI_LEVEL = 0.90
@@ -183,7 +190,9 @@ class UncertaintyCase:
     """One half-car crossing identified with every prior and rule of :data:`UNCERTAINTY_VARIANTS`.
 
     The scenario of :class:`LambdaRulesCase` (half-car, Wilson-θ data); parameters likewise;
-    ``variants``: the keys of :data:`UNCERTAINTY_VARIANTS` to identify with (default all).
+    ``variants``: the keys of :data:`UNCERTAINTY_VARIANTS` to identify with (default all);
+    ``substeps``: Wilson-θ steps per output sample (default :data:`UNCERTAINTY_SUBSTEPS`, a
+    0.1 ms step; the data are the samples at 1000 Hz either way).
     """
 
     bridge: str = "span25"
@@ -194,8 +203,10 @@ class UncertaintyCase:
     snr_db: float = 20.0
     approach_length: float = 100.0
     variants: tuple[str, ...] = tuple(UNCERTAINTY_VARIANTS)
+    substeps: int = UNCERTAINTY_SUBSTEPS
 
     def __post_init__(self) -> None:
+        _checks.positive_int("substeps", self.substeps)
         unknown = set(self.variants) - set(UNCERTAINTY_VARIANTS)
         if unknown or not self.variants:
             raise ParameterError(
@@ -211,17 +222,21 @@ def simulation_key(case: object) -> tuple | None:
     """What the forward simulation of ``case`` depends on; None if it shares it with no case.
 
     Cases with equal keys simulate the same crossing (vehicle, bridge, road realisation,
-    speed, sampling, approach and solver: the noise, the λ rule and the model given to the
-    identification come after the simulation), so :func:`compute_sharing` simulates them once.
-    The Table 4 grid's crossings are simulated for Table 4, the λ rules, the uncertainty
-    study and the tyre-stiffness mismatch of ``vehicles``.
+    speed, sampling, approach, solver and its step: the noise, the λ rule and the model given
+    to the identification come after the simulation), so :func:`compute_sharing` simulates
+    them once. The Table 4 grid's crossings are simulated for Table 4, the λ rules and the
+    tyre-stiffness mismatch of ``vehicles``; the uncertainty study's with its own, finer step
+    (:data:`UNCERTAINTY_SUBSTEPS`), once for all its cases of a crossing.
     """
     if isinstance(case, CrossingCase):
         return ("crossing", case.vehicle, case.bridge, case.road_class, case.profile_seed,
                 case.solver, case.speed, case.fs, case.approach_length)
-    if isinstance(case, (LambdaRulesCase, UncertaintyCase)):
+    if isinstance(case, LambdaRulesCase):
         return ("crossing", "halfcar", case.bridge, case.road_class, case.profile_seed,
                 "wilson", case.speed, GRID_FS, case.approach_length)
+    if isinstance(case, UncertaintyCase):  # its own integration step: shared among its cases
+        return ("crossing", "halfcar", case.bridge, case.road_class, case.profile_seed,
+                "wilson", case.speed, GRID_FS, case.approach_length, case.substeps)
     return None
 
 
@@ -315,6 +330,7 @@ def crossing_of(case: CrossingCase | LabCase | LambdaRulesCase):
             _shipped("vehicle", "halfcar"), _shipped("bridge", case.bridge),
             road_class=case.road_class, seed=case.profile_seed,
             speed=case.speed, fs=GRID_FS, approach_length=case.approach_length,
+            substeps=case.substeps if isinstance(case, UncertaintyCase) else None,
             noise_seed=case.noise_seed, solver="wilson", snr_db=case.snr_db,
             identification={"lam": "lcurve", "method": "smoother"})
     if isinstance(case, LabCase):
