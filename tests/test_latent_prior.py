@@ -55,9 +55,9 @@ def _start_covariance(model, lam=LAM):
 def _simulate(model, n_samples, n_records, rng, lam=LAM):
     """States and data drawn from the model by direct stepping: η ~ N(0, q Q_h)."""
     q = float(model.process_scale(lam)) * SIGMA2  # q [N²/s³]
-    factor = road._square_root(model.process * q)
+    factor = road.covariance_square_root(model.process * q)
     x = np.zeros((n_samples, n_records, model.n_state))
-    x[0] = rng.standard_normal((n_records, model.n_state)) @ road._square_root(
+    x[0] = rng.standard_normal((n_records, model.n_state)) @ road.covariance_square_root(
         _start_covariance(model, lam)).T
     for j in range(n_samples - 1):
         x[j + 1] = x[j] @ model.transition.T + rng.standard_normal(

@@ -35,9 +35,9 @@ def model():
 def _simulate(model, n_samples, n_records, rng):
     """States and data drawn from the model: x_1 = 0, η ~ N(0, q v Q_h), e ~ N(0, σ² I)."""
     scale = float(road._scale(model, np.array([LAM]))[0]) * SIGMA2  # q v [m²/s]
-    factor = road._square_root(model.process * scale)
+    factor = road.covariance_square_root(model.process * scale)
     x = np.zeros((n_samples, n_records, model.n_state))
-    x[0] = rng.standard_normal((n_records, model.n_state)) @ road._square_root(
+    x[0] = rng.standard_normal((n_records, model.n_state)) @ road.covariance_square_root(
         _start_covariance(model)).T
     for j in range(n_samples - 1):
         x[j + 1] = x[j] @ model.transition.T + rng.standard_normal(

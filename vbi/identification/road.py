@@ -86,6 +86,7 @@ __all__ = [
     "RoadPosterior",
     "Roughness",
     "choose",
+    "covariance_square_root",
     "estimate",
     "log_likelihood",
     "log_likelihoods",
@@ -654,7 +655,7 @@ class RoadPosterior:
     variances: np.ndarray | None = None
 
 
-def _square_root(covariance: np.ndarray) -> np.ndarray:
+def covariance_square_root(covariance: np.ndarray) -> np.ndarray:
     """``R`` with ``R Rᵀ = covariance`` for a symmetric PSD matrix (eigenvalues below 0 from
     rounding set to 0).
 
@@ -716,7 +717,7 @@ def _posterior_draws(model: RoadModel, data: np.ndarray, lam: float, noise_varia
     gains = _gains(model, np.array([float(lam)]), n_samples,
                    None if predicted is None else predicted[None])
     # x⁺_{j+1} = Φ x⁺_j + η_j, η_j ~ N(0, σ² (q v / σ²) Q_h); Q_h = E diag(μ) Eᵀ (PSD)
-    factor = _square_root(model.process * sigma2 * gains.scale[0])
+    factor = covariance_square_root(model.process * sigma2 * gains.scale[0])
     # in (z, u): z⁺_{j+1} = T_z z⁺_j + Vᵀ η_j and u⁺_{j+1} = T_u u⁺_j + Uᵀ Φ V z⁺_j + Uᵀ η_j,
     # stepped together (:func:`_joint_transition`; Φ itself has the repeated eigenvalue 1 of
     # the random walks, whose modal form is ill-conditioned)
@@ -724,7 +725,7 @@ def _posterior_draws(model: RoadModel, data: np.ndarray, lam: float, noise_varia
     n_z = V.shape[1]
     normals = rng.standard_normal((n_samples - 1, n_draws, model.n_state))  # η_j = W ξ_j
     start = np.zeros((n_draws, model.n_state))
-    start[:, :n_z] = rng.standard_normal((n_draws, n_z)) @ _square_root(
+    start[:, :n_z] = rng.standard_normal((n_draws, n_z)) @ covariance_square_root(
         sigma2 * gains.predicted[0, 0]).T
     maps = np.vstack([model.observation, rows])  # [C; R]: the data and the drawn outputs
     if _kernels.enabled():
