@@ -301,8 +301,9 @@ def test_ml_recovers_the_hyperparameters(vehicle, family):
 def test_rule_and_method_through_identify(default_crossing, method):
     """λ rule '<method>-ml' with method '<method>' on the first 1500 samples of the default
     crossing: the forces at the sample times, their bands and the draws have the documented
-    shapes, the corner is a point of the grid, and the force error is of the size of the band
-    (RMS error over RMS σ within [0.3, 3]: the bands are neither vacuous nor far too narrow)."""
+    shapes, the corner is a point of the grid or (the Matérn prior) between its points at the
+    fractions REFINEMENT of a step, and the force error is of the size of the band (RMS error
+    over RMS σ within [0.3, 3]: the bands are neither vacuous nor far too narrow)."""
     scenario, response = default_crossing
     n = 1500
     m = response.measure(snr_db=20.0, seed=1)
@@ -310,7 +311,10 @@ def test_rule_and_method_through_identify(default_crossing, method):
     result = vbi.identify(measurement, scenario.vehicle, lam=f"{method}-ml", method=method,
                           draws=road.DEFAULT_DRAWS)
     assert result.forces.shape == result.force_std.shape == (n, 2)
-    assert result.info["corner_frequency"] in latent.corner_grid(measurement.fs)
+    grid = latent.corner_grid(measurement.fs)
+    fractions = (0.0,) + (latent.REFINEMENT if method == "matern" else ())
+    steps = np.log(result.info["corner_frequency"] / grid[0]) / np.log(grid[1] / grid[0])
+    assert np.min(np.abs(steps - (np.arange(grid.size)[:, None] + fractions))) < 1e-9
     assert result.info["contact_displacement_draws"].shape == (road.DEFAULT_DRAWS, n, 2)
     error = result.forces - response.tyre_force[:n]
     ratio = np.sqrt(np.mean(error[1:]**2)) / np.sqrt(np.mean(result.force_std[1:]**2))
@@ -506,9 +510,10 @@ def test_method_after_the_rule_equals_the_method_alone(vehicle, family):
                       (after_rule.info["contact_displacement_draws"],
                        alone.info["contact_displacement_draws"])]:
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * np.abs(want).max())
-    search = latent._SEARCHES[family]
+    # the search the method reused: the rule's grid (the tail), or its refined λ (the others)
+    search = (latent._SEARCHES if family == "matern-tail" else latent._REFINED)[family]
     assert search.at(problem, lam) is not None
-    assert search.at(problem, lam * 1.01) is None  # not a grid point
+    assert search.at(problem, lam * 1.01) is None  # not a point searched
     problem.data[0, 0] += 1.0
     assert search.at(problem, lam) is None
 
@@ -681,3 +686,38 @@ def test_likelihoods_in_batches_of_pairs_equal_one_batch(vehicle, family, monkey
     batched = road.log_likelihoods(models, d, grid)
     for got, want in zip(batched, one, strict=True):
         np.testing.assert_allclose(got, want, rtol=1e-13)
+
+
+@pytest.mark.parametrize("family", ["latent", "matern"])
+def test_refinement_finds_the_likelihood_between_grid_points(vehicle, family):
+    """On 3000 samples of a prior whose corner and λ lie half a grid step from the grids'
+    points (the grid's worst case), the rule's (λ, f_c) is at least as likely as the best
+    grid pair and recovers at least half of what a brute-force search finds within one step
+    of it (25 corners × 25 λ), and the method at the rule's λ takes the rule's corner."""
+    corners = latent.corner_grid(FS)
+    step = corners[1] / corners[0]
+    corner = corners[6] * math.sqrt(step)
+    grid = LAM * np.geomspace(1e-2, 1e2, 9)  # a factor 3.16 apart
+    lam = LAM * math.sqrt(grid[1] / grid[0])
+    generator = latent._build(vehicle, vehicle.sensor_matrix(vehicle.default_sensors),
+                              1.0 / FS, corner, latent.FAMILIES[family](corner))
+    d = _simulate(generator, 3000, 1, np.random.default_rng(21), lam=lam)[1][:, 0]
+    choose, estimate = _RULES[family]
+    problem = _problem(vehicle, d, draws=0)
+    chosen = choose(problem, grid).lam
+    chosen_corner = estimate(problem, chosen).info["corner_frequency"]
+
+    def log_p(f_c, lams):
+        model = latent._build(vehicle, vehicle.sensor_matrix(vehicle.default_sensors),
+                              1.0 / FS, f_c, latent.FAMILIES[family](f_c))
+        return latent.log_likelihood(model, d, np.atleast_1d(lams))[0]
+
+    on_grid = np.array([log_p(f_c, grid) for f_c in corners])
+    i, j = np.unravel_index(np.argmax(on_grid), on_grid.shape)
+    fine_corners = corners[i] * np.geomspace(1 / step, step, 25)
+    fine_lam = grid[j] * np.geomspace(grid[0] / grid[1], grid[1] / grid[0], 25)
+    brute = max(log_p(f_c, fine_lam).max() for f_c in fine_corners)
+    got = float(log_p(chosen_corner, chosen)[0])
+    assert got >= on_grid.max()
+    assert brute - got <= 0.5 * (brute - on_grid.max()) + 1e-9
+    assert chosen not in grid or chosen_corner not in corners  # the refinement acted here

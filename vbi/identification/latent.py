@@ -56,11 +56,16 @@ random walk. For ``f_L = 0`` (``s`` stationary with variance ``q τ / 2``, ``τ 
 and for ``f_L > 0`` it is ``2 (Var F − Cov[F(t + h), F(t)])`` of the stationary process,
 from the discrete Lyapunov equation of the ``{g, s}`` block and the force's combination of it
 (``F = −g`` without a zero; Matérn-3/2:
-``q (1 − (1 + ωh) e^{−ωh}) / (2 ω³)``). Both are chosen by maximum marginal likelihood: λ
-rule ``"latent-ml"`` (``"matern-ml"``) maximises ``max_{f_c} log p(d | λ, f_c)`` over the λ
-grid, and method ``"latent"`` (``"matern"``) takes, at its λ, the ``f_c`` of largest
-likelihood on :func:`corner_grid` (the same pair). When the method follows its rule on the
-same problem (as in :func:`vbi.identify`), it takes the rule's corner models, likelihoods and
+``q (1 − (1 + ωh) e^{−ωh}) / (2 ω³)``). Both are chosen by maximum marginal likelihood. The
+method ``"latent"`` (``"matern"``) takes, at its λ, the most likely ``f_c`` of
+:func:`corner_grid` and of the corners between the best of them and its neighbours
+(:data:`REFINEMENT`: a third and two thirds of a grid step); the λ rule ``"latent-ml"``
+(``"matern-ml"``) maximises ``max_{f_c} log p(d | λ, f_c)`` over the grid's corners and the
+λ grid, then, searching each as the method does, takes the most likely of that best λ and
+the λ between it and its neighbours at the same fractions of a step, so that λ and ``f_c``
+are found to a third of a grid step (the grids alone gave up 2–12 in log p on the
+uncertainty study's crossings, session 11). When the method follows its rule on the same
+problem (as in :func:`vbi.identify`), it takes the rule's corner models, likelihoods and
 ``P_∞`` at its λ instead of computing them again (:class:`_CornerSearch`).
 
 The zero of ``"matern-tail"`` is searched where it can matter, within ≈ 1.5× the Matérn
@@ -102,6 +107,7 @@ __all__ = [
     "CORNER_POINTS",
     "FAMILIES",
     "TAIL_RATIOS",
+    "REFINEMENT",
     "LatentForceModel",
     "choose",
     "choose_matern",
@@ -124,6 +130,12 @@ TAIL_RATIOS = (2.0, 4.0, 8.0)
 
 #: Corner frequencies of :func:`corner_grid` (log-uniform, a factor ≈ 1.6 apart).
 CORNER_POINTS = 13
+#: Refinement of the maximum-likelihood search of the families without a zero (``"latent"``,
+#: ``"matern"``), in fractions of a grid step (log scale) towards the neighbours: the corners
+#: of :func:`corner_grid` are a factor 1.56 apart and the default λ grid's points 1.78, and
+#: the likelihood's maximum lies between them (session 11, on the uncertainty study's
+#: crossings: 2–12 higher in log p within one step of the best grid pair).
+REFINEMENT = (-2.0 / 3.0, -1.0 / 3.0, 1.0 / 3.0, 2.0 / 3.0)
 #: Lowest corner frequency of the grid [Hz]: below the body modes of a road vehicle
 #: (≈ 1–2 Hz), where the roll-off would smooth what the vehicle filters anyway.
 _LOWEST_CORNER = 2.0
@@ -392,8 +404,11 @@ class _CornerSearch:
         return int(index[0]) if index.size else None
 
 
-#: The latest search of each family (:class:`_CornerSearch`), by family name.
+#: The latest search of each family (:class:`_CornerSearch`), by family name: on the rule's
+#: grid, and (the families with :data:`REFINEMENT`) at its best point and the λ between it
+#: and its neighbours, refined as the method refines (what the method reuses).
 _SEARCHES: dict[str, _CornerSearch] = {}
+_REFINED: dict[str, _CornerSearch] = {}
 
 
 def _tail_models(problem: Problem, index: int,
@@ -415,27 +430,56 @@ def _tail_models(problem: Problem, index: int,
     return models
 
 
-def _search(problem: Problem, grid: np.ndarray, family: str
+def _refined_models(problem: Problem, family: str, index: int,
+                    built: dict[tuple[int, float], LatentForceModel]
+                    ) -> list[LatentForceModel]:
+    """Corners between corner ``index`` of :func:`corner_grid` and its neighbours, at the
+    :data:`REFINEMENT` fractions of a grid step (those inside the grid's range); ``built``
+    keeps the models built by (corner index, fraction)."""
+    system = problem.system
+    corners = corner_grid(1.0 / system.time_step)
+    step = math.log(corners[1] / corners[0])
+    models = []
+    for fraction in REFINEMENT:
+        if not 0 <= index + fraction <= corners.size - 1:
+            continue
+        if (index, fraction) not in built:
+            corner = float(corners[index] * math.exp(fraction * step))
+            built[index, fraction] = _build(problem.vehicle, road.sensor_matrix_of(problem),
+                                            system.time_step, corner,
+                                            FAMILIES[family](corner))
+        models.append(built[index, fraction])
+    return models
+
+
+def _search(problem: Problem, grid: np.ndarray, family: str, *, refine: bool = False,
+            models: list[LatentForceModel] | None = None
             ) -> tuple[list[LatentForceModel], np.ndarray, np.ndarray]:
     """The models of ``family`` and, at every (model, λ) pair, ``log p(d | λ, model)`` and
     ``P_∞`` (shapes (n_models, n_lam) and (n_models, n_lam, n_z, n_z)).
 
-    ``"matern-tail"``: the Matérn corners, then at each λ the zeros on the best Matérn corner
-    at that λ and the one below (:func:`_tail_models`); a pair not searched has
-    ``log p = −inf`` (module docstring). The set searched at a λ depends on that λ alone, so
-    a method at one λ searches what the rule searched there.
+    The corners of :func:`corner_grid` (``models``, if they are built already), then at each
+    λ the models around the best of them at that λ: ``"matern-tail"`` the zeros on it and the
+    corner below (:func:`_tail_models`); ``"latent"`` and ``"matern"`` with ``refine`` the
+    corners between it and its neighbours (:data:`REFINEMENT`, :func:`_refined_models`). A
+    pair not searched has ``log p = −inf`` (module docstring). The set searched at a λ depends
+    on that λ alone, so a method at one λ searches what the rule searched there.
     """
-    models = _models(problem, "matern" if family == "matern-tail" else family)
+    models = (list(models) if models is not None
+              else _models(problem, "matern" if family == "matern-tail" else family))
     values, _, predicted = road._log_likelihoods(models, problem.data, grid,
                                                  problem.noise_variance)
-    if family != "matern-tail":
+    if family != "matern-tail" and not refine:
         return models, values, predicted
-    best = np.argmax(values, axis=0)  # (n_lam,): the best Matérn corner at each λ
+    best = np.argmax(values, axis=0)  # (n_lam,): the best grid corner at each λ
     all_values, all_predicted = [values], [predicted]
     built: dict[tuple[int, float], LatentForceModel] = {}
     for index in np.unique(best):
         at = best == index
-        extra = _tail_models(problem, int(index), built)
+        extra = (_tail_models(problem, int(index), built) if family == "matern-tail"
+                 else _refined_models(problem, family, int(index), built))
+        if not extra:
+            continue
         extra_values, _, extra_predicted = road._log_likelihoods(
             extra, problem.data, grid[at], problem.noise_variance)
         block = np.full((len(extra), grid.size), -np.inf)
@@ -448,13 +492,36 @@ def _search(problem: Problem, grid: np.ndarray, family: str
     return models, np.concatenate(all_values), np.concatenate(all_predicted)
 
 
+def _between(grid: np.ndarray, best: int) -> np.ndarray:
+    """The λ at the :data:`REFINEMENT` fractions of the (log) steps from ``grid[best]`` to its
+    neighbours in value (none beyond the grid's ends)."""
+    order = np.argsort(grid)
+    k = int(np.flatnonzero(order == best)[0])
+    between = []
+    for fraction in REFINEMENT:
+        neighbour = k - 1 if fraction < 0 else k + 1
+        if 0 <= neighbour < grid.size:
+            between.append(grid[best] * (grid[order[neighbour]] / grid[best]) ** abs(fraction))
+    return np.array(between)
+
+
 def _choose(problem: Problem, lam_grid: np.ndarray, family: str) -> LamChoice:
     grid = np.asarray(lam_grid, dtype=float)
     models, values, predicted = _search(problem, grid, family)
     _SEARCHES[family] = _CornerSearch(weakref.ref(problem), np.array(problem.data), models,
                                       grid.copy(), values, predicted)
     scores = values.max(axis=0)
-    return LamChoice(lam=float(grid[np.argmax(scores)]), scores=scores)
+    best = int(np.argmax(scores))
+    if family == "matern-tail":
+        return LamChoice(lam=float(grid[best]), scores=scores)
+    # the best grid point and the λ between it and its neighbours, each searched as the
+    # method searches a λ (the grid's corners and those between the best of them)
+    lam = np.concatenate([[grid[best]], _between(grid, best)])
+    models, values, predicted = _search(problem, lam, family, refine=True,
+                                        models=models[:CORNER_POINTS])
+    _REFINED[family] = _CornerSearch(weakref.ref(problem), np.array(problem.data), models,
+                                     lam, values, predicted)
+    return LamChoice(lam=float(lam[np.argmax(values.max(axis=0))]), scores=scores)
 
 
 def choose(problem: Problem, lam_grid: np.ndarray) -> LamChoice:
@@ -462,7 +529,9 @@ def choose(problem: Problem, lam_grid: np.ndarray) -> LamChoice:
     (``f_L = 0``).
 
     Scores: ``max_{f_c} log p(d | λ, f_c)`` at each λ of the grid (``f_c`` on
-    :func:`corner_grid`; σ² from ``problem.noise_variance``, profiled out if None).
+    :func:`corner_grid`; σ² from ``problem.noise_variance``, profiled out if None). The λ
+    returned is the best of the grid's or, if more likely, one between it and its neighbours
+    (module docstring: the refinement), so it need not be a point of the grid.
     """
     return _choose(problem, lam_grid, "latent")
 
@@ -474,13 +543,14 @@ def choose_matern(problem: Problem, lam_grid: np.ndarray) -> LamChoice:
 
 def _estimate(problem: Problem, lam: float, family: str) -> Estimate:
     lam = _checks.positive("lam", lam)
-    search = _SEARCHES.get(family)
+    refine = family != "matern-tail"  # the families with REFINEMENT
+    search = (_REFINED if refine else _SEARCHES).get(family)
     index = None if search is None else search.at(problem, lam)
     if index is not None:  # the rule's corner models and P_∞ at this λ
         models, values = search.models, search.values[:, index]
         predicted = search.predicted[:, index]
     else:
-        models, values, predicted = _search(problem, np.array([lam]), family)
+        models, values, predicted = _search(problem, np.array([lam]), family, refine=refine)
         values, predicted = values[:, 0], predicted[:, 0]
     best = int(np.argmax(values))
     model = models[best]
@@ -515,7 +585,8 @@ def _estimate(problem: Problem, lam: float, family: str) -> Estimate:
 def estimate(problem: Problem, lam: float) -> Estimate:
     """Method ``"latent"`` of :data:`vbi.identification.registry.METHODS` (its contract).
 
-    At λ, the corner frequency of largest likelihood on :func:`corner_grid` (``f_L = 0``),
+    At λ, the corner frequency of largest likelihood on :func:`corner_grid` and between the
+    best of its points and their neighbours (:data:`REFINEMENT`; ``f_L = 0``),
     and the posterior under that prior: states ``X̂ = {y, ẏ, g}`` at the sample times
     (``g = −F``), the standard deviations of the forces and (undamped contact) of ``w_v``
     from ``problem.draws`` posterior draws, and in ``info``: ``noise_variance``,

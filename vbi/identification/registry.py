@@ -162,7 +162,8 @@ class LamChoice:
     Attributes
     ----------
     lam : float [(m/s²)² / N²]
-        The chosen λ, a point of the grid.
+        The chosen λ: a point of the grid, or for the latent-force rules ``"latent-ml"`` and
+        ``"matern-ml"`` possibly one between its points (their refinement).
     scores : ndarray, shape (n_lam,) or None
         The rule's score at each λ of the grid, if it has one.
     lcurve : LCurve or None
