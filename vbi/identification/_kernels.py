@@ -33,7 +33,11 @@ gathered λ last once. The DP sweeps (:func:`dp_sweeps`) run the same way in blo
 :data:`DP_BLOCK` λ, after each λ's Riccati recursion. The single-λ posterior covariance of
 ``smoother.smooth`` is formed sample by sample (:func:`posterior_covariance`). Exact zeros
 of ``Q``, ``T`` and ``QᵀQ`` (the force columns and rows) are skipped in the products (adding
-``0 · x`` changes nothing).
+``0 · x`` changes nothing). Loops over the λ from a variable start (the lanes still running,
+a batch's columns of the gains) take unsigned bounds and indices (``np.uintp``): numba wraps
+negative indices, and with a signed start it cannot prove an index non-negative, so every
+access is checked and the loop does not vectorise (measured on the default grid's loops: 3 to
+4 times slower per multiply-add; ``filter_gains`` 12 ms against 18 ms).
 Where these differ from the numpy path's association beyond rounding of the same sums: the
 information matrix is formed as its upper triangle and mirrored (numpy averages the two
 triangles), ``log det F_j`` comes from the elimination of the kernels (numpy: LAPACK's LU),
@@ -654,34 +658,35 @@ def filter_gains(
     steps = np.full(n_lam, -1, dtype=np.int64)  # step c at which P converged, −1: never
     running = np.ones(n_lam, dtype=np.bool_)
     low = 0  # the first λ still running: steps run the lanes low .. n_lam − 1
+    lanes, end = np.uintp(low), np.uintp(n_lam)  # the lanes' bounds unsigned: module docstring
     j = 0
     while low < n_lam:
         if j == capacity:
             return -1, np.empty(0, np.int64)
         for c in range(m):  # F_j = Q P_j Qᵀ + σ² I
             for b in range(n_z):
-                for lane in range(low, n_lam):
+                for lane in range(lanes, end):
                     QP[c, b, lane] = 0.0
             for e in range(n_z):
                 q = observation[c, e]
                 if q == 0.0:  # an exact zero of Q or T adds nothing
                     continue
                 for b in range(n_z):
-                    for lane in range(low, n_lam):
+                    for lane in range(lanes, end):
                         QP[c, b, lane] += q * P[e, b, lane]
         for c in range(m):
             for d in range(m):
-                for lane in range(low, n_lam):
+                for lane in range(lanes, end):
                     F[c, d, lane] = 0.0
                 for b in range(n_z):
                     q = observation[d, b]
                     if q == 0.0:  # an exact zero of Q or T adds nothing
                         continue
-                    for lane in range(low, n_lam):
+                    for lane in range(lanes, end):
                         F[c, d, lane] += QP[c, b, lane] * q
-            for lane in range(low, n_lam):
+            for lane in range(lanes, end):
                 F[c, c, lane] += 1.0
-        for lane in range(low, n_lam):  # F_j⁻¹ and log det F_j, λ by λ (pivoting)
+        for lane in range(lanes, end):  # F_j⁻¹ and log det F_j, λ by λ (pivoting)
             for c in range(m):
                 for d in range(m):
                     one[c, d] = F[c, d, lane]
@@ -694,44 +699,44 @@ def filter_gains(
                     F_inv[c, d, lane] = one_inverse[c, d]
         for a in range(n_z):  # K_j = T P_j Qᵀ F_j⁻¹
             for b in range(n_z):
-                for lane in range(low, n_lam):
+                for lane in range(lanes, end):
                     TP[a, b, lane] = 0.0
             for e in range(n_z):
                 t = transition[a, e]
                 if t == 0.0:  # an exact zero of Q or T adds nothing
                     continue
                 for b in range(n_z):
-                    for lane in range(low, n_lam):
+                    for lane in range(lanes, end):
                         TP[a, b, lane] += t * P[e, b, lane]
             for c in range(m):
-                for lane in range(low, n_lam):
+                for lane in range(lanes, end):
                     TPQt[a, c, lane] = 0.0
                 for b in range(n_z):
                     q = observation[c, b]
                     if q == 0.0:  # an exact zero of Q or T adds nothing
                         continue
-                    for lane in range(low, n_lam):
+                    for lane in range(lanes, end):
                         TPQt[a, c, lane] += TP[a, b, lane] * q
             for c in range(m):
-                for lane in range(low, n_lam):
+                for lane in range(lanes, end):
                     K[a, c, lane] = 0.0
             for d in range(m):
                 for c in range(m):
-                    for lane in range(low, n_lam):
+                    for lane in range(lanes, end):
                         K[a, c, lane] += TPQt[a, d, lane] * F_inv[d, c, lane]
             for b in range(n_z):  # L_j = T − K_j Q
-                for lane in range(low, n_lam):
+                for lane in range(lanes, end):
                     L[a, b, lane] = 0.0
             for c in range(m):
                 for b in range(n_z):
                     q = observation[c, b]
                     if q == 0.0:  # an exact zero of Q or T adds nothing
                         continue
-                    for lane in range(low, n_lam):
+                    for lane in range(lanes, end):
                         L[a, b, lane] += K[a, c, lane] * q
             for b in range(n_z):
                 t = transition[a, b]
-                for lane in range(low, n_lam):
+                for lane in range(lanes, end):
                     L[a, b, lane] = t - L[a, b, lane]
         # row j: the stopped λ before `low` repeat row j − 1, the lanes store step j
         for a in range(n_z):
@@ -739,23 +744,23 @@ def filter_gains(
                 for index in range(low):
                     predicted[j, a, b, index] = predicted[j - 1, a, b, index]
                     closed[j, a, b, index] = closed[j - 1, a, b, index]
-                for lane in range(low, n_lam):
+                for lane in range(lanes, end):
                     predicted[j, a, b, lane] = P[a, b, lane]
                     closed[j, a, b, lane] = L[a, b, lane]
             for c in range(m):
                 for index in range(low):
                     gain[j, a, c, index] = gain[j - 1, a, c, index]
-                for lane in range(low, n_lam):
+                for lane in range(lanes, end):
                     gain[j, a, c, lane] = K[a, c, lane]
         for c in range(m):
             for d in range(m):
                 for index in range(low):
                     inverse[j, c, d, index] = inverse[j - 1, c, d, index]
-                for lane in range(low, n_lam):
+                for lane in range(lanes, end):
                     inverse[j, c, d, lane] = F_inv[c, d, lane]
         for index in range(low):
             log_det[j, index] = log_det[j - 1, index]
-        for lane in range(low, n_lam):
+        for lane in range(lanes, end):
             if running[lane]:
                 if steps[lane] >= 0 or j == n_samples - 1:  # its last step: it stops
                     rows[lane] = j + 1
@@ -774,41 +779,42 @@ def filter_gains(
             log_det[j, lane] = log_det[j - 1, lane]
         while low < n_lam and not running[low]:
             low += 1
+        lanes = np.uintp(low)
         for a in range(n_z):  # P_{j+1} = L_j P_j L_jᵀ + K_j K_jᵀ + P Pᵀ / λ
             for b in range(n_z):
-                for lane in range(low, n_lam):
+                for lane in range(lanes, end):
                     LP[a, b, lane] = 0.0
             for c in range(n_z):
                 for b in range(n_z):
-                    for lane in range(low, n_lam):
+                    for lane in range(lanes, end):
                         LP[a, b, lane] += L[a, c, lane] * P[c, b, lane]
         for a in range(n_z):
             for b in range(n_z):
-                for lane in range(low, n_lam):
+                for lane in range(lanes, end):
                     P_next[a, b, lane] = 0.0
                 for c in range(n_z):
-                    for lane in range(low, n_lam):
+                    for lane in range(lanes, end):
                         P_next[a, b, lane] += LP[a, c, lane] * L[b, c, lane]
         for a in range(n_z):
             for b in range(n_z):
-                for lane in range(low, n_lam):
+                for lane in range(lanes, end):
                     total[lane] = 0.0
                 for c in range(m):
-                    for lane in range(low, n_lam):
+                    for lane in range(lanes, end):
                         total[lane] += K[a, c, lane] * K[b, c, lane]
-                for lane in range(low, n_lam):
+                for lane in range(lanes, end):
                     P_next[a, b, lane] = (P_next[a, b, lane] + total[lane]) + noise[a, b, lane]
         for a in range(n_z):  # Joseph form, symmetrised
             for b in range(a + 1, n_z):
-                for lane in range(low, n_lam):
+                for lane in range(lanes, end):
                     mean = 0.5 * (P_next[a, b, lane] + P_next[b, a, lane])
                     P_next[a, b, lane] = mean
                     P_next[b, a, lane] = mean
         if steady_tol >= 0.0:  # |P_{j+1} − P_j| <= tol √(P_aa P_bb), as _converged
             for a in range(n_z):
-                for lane in range(low, n_lam):
+                for lane in range(lanes, end):
                     scale[a, lane] = np.sqrt(np.abs(P_next[a, a, lane]))
-            for lane in range(low, n_lam):
+            for lane in range(lanes, end):
                 if not running[lane] or steps[lane] >= 0:
                     continue
                 done = True
@@ -1208,6 +1214,8 @@ def grid_filter(
     """
     n_samples, n_rhs, m, n_lam = innovations.shape
     n_z = transition.shape[0]
+    # the λ columns of the gains, unsigned (module docstring)
+    offset, lanes = np.uintp(lam_start), np.uintp(n_lam)
     now = np.empty((n_rhs, n_z, n_lam))
     after = np.empty((n_rhs, n_z, n_lam))
     total = np.empty(n_lam)
@@ -1240,8 +1248,8 @@ def grid_filter(
                 for index in range(n_lam):
                     total[index] = 0.0
                 for e in range(m):
-                    for index in range(n_lam):
-                        total[index] += F_inv[c, e, lam_start + index] * v[e, index]
+                    for index in range(lanes):
+                        total[index] += F_inv[c, e, offset + index] * v[e, index]
                 for index in range(n_lam):
                     weighted[rhs, c, index] = total[index]
             for b in range(n_z):  # a_{j+1} = T a_j + K_j v_j
@@ -1254,8 +1262,8 @@ def grid_filter(
                     for index in range(n_lam):
                         total[index] += t * now[rhs, e, index]
                 for c in range(m):
-                    for index in range(n_lam):
-                        total[index] += K[b, c, lam_start + index] * v[c, index]
+                    for index in range(lanes):
+                        total[index] += K[b, c, offset + index] * v[c, index]
                 for index in range(n_lam):
                     after[rhs, b, index] = total[index]
         for rhs in range(n_rhs):  # Σ v_rᵀ F⁻¹ v_q
@@ -1268,8 +1276,8 @@ def grid_filter(
     L = np.empty((n_z, n_z, n_lam))  # the stationary gains, λ last
     K_s = np.empty((n_z, m, n_lam))
     F_s = np.empty((m, m, n_lam))
-    for index in range(n_lam):
-        column = lam_start + index
+    for index in range(lanes):
+        column = offset + index
         for b in range(n_z):
             for e in range(n_z):
                 L[b, e, index] = closed[first, b, e, column]
@@ -1348,6 +1356,8 @@ def grid_smoother(
     """
     n_samples, n_rhs, m, n_lam = innovations.shape
     n_z = observation.shape[1]
+    # the λ columns of the gains, unsigned (module docstring)
+    offset, lanes = np.uintp(lam_start), np.uintp(n_lam)
     n_diffuse = n_rhs - 1
     r = np.zeros((n_rhs, n_z, n_lam))
     residual_sq = np.zeros(n_lam)
@@ -1355,8 +1365,8 @@ def grid_smoother(
     L = np.empty((n_z, n_z, n_lam))  # the stationary quantities, λ last
     F_s = np.empty((m, m, n_lam))
     QP_s = np.empty((m, n_z, n_lam))
-    for index in range(n_lam):
-        column = lam_start + index
+    for index in range(lanes):
+        column = offset + index
         for b in range(n_z):
             for e in range(n_z):
                 L[b, e, index] = closed[first, b, e, column]
@@ -1440,8 +1450,8 @@ def grid_smoother(
                     q = observation[c, e]
                     if q == 0.0:  # an exact zero of Q or T adds nothing
                         continue
-                    for index in range(n_lam):
-                        QP[c, b, index] += q * P[e, b, lam_start + index]
+                    for index in range(lanes):
+                        QP[c, b, index] += q * P[e, b, offset + index]
         for rhs in range(n_rhs):
             later_all = r[rhs]
             v_all = innovations[j, rhs]
@@ -1449,8 +1459,8 @@ def grid_smoother(
                 for index in range(n_lam):
                     total[index] = 0.0
                 for e in range(m):
-                    for index in range(n_lam):
-                        total[index] += F_inv[c, e, lam_start + index] * v_all[e, index]
+                    for index in range(lanes):
+                        total[index] += F_inv[c, e, offset + index] * v_all[e, index]
                 for index in range(n_lam):
                     weighted[c, index] = total[index]
             for b in range(n_z):  # L_jᵀ r_j
@@ -1458,8 +1468,8 @@ def grid_smoother(
                     r_next[b, index] = 0.0
             for e in range(n_z):
                 for b in range(n_z):
-                    for index in range(n_lam):
-                        r_next[b, index] += L_j[e, b, lam_start + index] * later_all[e, index]
+                    for index in range(lanes):
+                        r_next[b, index] += L_j[e, b, offset + index] * later_all[e, index]
             for b in range(n_z):  # r_{j−1} = Qᵀ F_j⁻¹ v_j + L_jᵀ r_j
                 for index in range(n_lam):
                     total[index] = 0.0
