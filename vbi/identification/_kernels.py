@@ -41,7 +41,9 @@ access is checked and the loop does not vectorise (measured on the default grid'
 Where these differ from the numpy path's association beyond rounding of the same sums: the
 information matrix is formed as its upper triangle and mirrored (numpy averages the two
 triangles), ``log det F_j`` comes from the elimination of the kernels (numpy: LAPACK's LU),
-and the fit from the innovations, as above; measured differences are in the tests.
+the time-varying steps' part of ``tr H`` from ``Q P_j`` (``tr((Q P_j) N (Q P_j)ᵀ)``, numpy:
+``tr(P_j QᵀQ P_j N)``), and the fit from the innovations, as above; measured differences are
+in the tests.
 
 Selection, by the environment variable ``VBI_NUMBA``: unset, compiled when numba is installed
 (the ``fast`` extra), except inside :func:`numpy_unless_it_pays` for small work (one
@@ -76,7 +78,8 @@ ENVIRONMENT_VARIABLE = "VBI_NUMBA"
 
 #: Helpers first, kernels after: a compiled kernel may call only compiled helpers.
 _HELPERS = ("_converged", "_matmul", "_matmul_nt", "_matmul_tn", "_copy", "_symmetrise",
-            "_inverse", "_log_abs_det", "_solve", "_trace_product_last", "_covariance_products")
+            "_inverse", "_log_abs_det", "_solve", "_trace_product_last", "_covariance_products",
+            "_observed_traces")
 _KERNELS = (
     "dp_sweeps",
     "filter_gains",
@@ -315,49 +318,93 @@ def _solve(matrix: np.ndarray, rhs: np.ndarray, out: np.ndarray) -> None:
         out[a] = total / matrix[a, a]
 
 
-def _trace_product_last(left: np.ndarray, right: np.ndarray, out: np.ndarray) -> None:
-    """``out[l] = tr(A_l B_l)`` for matrices stored λ last, (n, n, n_lam) each."""
+def _trace_product_last(left: np.ndarray, right: np.ndarray, out: np.ndarray,
+                        stop: int) -> None:
+    """``out[l] = tr(A_l B_l)`` for matrices stored λ last, (n, n, n_lam) each, the λ before
+    ``stop``."""
     n = left.shape[0]
-    for index in range(out.shape[0]):
+    for index in range(stop):
         out[index] = 0.0
     for a in range(n):
         for b in range(n):
-            for index in range(out.shape[0]):
+            for index in range(stop):
                 out[index] += left[a, b, index] * right[b, a, index]
 
 
 def _covariance_products(qtq: np.ndarray, P: np.ndarray, PQ: np.ndarray, PQP: np.ndarray,
-                         signal: np.ndarray, low: int) -> None:
-    """``P QᵀQ``, ``(P QᵀQ) P`` and ``tr(QᵀQ P)`` for ``P`` stored λ last (n_z, n_z, n_lam),
-    for the λ from ``low`` on."""
+                         signal: np.ndarray) -> None:
+    """``P QᵀQ``, ``(P QᵀQ) P`` and ``tr(QᵀQ P)`` for ``P`` stored λ last (n_z, n_z,
+    n_lam)."""
     n_z, n_lam = P.shape[0], P.shape[2]
     for a in range(n_z):
         for b in range(n_z):
-            for index in range(low, n_lam):
+            for index in range(n_lam):
                 PQ[a, b, index] = 0.0
             for c in range(n_z):
                 q = qtq[c, b]
                 if q == 0.0:  # an exact zero of Q or T adds nothing
                     continue
-                for index in range(low, n_lam):
+                for index in range(n_lam):
                     PQ[a, b, index] += P[a, c, index] * q
     for a in range(n_z):
         for b in range(n_z):
-            for index in range(low, n_lam):
+            for index in range(n_lam):
                 PQP[a, b, index] = 0.0
         for c in range(n_z):
             for b in range(n_z):
-                for index in range(low, n_lam):
+                for index in range(n_lam):
                     PQP[a, b, index] += PQ[a, c, index] * P[c, b, index]
-    for index in range(low, n_lam):
+    for index in range(n_lam):
         signal[index] = 0.0
     for a in range(n_z):
         for b in range(n_z):
             q = qtq[a, b]
             if q == 0.0:  # an exact zero of Q or T adds nothing
                 continue
-            for index in range(low, n_lam):
+            for index in range(n_lam):
                 signal[index] += q * P[b, a, index]
+
+
+def _observed_traces(observation: np.ndarray, P: np.ndarray, N: np.ndarray, QP: np.ndarray,
+                     QPN: np.ndarray, signal: np.ndarray, trace: np.ndarray, low: int) -> None:
+    """``tr(QᵀQ P)`` and ``tr(P QᵀQ P N) = tr((Q P) N (Q P)ᵀ)`` for ``P`` and ``N`` stored λ
+    last (n_z, n_z, n_lam), for the λ from ``low`` on.
+
+    Through ``Q P`` (``QP``: m × n_z × n_lam; ``QPN``: n_z × n_lam workspace): about 140
+    multiply-adds per λ for the half-car against 350 through ``P QᵀQ P``
+    (:func:`_covariance_products`), for a ``P`` used once.
+    """
+    m, n_z = observation.shape
+    start, end = np.uintp(low), np.uintp(P.shape[2])  # unsigned: module docstring
+    for c in range(m):  # Q P
+        for b in range(n_z):
+            for index in range(start, end):
+                QP[c, b, index] = 0.0
+        for e in range(n_z):
+            q = observation[c, e]
+            if q == 0.0:  # an exact zero of Q or T adds nothing
+                continue
+            for b in range(n_z):
+                for index in range(start, end):
+                    QP[c, b, index] += q * P[e, b, index]
+    for index in range(start, end):
+        signal[index] = 0.0
+        trace[index] = 0.0
+    for c in range(m):
+        for b in range(n_z):  # tr(QᵀQ P) = Σ Q ∘ (Q P)
+            q = observation[c, b]
+            if q == 0.0:  # an exact zero of Q or T adds nothing
+                continue
+            for index in range(start, end):
+                signal[index] += q * QP[c, b, index]
+        for b in range(n_z):  # row c of (Q P) N, then its product with row c of Q P
+            for index in range(start, end):
+                QPN[b, index] = 0.0
+            for a in range(n_z):
+                for index in range(start, end):
+                    QPN[b, index] += QP[c, a, index] * N[a, b, index]
+            for index in range(start, end):
+                trace[index] += QPN[b, index] * QP[c, b, index]
 
 
 #: λ of :func:`dp_sweeps` whose sweeps are stepped together (lane innermost).
@@ -1010,12 +1057,16 @@ def smoother_information(
     test, all λ at once, so the same steps), and ``tr H`` given δ (n_lam,), summed on the way:
     ``V_j = P_j − P_j N_{j−1} P_j``, ``tr(Q V_j Qᵀ) = tr(QᵀQ P_j) − tr(P_j QᵀQ P_j N_{j−1})``
     (``qtq`` ``QᵀQ``), the stationary ``N`` of steps ``first .. stop − 1`` counted once, the
-    time-varying steps summed in their order; ``P_j QᵀQ P_j`` and ``Qᵀ F_j⁻¹ Q`` are formed at
-    step ``j`` only for the λ from the first whose ``P`` still changes there (``last``: per λ
-    the row from which its ``P`` is stationary), the others keep their stationary products (the
-    same numbers: the stored rows repeat them). The columns of ``L_j = T − K_j Q`` where ``Q``'s
-    column is zero are exactly ``transition``'s (``T``; ``K_j Q`` adds 0 there) and enter the
-    products as those numbers, without their exact zeros. λ innermost.
+    time-varying steps summed in their order. The stationary ``P`` enters through ``P QᵀQ P``,
+    formed once; at a time-varying step ``j`` the traces are formed only for the λ from the
+    first whose ``P`` still changes there (``last``: per λ the row from which its ``P`` is
+    stationary), as ``tr((Q P_j) N_{j−1} (Q P_j)ᵀ)`` and ``tr(Q P_j Qᵀ)`` from ``Q P_j``
+    (:func:`_observed_traces`: fewer products for a ``P`` used once; the numpy path forms
+    ``P_j QᵀQ P_j``, equal but for rounding), and ``Qᵀ F_j⁻¹ Q`` likewise; the others keep
+    their stationary products (the same numbers: the stored rows repeat them). The columns of
+    ``L_j = T − K_j Q`` where ``Q``'s column is zero are exactly ``transition``'s (``T``;
+    ``K_j Q`` adds 0 there) and enter the products as those numbers, without their exact
+    zeros. λ innermost.
     """
     n_lam, n_z, m = closed.shape[3], closed.shape[1], inverse.shape[1]
     # the columns of L_j = T − K_j Q where Q's column is zero: exactly T's (K_j Q adds 0 there)
@@ -1034,21 +1085,19 @@ def smoother_information(
     N_new = np.empty((n_z, n_z, n_lam))
     LtN = np.empty((n_z, n_z, n_lam))
     scale = np.empty((n_z, n_lam))
-    PQ = np.empty((n_z, n_z, n_lam))  # P QᵀQ and P QᵀQ P of the stationary P and of step j
+    PQ = np.empty((n_z, n_z, n_lam))  # P QᵀQ and P QᵀQ P of the stationary P
     PQP_steady = np.empty((n_z, n_z, n_lam))
-    PQP_step = np.empty((n_z, n_z, n_lam))
+    QP = np.empty((m, n_z, n_lam))  # Q P_j and a row of (Q P_j) N_{j−1} at step j
+    QPN = np.empty((n_z, n_lam))
     value = np.empty(n_lam)
     steady_signal = np.empty(n_lam)  # tr(QᵀQ P) of the stationary P
     signal_values = np.empty((first, n_lam))  # tr(QᵀQ P_j) and tr(P_j QᵀQ P_j N_{j−1}) of
     head_values = np.empty((first, n_lam))  # the time-varying steps
     middle = np.zeros(n_lam)  # of the held stationary N (once)
     later = np.zeros(n_lam)  # summed over the tail's steps
-    _covariance_products(qtq, predicted[first], PQ, PQP_steady, steady_signal, 0)
-    for a in range(n_z):
-        for b in range(n_z):
-            for index in range(n_lam):
-                PQP_step[a, b, index] = PQP_steady[a, b, index]
+    _covariance_products(qtq, predicted[first], PQ, PQP_steady, steady_signal)
     low = n_lam  # the λ from `low` on have a time-varying P at the current step
+    end = np.uintp(n_lam)
     n_tail = 0
     stop = first
     j = n_samples - 1
@@ -1063,26 +1112,26 @@ def smoother_information(
         if i != information_step:  # Qᵀ F_j⁻¹ Q, as (Qᵀ F_j⁻¹) Q; at a time-varying step for
             # the λ from `low` on only: the others' F_j is the stationary one, whose product
             # they hold from the stationary steps (the same numbers: the stored rows repeat it)
-            start = low if j < first else 0
+            start = np.uintp(low if j < first else 0)
             for a in range(n_z):
                 for d in range(m):
-                    for index in range(start, n_lam):
+                    for index in range(start, end):
                         QtF[a, d, index] = 0.0
                     for c in range(m):
                         q = observation[c, a]
                         if q == 0.0:  # an exact zero of Q or T adds nothing
                             continue
-                        for index in range(start, n_lam):
+                        for index in range(start, end):
                             QtF[a, d, index] += q * inverse[i, c, d, index]
             for a in range(n_z):
                 for b in range(n_z):
-                    for index in range(start, n_lam):
+                    for index in range(start, end):
                         information[a, b, index] = 0.0
                     for d in range(m):
                         q = observation[d, b]
                         if q == 0.0:  # an exact zero of Q or T adds nothing
                             continue
-                        for index in range(start, n_lam):
+                        for index in range(start, end):
                             information[a, b, index] += QtF[a, d, index] * q
             information_step = i
         for a in range(n_z):  # Lᵀ N
@@ -1139,13 +1188,14 @@ def smoother_information(
                 for b in range(n_z):
                     for index in range(n_lam):
                         target[a, b, index] = N_new[a, b, index]
-        if j < first:
+        if j < first:  # the λ before `low`: their stationary products
             for index in range(low):
                 signal_values[j, index] = steady_signal[index]
-            _covariance_products(qtq, predicted[j], PQ, PQP_step, signal_values[j], low)
-            _trace_product_last(PQP_step, N_new, head_values[j])
+            _trace_product_last(PQP_steady, N_new, head_values[j], low)
+            _observed_traces(observation, predicted[j], N_new, QP, QPN, signal_values[j],
+                             head_values[j], low)
         else:
-            _trace_product_last(PQP_steady, N_new, value)
+            _trace_product_last(PQP_steady, N_new, value, n_lam)
             for index in range(n_lam):
                 later[index] += value[index]
         if j > first and steady_tol >= 0.0:  # |N_new − N| <= tol √(N_aa N_bb), every λ
