@@ -11,7 +11,8 @@ without numba; the tests compare both to 1e-10 (``tests/test_kernels.py``).
 
 The loops keep the equations of the numpy path: the same association of the products, the
 same symmetrisations, the same convergence tests at the same steps and the same choice of
-which step's quantities become the stationary ones. They differ from it by rounding only: the
+which step's quantities become the stationary ones (one exception, the held information
+matrix of a grid, below). They differ from it by rounding only: the
 small products run as loops (compiled with ``fastmath={"contract"}``, which allows fused
 multiply-adds, as BLAS uses, and no reassociation), the small inverses and the initial-state
 solve by Gauss–Jordan and Gaussian elimination with partial pivoting instead of LAPACK, and
@@ -43,7 +44,13 @@ information matrix is formed as its upper triangle and mirrored (numpy averages 
 triangles), ``log det F_j`` comes from the elimination of the kernels (numpy: LAPACK's LU),
 the time-varying steps' part of ``tr H`` from ``Q P_j`` (``tr((Q P_j) N (Q P_j)ᵀ)``, numpy:
 ``tr(P_j QᵀQ P_j N)``), and the fit from the innovations, as above; measured differences are
-in the tests.
+in the tests. On a grid whose information matrix converged backward (and is held down to the
+filter's stationary step, as in numpy), the time-varying steps before it step ``N`` only for
+the λ whose filter quantities still change there: for the others those steps are the
+stationary recursion applied to its converged value, which numpy runs and which changes it
+by rounding and by what is left of the convergence (the held value is a fixed point of that
+recursion to ``steady_tol``; the λ whose filter converges last, the slowest also backward,
+are stepped throughout), so their ``N`` stays held (:func:`smoother_information`).
 
 Selection, by the environment variable ``VBI_NUMBA``: unset, compiled when numba is installed
 (the ``fast`` extra), except inside :func:`numpy_unless_it_pays` for small work (one
@@ -1063,7 +1070,10 @@ def smoother_information(
     stationary), as ``tr((Q P_j) N_{j−1} (Q P_j)ᵀ)`` and ``tr(Q P_j Qᵀ)`` from ``Q P_j``
     (:func:`_observed_traces`: fewer products for a ``P`` used once; the numpy path forms
     ``P_j QᵀQ P_j``, equal but for rounding), and ``Qᵀ F_j⁻¹ Q`` likewise; the others keep
-    their stationary products (the same numbers: the stored rows repeat them). The columns of
+    their stationary products (the same numbers: the stored rows repeat them). When ``N``
+    converged (``stop > first``) those others also keep the held ``N`` at those steps, whose
+    traces are then the held steps' (module docstring; ``head`` repeats it for them): the
+    recursion runs the λ from the first whose ``P`` changes at step ``j``. The columns of
     ``L_j = T − K_j Q`` where ``Q``'s column is zero are exactly ``transition``'s (``T``;
     ``K_j Q`` adds 0 there) and enter the products as those numbers, without their exact
     zeros. λ innermost.
@@ -1098,6 +1108,7 @@ def smoother_information(
     _covariance_products(qtq, predicted[first], PQ, PQP_steady, steady_signal)
     low = n_lam  # the λ from `low` on have a time-varying P at the current step
     end = np.uintp(n_lam)
+    run = 0  # the λ from `run` on are stepped: all, or from `low` once N is held
     n_tail = 0
     stop = first
     j = n_samples - 1
@@ -1109,6 +1120,9 @@ def smoother_information(
                 if last[index] >= j:
                     low = index
                     break
+            if stop > first:  # N held: the λ before `low` keep it (module docstring)
+                run = low
+        stepped = np.uintp(run)  # unsigned bounds: module docstring
         if i != information_step:  # Qᵀ F_j⁻¹ Q, as (Qᵀ F_j⁻¹) Q; at a time-varying step for
             # the λ from `low` on only: the others' F_j is the stationary one, whose product
             # they hold from the stationary steps (the same numbers: the stored rows repeat it)
@@ -1136,7 +1150,7 @@ def smoother_information(
             information_step = i
         for a in range(n_z):  # Lᵀ N
             for b in range(n_z):
-                for index in range(n_lam):
+                for index in range(stepped, end):
                     LtN[a, b, index] = 0.0
         for c in range(n_z):
             for a in range(n_z):
@@ -1145,17 +1159,17 @@ def smoother_information(
                     if entry == 0.0:  # an exact zero of Q or T adds nothing
                         continue
                     for b in range(n_z):
-                        for index in range(n_lam):
+                        for index in range(stepped, end):
                             LtN[a, b, index] += entry * N[c, b, index]
                     continue
                 for b in range(n_z):
-                    for index in range(n_lam):
+                    for index in range(stepped, end):
                         LtN[a, b, index] += L[c, a, index] * N[c, b, index]
         # (Lᵀ N) L + Qᵀ F⁻¹ Q, symmetric: its upper triangle, mirrored (the numpy path
         # averages the two triangles, equal but for rounding)
         for a in range(n_z):
             for b in range(a, n_z):
-                for index in range(n_lam):
+                for index in range(stepped, end):
                     N_new[a, b, index] = 0.0
             for c in range(n_z):
                 for b in range(a, n_z):
@@ -1163,13 +1177,13 @@ def smoother_information(
                         entry = transition[c, b]
                         if entry == 0.0:  # an exact zero of Q or T adds nothing
                             continue
-                        for index in range(n_lam):
+                        for index in range(stepped, end):
                             N_new[a, b, index] += LtN[a, c, index] * entry
                         continue
-                    for index in range(n_lam):
+                    for index in range(stepped, end):
                         N_new[a, b, index] += LtN[a, c, index] * L[c, b, index]
             for b in range(a, n_z):
-                for index in range(n_lam):
+                for index in range(stepped, end):
                     total = information[a, b, index] + N_new[a, b, index]
                     N_new[a, b, index] = total
                     N_new[b, a, index] = total
@@ -1191,7 +1205,11 @@ def smoother_information(
         if j < first:  # the λ before `low`: their stationary products
             for index in range(low):
                 signal_values[j, index] = steady_signal[index]
-            _trace_product_last(PQP_steady, N_new, head_values[j], low)
+            if run > 0:  # and their held N: the trace of the held steps
+                for index in range(low):
+                    head_values[j, index] = middle[index]
+            else:
+                _trace_product_last(PQP_steady, N_new, head_values[j], low)
             _observed_traces(observation, predicted[j], N_new, QP, QPN, signal_values[j],
                              head_values[j], low)
         else:
@@ -1216,6 +1234,10 @@ def smoother_information(
                     break
             if done:
                 stop = j  # steps first .. j−1 hold the stationary N_new
+                for a in range(n_z):  # in both buffers: the λ that keep it are not stepped
+                    for b in range(n_z):
+                        for index in range(n_lam):
+                            N[a, b, index] = N_new[a, b, index]
                 for index in range(n_lam):
                     middle[index] = value[index]
                 j = first
