@@ -771,10 +771,10 @@ def filter_gains(
                         continue
                     for lane in range(lanes, end):
                         TPQt[a, c, lane] += TP[a, b, lane] * q
-            for c in range(m):
+            for c in range(m):  # the first term assigned (no pass of zeros), then the others
                 for lane in range(lanes, end):
-                    K[a, c, lane] = 0.0
-            for d in range(m):
+                    K[a, c, lane] = TPQt[a, 0, lane] * F_inv[0, c, lane]
+            for d in range(1, m):
                 for c in range(m):
                     for lane in range(lanes, end):
                         K[a, c, lane] += TPQt[a, d, lane] * F_inv[d, c, lane]
@@ -834,26 +834,27 @@ def filter_gains(
         while low < n_lam and not running[low]:
             low += 1
         lanes = np.uintp(low)
-        for a in range(n_z):  # P_{j+1} = L_j P_j L_jᵀ + K_j K_jᵀ + P Pᵀ / λ
+        # P_{j+1} = L_j P_j L_jᵀ + K_j K_jᵀ + P Pᵀ / λ, each sum's first term assigned
+        for a in range(n_z):
             for b in range(n_z):
                 for lane in range(lanes, end):
-                    LP[a, b, lane] = 0.0
-            for c in range(n_z):
+                    LP[a, b, lane] = L[a, 0, lane] * P[0, b, lane]
+            for c in range(1, n_z):
                 for b in range(n_z):
                     for lane in range(lanes, end):
                         LP[a, b, lane] += L[a, c, lane] * P[c, b, lane]
         for a in range(n_z):
             for b in range(n_z):
                 for lane in range(lanes, end):
-                    P_next[a, b, lane] = 0.0
-                for c in range(n_z):
+                    P_next[a, b, lane] = LP[a, 0, lane] * L[b, 0, lane]
+                for c in range(1, n_z):
                     for lane in range(lanes, end):
                         P_next[a, b, lane] += LP[a, c, lane] * L[b, c, lane]
         for a in range(n_z):
             for b in range(n_z):
                 for lane in range(lanes, end):
-                    total[lane] = 0.0
-                for c in range(m):
+                    total[lane] = K[a, 0, lane] * K[b, 0, lane]
+                for c in range(1, m):
                     for lane in range(lanes, end):
                         total[lane] += K[a, c, lane] * K[b, c, lane]
                 for lane in range(lanes, end):
@@ -1459,18 +1460,16 @@ def grid_smoother(
         v = innovations[j]
         for rhs in range(n_rhs):
             later = r[rhs]
-            for c in range(m):  # F⁻¹ v_j
+            for c in range(m):  # F⁻¹ v_j (the first term assigned: no pass of zeros)
                 for index in range(n_lam):
-                    total[index] = 0.0
-                for e in range(m):
+                    weighted[c, index] = F_s[c, 0, index] * v[rhs, 0, index]
+                for e in range(1, m):
                     for index in range(n_lam):
-                        total[index] += F_s[c, e, index] * v[rhs, e, index]
-                for index in range(n_lam):
-                    weighted[c, index] = total[index]
+                        weighted[c, index] += F_s[c, e, index] * v[rhs, e, index]
             for b in range(n_z):  # L_jᵀ r_j
                 for index in range(n_lam):
-                    r_next[b, index] = 0.0
-            for e in range(n_z):
+                    r_next[b, index] = L[0, b, index] * later[0, index]
+            for e in range(1, n_z):
                 for b in range(n_z):
                     for index in range(n_lam):
                         r_next[b, index] += L[e, b, index] * later[e, index]
@@ -1487,8 +1486,8 @@ def grid_smoother(
                     later[b, index] = total[index] + r_next[b, index]
             for c in range(m):  # Q P r_{j−1}
                 for index in range(n_lam):
-                    total[index] = 0.0
-                for b in range(n_z):
+                    total[index] = QP_s[c, 0, index] * later[0, index]
+                for b in range(1, n_z):
                     for index in range(n_lam):
                         total[index] += QP_s[c, b, index] * later[b, index]
                 for index in range(n_lam):
@@ -1527,18 +1526,16 @@ def grid_smoother(
         for rhs in range(n_rhs):
             later_all = r[rhs]
             v_all = innovations[j, rhs]
-            for c in range(m):  # F_j⁻¹ v_j
-                for index in range(n_lam):
-                    total[index] = 0.0
-                for e in range(m):
+            for c in range(m):  # F_j⁻¹ v_j (the first term assigned: no pass of zeros)
+                for index in range(lanes):
+                    weighted[c, index] = F_inv[c, 0, offset + index] * v_all[0, index]
+                for e in range(1, m):
                     for index in range(lanes):
-                        total[index] += F_inv[c, e, offset + index] * v_all[e, index]
-                for index in range(n_lam):
-                    weighted[c, index] = total[index]
+                        weighted[c, index] += F_inv[c, e, offset + index] * v_all[e, index]
             for b in range(n_z):  # L_jᵀ r_j
-                for index in range(n_lam):
-                    r_next[b, index] = 0.0
-            for e in range(n_z):
+                for index in range(lanes):
+                    r_next[b, index] = L_j[0, b, offset + index] * later_all[0, index]
+            for e in range(1, n_z):
                 for b in range(n_z):
                     for index in range(lanes):
                         r_next[b, index] += L_j[e, b, offset + index] * later_all[e, index]
@@ -1555,8 +1552,8 @@ def grid_smoother(
                     later_all[b, index] = total[index] + r_next[b, index]
             for c in range(m):  # Q P_j r_{j−1}
                 for index in range(n_lam):
-                    total[index] = 0.0
-                for b in range(n_z):
+                    total[index] = QP[c, 0, index] * later_all[0, index]
+                for b in range(1, n_z):
                     for index in range(n_lam):
                         total[index] += QP[c, b, index] * later_all[b, index]
                 for index in range(n_lam):
