@@ -1112,6 +1112,7 @@ def smoother_information(
     run = 0  # the λ from `run` on are stepped: all, or from `low` once N is held
     n_tail = 0
     stop = first
+    moved = (0, 0, 0)  # (a, b, λ) of the entry of N that failed the last convergence test
     j = n_samples - 1
     while j >= 0:
         i = min(j, first)
@@ -1218,21 +1219,27 @@ def smoother_information(
             for index in range(n_lam):
                 later[index] += value[index]
         if j > first and steady_tol >= 0.0:  # |N_new − N| <= tol √(N_aa N_bb), every λ
-            for a in range(n_z):
-                for index in range(n_lam):
-                    scale[a, index] = np.sqrt(np.abs(N_new[a, a, index]))
-            done = True
-            for a in range(n_z):
-                for b in range(n_z):
+            # the entry that failed the last test first (it mostly fails again: one entry's
+            # test instead of the square roots of every λ and a scan), then all of them
+            a, b, index = moved
+            done = np.abs(N_new[a, b, index] - N[a, b, index]) <= steady_tol * (
+                np.sqrt(np.abs(N_new[a, a, index])) * np.sqrt(np.abs(N_new[b, b, index])))
+            if done:
+                for a in range(n_z):
                     for index in range(n_lam):
-                        if np.abs(N_new[a, b, index] - N[a, b, index]) > steady_tol * (
-                                scale[a, index] * scale[b, index]):
-                            done = False
+                        scale[a, index] = np.sqrt(np.abs(N_new[a, a, index]))
+                for a in range(n_z):
+                    for b in range(n_z):
+                        for index in range(n_lam):
+                            if np.abs(N_new[a, b, index] - N[a, b, index]) > steady_tol * (
+                                    scale[a, index] * scale[b, index]):
+                                done = False
+                                moved = (a, b, index)
+                                break
+                        if not done:
                             break
                     if not done:
                         break
-                if not done:
-                    break
             if done:
                 stop = j  # steps first .. j−1 hold the stationary N_new
                 for a in range(n_z):  # in both buffers: the λ that keep it are not stepped
