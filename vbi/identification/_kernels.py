@@ -372,28 +372,17 @@ def _covariance_products(qtq: np.ndarray, P: np.ndarray, PQ: np.ndarray, PQP: np
                 signal[index] += q * P[b, a, index]
 
 
-def _observed_traces(observation: np.ndarray, P: np.ndarray, N: np.ndarray, QP: np.ndarray,
-                     QPN: np.ndarray, signal: np.ndarray, trace: np.ndarray, low: int) -> None:
-    """``tr(QᵀQ P)`` and ``tr(P QᵀQ P N) = tr((Q P) N (Q P)ᵀ)`` for ``P`` and ``N`` stored λ
-    last (n_z, n_z, n_lam), for the λ from ``low`` on.
+def _observed_traces(observation: np.ndarray, QP: np.ndarray, N: np.ndarray, QPN: np.ndarray,
+                     signal: np.ndarray, trace: np.ndarray, low: int) -> None:
+    """``tr(QᵀQ P)`` and ``tr(P QᵀQ P N) = tr((Q P) N (Q P)ᵀ)`` from ``Q P`` (m, n_z, n_lam) and
+    ``N`` (n_z, n_z, n_lam) stored λ last, for the λ from ``low`` on.
 
-    Through ``Q P`` (``QP``: m × n_z × n_lam; ``QPN``: n_z × n_lam workspace): about 140
-    multiply-adds per λ for the half-car against 350 through ``P QᵀQ P``
-    (:func:`_covariance_products`), for a ``P`` used once.
+    Through ``Q P`` (``QPN``: n_z × n_lam workspace): about 90 multiply-adds per λ for the
+    half-car against 350 through ``P QᵀQ P`` (:func:`_covariance_products`), for a ``P`` used
+    once.
     """
     m, n_z = observation.shape
-    start, end = np.uintp(low), np.uintp(P.shape[2])  # unsigned: module docstring
-    for c in range(m):  # Q P
-        for b in range(n_z):
-            for index in range(start, end):
-                QP[c, b, index] = 0.0
-        for e in range(n_z):
-            q = observation[c, e]
-            if q == 0.0:  # an exact zero of Q or T adds nothing
-                continue
-            for b in range(n_z):
-                for index in range(start, end):
-                    QP[c, b, index] += q * P[e, b, index]
+    start, end = np.uintp(low), np.uintp(QP.shape[2])  # unsigned: module docstring
     for index in range(start, end):
         signal[index] = 0.0
         trace[index] = 0.0
@@ -654,20 +643,23 @@ def filter_gains(
     inverse: np.ndarray,
     gain: np.ndarray,
     closed: np.ndarray,
+    observed: np.ndarray,
     log_det: np.ndarray,
 ) -> tuple[int, np.ndarray]:
     """Covariance recursion of ``smoother._filter_gains`` from ``P_1 = 0``, every λ.
 
     ``process`` (n_lam, n_z, n_z) is ``P Pᵀ / λ``. Each λ runs until its ``P_{j+1}`` has
     converged against ``P_j`` (step ``c``; ``steady_tol < 0``: never), then one step more,
-    storing ``P_j, F_j⁻¹, K_j, L_j`` and ``log det F_j``. ``first`` is the step at which the
-    last λ converges (``n_samples − 1`` if one never does); a λ's stationary quantities are
-    those of step ``c + 1``, or of step ``c`` for the λ that converge last (as in the numpy
-    loop, which they end), repeated down to row ``first``. Writes them λ last to ``predicted``,
-    ``inverse``, ``gain``, ``closed`` and ``log_det`` ((capacity, n_z, n_z, n_lam), (capacity,
-    m, m, n_lam), (capacity, n_z, m, n_lam), (capacity, n_z, n_z, n_lam), (capacity, n_lam),
-    allocated by the caller: numpy backs large arrays with huge pages, a kernel's own allocation
-    faults in 7 000 small pages per call here; rows ``0 .. first`` valid) and returns ``first``
+    storing ``P_j, F_j⁻¹, K_j, L_j``, ``Q P_j`` and ``log det F_j``. ``first`` is the step
+    at which the last λ converges (``n_samples − 1`` if one never does); a λ's stationary
+    quantities are those of step ``c + 1``, or of step ``c`` for the λ that converge last (as
+    in the numpy loop, which they end), repeated down to row ``first``. Writes them λ last to
+    ``predicted``, ``inverse``, ``gain``, ``closed``, ``observed`` and ``log_det`` ((capacity,
+    n_z, n_z, n_lam), (capacity, m, m, n_lam), (capacity, n_z, m, n_lam), (capacity, n_z, n_z,
+    n_lam), (capacity, m, n_z, n_lam), (capacity, n_lam); ``Q P_j``, formed here for ``F_j``,
+    is what the smoother's grid passes use of ``P_j`` at the time-varying steps; allocated by
+    the caller: numpy backs large arrays with huge pages, a kernel's own allocation faults in
+    7 000 small pages per call here; rows ``0 .. first`` valid) and returns ``first``
     and per λ the row whose quantities are its stationary ones (the rows after it repeat it), or
     ``first = −1`` when ``capacity`` rows were too few.
 
@@ -812,6 +804,11 @@ def filter_gains(
                     inverse[j, c, d, index] = inverse[j - 1, c, d, index]
                 for lane in range(lanes, end):
                     inverse[j, c, d, lane] = F_inv[c, d, lane]
+            for b in range(n_z):
+                for index in range(low):
+                    observed[j, c, b, index] = observed[j - 1, c, b, index]
+                for lane in range(lanes, end):
+                    observed[j, c, b, lane] = QP[c, b, lane]
         for index in range(low):
             log_det[j, index] = log_det[j - 1, index]
         for lane in range(lanes, end):
@@ -830,6 +827,8 @@ def filter_gains(
             for c in range(m):
                 for d in range(m):
                     inverse[j, c, d, lane] = inverse[j - 1, c, d, lane]
+                for b in range(n_z):
+                    observed[j, c, b, lane] = observed[j - 1, c, b, lane]
             log_det[j, lane] = log_det[j - 1, lane]
         while low < n_lam and not running[low]:
             low += 1
@@ -1045,6 +1044,7 @@ def smoother_information(
     inverse: np.ndarray,
     closed: np.ndarray,
     predicted: np.ndarray,
+    observed: np.ndarray,
     transition: np.ndarray,
     observation: np.ndarray,
     qtq: np.ndarray,
@@ -1058,9 +1058,10 @@ def smoother_information(
     ``Σ_j tr(Q V_j Qᵀ)`` of ``smoother._influence_trace`` given δ (σ² = 1), all λ.
 
     ``inverse`` (n_stored, m, m, n_lam) is ``F_j⁻¹``, ``closed`` (n_stored, n_z, n_z, n_lam)
-    ``L_j``, ``predicted`` (n_stored, n_z, n_z, n_lam) ``P_j`` (λ last, stationary from
-    ``first``). With ``keep``, returns ``head`` (first, n_z, n_z, n_lam) and ``tail`` (steps
-    ``n_samples − 1`` downward, λ last; grown as needed) and the rows of ``tail`` filled,
+    ``L_j``, ``predicted`` (n_stored, n_z, n_z, n_lam) ``P_j`` and ``observed`` (n_stored, m,
+    n_z, n_lam) ``Q P_j`` (λ last, stationary from ``first``). With ``keep``, returns ``head``
+    (first, n_z, n_z, n_lam) and ``tail`` (steps ``n_samples − 1`` downward, λ last; grown as
+    needed) and the rows of ``tail`` filled,
     else empty arrays and 0; then ``stop``, as in the numpy version (the same convergence
     test, all λ at once, so the same steps), and ``tr H`` given δ (n_lam,), summed on the way:
     ``V_j = P_j − P_j N_{j−1} P_j``, ``tr(Q V_j Qᵀ) = tr(QᵀQ P_j) − tr(P_j QᵀQ P_j N_{j−1})``
@@ -1068,8 +1069,8 @@ def smoother_information(
     time-varying steps summed in their order. The stationary ``P`` enters through ``P QᵀQ P``,
     formed once; at a time-varying step ``j`` the traces are formed only for the λ from the
     first whose ``P`` still changes there (``last``: per λ the row from which its ``P`` is
-    stationary), as ``tr((Q P_j) N_{j−1} (Q P_j)ᵀ)`` and ``tr(Q P_j Qᵀ)`` from ``Q P_j``
-    (:func:`_observed_traces`: fewer products for a ``P`` used once; the numpy path forms
+    stationary), as ``tr((Q P_j) N_{j−1} (Q P_j)ᵀ)`` and ``tr(Q P_j Qᵀ)`` from the stored
+    ``Q P_j`` (:func:`_observed_traces`: fewer products for a ``P`` used once; the numpy path forms
     ``P_j QᵀQ P_j``, equal but for rounding), and ``Qᵀ F_j⁻¹ Q`` likewise; the others keep
     their stationary products (the same numbers: the stored rows repeat them). When ``N``
     converged (``stop > first``) those others also keep the held ``N`` at those steps, whose
@@ -1098,8 +1099,7 @@ def smoother_information(
     scale = np.empty((n_z, n_lam))
     PQ = np.empty((n_z, n_z, n_lam))  # P QᵀQ and P QᵀQ P of the stationary P
     PQP_steady = np.empty((n_z, n_z, n_lam))
-    QP = np.empty((m, n_z, n_lam))  # Q P_j and a row of (Q P_j) N_{j−1} at step j
-    QPN = np.empty((n_z, n_lam))
+    QPN = np.empty((n_z, n_lam))  # a row of (Q P_j) N_{j−1} at step j
     value = np.empty(n_lam)
     steady_signal = np.empty(n_lam)  # tr(QᵀQ P) of the stationary P
     signal_values = np.empty((first, n_lam))  # tr(QᵀQ P_j) and tr(P_j QᵀQ P_j N_{j−1}) of
@@ -1212,7 +1212,7 @@ def smoother_information(
                     head_values[j, index] = middle[index]
             else:
                 _trace_product_last(PQP_steady, N_new, head_values[j], low)
-            _observed_traces(observation, predicted[j], N_new, QP, QPN, signal_values[j],
+            _observed_traces(observation, observed[j], N_new, QPN, signal_values[j],
                              head_values[j], low)
         else:
             _trace_product_last(PQP_steady, N_new, value, n_lam)
@@ -1415,7 +1415,7 @@ def grid_filter(
 def grid_smoother(
     inverse: np.ndarray,
     closed: np.ndarray,
-    predicted: np.ndarray,
+    observed: np.ndarray,
     first: int,
     lam_start: int,
     observation: np.ndarray,
@@ -1424,11 +1424,13 @@ def grid_smoother(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Smoother pass of ``smoother.grid_statistics``: ``‖d − Q X̂‖²`` and ``Σ (Q M_j)ᵀ Q M_j``.
 
-    The backward recursion of :func:`smoothed_means` (``r_{j−1} = Qᵀ F_j⁻¹ v_j + L_jᵀ r_j``)
-    on the innovations of :func:`grid_filter` (``innovations``, as written there; the
-    stationary steps first, with the stationary quantities gathered λ last once, then the
-    time-varying ones; λ innermost throughout), with the fit formed
-    from the innovations: ``d_j − Q ẑ⁰_j = v_j − Q P_j r_{j−1}`` for the data and
+    The backward recursion of :func:`smoothed_means` (``r_{j−1} = Qᵀ F_j⁻¹ v_j + L_jᵀ r_j``;
+    ``inverse``, ``closed``, ``observed``: ``F_j⁻¹``, ``L_j`` and ``Q P_j`` of
+    :func:`filter_gains`, λ last, stationary from ``first``, the λ run ``lam_start ..
+    lam_start + n_lam``) on the innovations of :func:`grid_filter` (``innovations``, as
+    written there; the stationary steps first, with the stationary quantities gathered λ last
+    once, then the time-varying ones; λ innermost throughout), with the fit formed from the
+    innovations: ``d_j − Q ẑ⁰_j = v_j − Q P_j r_{j−1}`` for the data and
     ``Q M_j = Q P_j r_{j−1} − v_j`` for each diffuse column, so that ``d_j − Q X̂_j =
     (v_j − Q P_j r_{j−1}) − Q M_j δ̂`` (``delta`` (n_δ, n_lam)). Returns the residual sums of
     squares (n_lam,) and the Gram matrices ``Σ_j (Q M_j)ᵀ (Q M_j)`` (n_δ, n_δ, n_lam), each
@@ -1454,10 +1456,7 @@ def grid_smoother(
             for e in range(m):
                 F_s[c, e, index] = inverse[first, c, e, column]
             for b in range(n_z):
-                total_s = 0.0
-                for e in range(n_z):
-                    total_s += observation[c, e] * predicted[first, e, b, column]
-                QP_s[c, b, index] = total_s
+                QP_s[c, b, index] = observed[first, c, b, column]
     total = np.empty(n_lam)
     value = np.empty(n_lam)
     weighted = np.empty((m, n_lam))
@@ -1514,22 +1513,10 @@ def grid_smoother(
                 for q in range(n_diffuse):
                     for index in range(n_lam):
                         gram[p, q, index] += fit[1 + p, c, index] * fit[1 + q, c, index]
-    QP = np.empty((m, n_z, n_lam))  # Q P_j of the current step (time-varying steps
-    # first − 1 .. 0, λ innermost)
-    for j in range(first - 1, -1, -1):
+    for j in range(first - 1, -1, -1):  # time-varying steps first − 1 .. 0, λ innermost
         F_inv = inverse[j]
         L_j = closed[j]
-        P = predicted[j]
-        for c in range(m):
-            for b in range(n_z):
-                for index in range(n_lam):
-                    QP[c, b, index] = 0.0
-                for e in range(n_z):
-                    q = observation[c, e]
-                    if q == 0.0:  # an exact zero of Q or T adds nothing
-                        continue
-                    for index in range(lanes):
-                        QP[c, b, index] += q * P[e, b, offset + index]
+        QP = observed[j]
         for rhs in range(n_rhs):
             later_all = r[rhs]
             v_all = innovations[j, rhs]
@@ -1558,11 +1545,11 @@ def grid_smoother(
                 for index in range(n_lam):
                     later_all[b, index] = total[index] + r_next[b, index]
             for c in range(m):  # Q P_j r_{j−1}
-                for index in range(n_lam):
-                    total[index] = QP[c, 0, index] * later_all[0, index]
+                for index in range(lanes):
+                    total[index] = QP[c, 0, offset + index] * later_all[0, index]
                 for b in range(1, n_z):
-                    for index in range(n_lam):
-                        total[index] += QP[c, b, index] * later_all[b, index]
+                    for index in range(lanes):
+                        total[index] += QP[c, b, offset + index] * later_all[b, index]
                 for index in range(n_lam):
                     if rhs == 0:
                         fit[rhs, c, index] = v_all[c, index] - total[index]

@@ -184,8 +184,9 @@ class _Prior:
 class _Gains:
     """Data-independent filter quantities for steps ``j = 0 .. first`` (``first``: stationary).
 
-    On the compiled path the arrays are views of ``lam_last``: ``(P_j, F_j⁻¹, K_j, L_j)`` for
-    the whole grid with the λ axis last and contiguous, as the kernels run λ innermost; this
+    On the compiled path the arrays are views of ``lam_last``: ``(P_j, F_j⁻¹, K_j, L_j, Q P_j)``
+    for the whole grid with the λ axis last and contiguous, as the kernels run λ innermost
+    (``Q P_j``, formed for ``F_j``, is what the smoother's grid passes use of ``P_j``); this
     object's λ are those from ``offset`` on.
     """
 
@@ -313,15 +314,19 @@ def _compiled_filter_gains(T: np.ndarray, Q: np.ndarray, process: np.ndarray, n_
         offsets = np.cumsum([0, *sizes])
         arrays = [buffer[start:stop].reshape(capacity, *shape, n_lam)
                   for start, stop, shape in zip(offsets[:-1], offsets[1:], shapes, strict=True)]
+        # Q P_j apart: in the buffer it would take it past 32 MB on the default grid (34 MB),
+        # above which glibc maps every allocation afresh (measured: 5 ms more per call)
+        arrays.insert(4, np.empty((capacity, m, n_z, n_lam)))
         first, last = kernel(np.ascontiguousarray(T), np.ascontiguousarray(Q),
                              np.ascontiguousarray(process), tol, n_samples, *arrays)
         if first >= 0:
             break
         capacity = min(n_samples, 4 * capacity)
-    predicted, inverse, gain, closed, log_det = (array[: first + 1] for array in arrays)
+    predicted, inverse, gain, closed, observed, log_det = (array[: first + 1]
+                                                           for array in arrays)
     views = [np.moveaxis(array, -1, 1) for array in (predicted, inverse, gain, closed)]
-    return _Gains(*views, log_det, first=first, lam_last=(predicted, inverse, gain, closed),
-                  stationary_rows=last)
+    return _Gains(*views, log_det, first=first,
+                  lam_last=(predicted, inverse, gain, closed, observed), stationary_rows=last)
 
 
 def _filter_means(
@@ -341,7 +346,7 @@ def _filter_means(
     if gains.lam_last is not None:  # compiled, λ innermost: stored λ last, returned as views
         a = np.empty((n_samples, n_rhs, n_z, n_lam))
         innovations = np.empty((n_samples, n_rhs, Q.shape[0], n_lam))
-        _, _, gain, closed = gains.lam_last
+        _, _, gain, closed, _ = gains.lam_last
         _kernels.kernel("filter_means")(
             gain, closed, first, gains.offset, np.ascontiguousarray(T), np.ascontiguousarray(Q),
             np.ascontiguousarray(data),
@@ -371,7 +376,7 @@ def _smoothed_means(
     if gains.lam_last is not None:  # compiled, λ innermost (λ-last storage, as a and v)
         a_last = np.ascontiguousarray(np.moveaxis(a, 1, -1))
         smoothed = np.empty(a_last.shape)
-        predicted, inverse, _, closed = gains.lam_last
+        predicted, inverse, _, closed, _ = gains.lam_last
         _kernels.kernel("smoothed_means")(
             inverse, closed, predicted, first, gains.offset, np.ascontiguousarray(Q), a_last,
             np.ascontiguousarray(np.moveaxis(innovations, 1, -1)), smoothed)
@@ -474,10 +479,10 @@ def _compiled_information(gains: _Gains, split: ObservableSplit, n_samples: int,
     """:func:`._kernels.smoother_information`: ``N_{j−1}`` (with ``keep``) and ``tr H`` given
     δ for all λ of the grid, λ innermost (λ-last storage)."""
     tol = -1.0 if steady_tol is None else float(steady_tol)
-    predicted, inverse, _, closed = gains.lam_last
+    predicted, inverse, _, closed, observed = gains.lam_last
     Q = np.ascontiguousarray(split.observation)
     return _kernels.kernel("smoother_information")(
-        inverse, closed, predicted, np.ascontiguousarray(split.transition), Q, Q.T @ Q,
+        inverse, closed, predicted, observed, np.ascontiguousarray(split.transition), Q, Q.T @ Q,
         gains.first, gains.stationary_rows, n_samples, tol, keep)
 
 
@@ -692,7 +697,7 @@ def _compiled_batch(
     T, Q = split.transition, split.observation
     n_lam = gains.predicted.shape[1]
     n_rhs = 1 + prior.diffuse.shape[1]
-    predicted, inverse, gain, closed = gains.lam_last
+    _, inverse, gain, closed, observed = gains.lam_last
     first, m = gains.first, Q.shape[0]
     innovations = np.empty((data.shape[0], n_rhs, m, n_lam))  # λ last
     gram = np.empty((n_rhs, n_rhs, n_lam))
@@ -705,7 +710,7 @@ def _compiled_batch(
     residual_sq = np.full(n_lam, np.nan)
     if influence:
         residual_sq, fit_gram = _kernels.kernel("grid_smoother")(
-            inverse, closed, predicted, first, gains.offset, observation, innovations,
+            inverse, closed, observed, first, gains.offset, observation, innovations,
             np.ascontiguousarray(delta.T))
         # + Σ_j tr(Q M_j S_δ⁻¹ M_jᵀ Qᵀ)
         trace[batch] += np.einsum("lpq,pql->l", S_inv, fit_gram)
