@@ -657,8 +657,10 @@ def filter_gains(
     ``predicted``, ``inverse``, ``gain``, ``closed``, ``observed`` and ``log_det`` ((capacity,
     n_z, n_z, n_lam), (capacity, m, m, n_lam), (capacity, n_z, m, n_lam), (capacity, n_z, n_z,
     n_lam), (capacity, m, n_z, n_lam), (capacity, n_lam); ``Q P_j``, formed here for ``F_j``,
-    is what the smoother's grid passes use of ``P_j`` at the time-varying steps; allocated by
-    the caller: numpy backs large arrays with huge pages, a kernel's own allocation faults in
+    is what the smoother's grid passes use of ``P_j`` at the time-varying steps, so
+    ``predicted`` may have two rows instead, which then hold rows ``j`` and ``j − 1`` at row
+    ``j % 2``: row ``first % 2`` holds the stationary ``P`` at the end; allocated by the
+    caller: numpy backs large arrays with huge pages, a kernel's own allocation faults in
     7 000 small pages per call here; rows ``0 .. first`` valid) and returns ``first``
     and per λ the row whose quantities are its stationary ones (the rows after it repeat it), or
     ``first = −1`` when ``capacity`` rows were too few.
@@ -678,7 +680,8 @@ def filter_gains(
     """
     n_lam, n_z = process.shape[0], transition.shape[0]
     m = observation.shape[0]
-    capacity = predicted.shape[0]
+    capacity = inverse.shape[0]
+    n_rows = predicted.shape[0]  # capacity, or 2: P_j at row j % n_rows
     # the grid's quantities, λ last (P_j, its successor and the products of one step)
     P = np.zeros((n_z, n_z, n_lam))  # P_1 = 0
     P_next = np.empty((n_z, n_z, n_lam))
@@ -785,13 +788,14 @@ def filter_gains(
                 for lane in range(lanes, end):
                     L[a, b, lane] = t - L[a, b, lane]
         # row j: the stopped λ before `low` repeat row j − 1, the lanes store step j
+        here, before = j % n_rows, (j - 1) % n_rows  # rows j and j − 1 of predicted
         for a in range(n_z):
             for b in range(n_z):
                 for index in range(low):
-                    predicted[j, a, b, index] = predicted[j - 1, a, b, index]
+                    predicted[here, a, b, index] = predicted[before, a, b, index]
                     closed[j, a, b, index] = closed[j - 1, a, b, index]
                 for lane in range(lanes, end):
-                    predicted[j, a, b, lane] = P[a, b, lane]
+                    predicted[here, a, b, lane] = P[a, b, lane]
                     closed[j, a, b, lane] = L[a, b, lane]
             for c in range(m):
                 for index in range(low):
@@ -820,7 +824,7 @@ def filter_gains(
             # stopped before a running λ: its row j repeats row j − 1
             for a in range(n_z):
                 for b in range(n_z):
-                    predicted[j, a, b, lane] = predicted[j - 1, a, b, lane]
+                    predicted[here, a, b, lane] = predicted[before, a, b, lane]
                     closed[j, a, b, lane] = closed[j - 1, a, b, lane]
                 for c in range(m):
                     gain[j, a, c, lane] = gain[j - 1, a, c, lane]
@@ -1043,7 +1047,7 @@ def smoothed_means(
 def smoother_information(
     inverse: np.ndarray,
     closed: np.ndarray,
-    predicted: np.ndarray,
+    steady_predicted: np.ndarray,
     observed: np.ndarray,
     transition: np.ndarray,
     observation: np.ndarray,
@@ -1058,10 +1062,10 @@ def smoother_information(
     ``Σ_j tr(Q V_j Qᵀ)`` of ``smoother._influence_trace`` given δ (σ² = 1), all λ.
 
     ``inverse`` (n_stored, m, m, n_lam) is ``F_j⁻¹``, ``closed`` (n_stored, n_z, n_z, n_lam)
-    ``L_j``, ``predicted`` (n_stored, n_z, n_z, n_lam) ``P_j`` and ``observed`` (n_stored, m,
-    n_z, n_lam) ``Q P_j`` (λ last, stationary from ``first``). With ``keep``, returns ``head``
-    (first, n_z, n_z, n_lam) and ``tail`` (steps ``n_samples − 1`` downward, λ last; grown as
-    needed) and the rows of ``tail`` filled,
+    ``L_j`` and ``observed`` (n_stored, m, n_z, n_lam) ``Q P_j`` (λ last, stationary from
+    ``first``), ``steady_predicted`` (n_z, n_z, n_lam) the stationary ``P``. With ``keep``,
+    returns ``head`` (first, n_z, n_z, n_lam) and ``tail`` (steps ``n_samples − 1`` downward,
+    λ last; grown as needed) and the rows of ``tail`` filled,
     else empty arrays and 0; then ``stop``, as in the numpy version (the same convergence
     test, all λ at once, so the same steps), and ``tr H`` given δ (n_lam,), summed on the way:
     ``V_j = P_j − P_j N_{j−1} P_j``, ``tr(Q V_j Qᵀ) = tr(QᵀQ P_j) − tr(P_j QᵀQ P_j N_{j−1})``
@@ -1106,7 +1110,7 @@ def smoother_information(
     head_values = np.empty((first, n_lam))  # the time-varying steps
     middle = np.zeros(n_lam)  # of the held stationary N (once)
     later = np.zeros(n_lam)  # summed over the tail's steps
-    _covariance_products(qtq, predicted[first], PQ, PQP_steady, steady_signal)
+    _covariance_products(qtq, steady_predicted, PQ, PQP_steady, steady_signal)
     low = n_lam  # the λ from `low` on have a time-varying P at the current step
     end = np.uintp(n_lam)
     run = 0  # the λ from `run` on are stepped: all, or from `low` once N is held

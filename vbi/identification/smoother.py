@@ -233,20 +233,23 @@ def _prior(
 
 
 def _filter_gains(
-    split: ObservableSplit, lam: np.ndarray, n_samples: int, steady_tol: float | None
+    split: ObservableSplit, lam: np.ndarray, n_samples: int, steady_tol: float | None,
+    keep_predicted: bool = True,
 ) -> _Gains:
     """Covariance recursion of the filter from ``P_1 = 0``, all λ at once (σ² = 1).
 
     A λ whose ``P_j`` has converged is held from the next step on: its quantities of that step
     are stationary, and it leaves the batch (the others are not slowed down by it). The step
-    at which the last λ converges is ``first``.
+    at which the last λ converges is ``first``. ``keep_predicted=False``: on the compiled path
+    ``predicted`` holds the stationary ``P_j`` only (one row; the grid's passes use ``Q P_j``
+    of ``lam_last``), the numpy path keeps every step.
     """
     T, Q, P_in = split.transition, split.observation, split.input_matrix
     n_z, m = T.shape[0], Q.shape[0]
     n_lam = lam.size
     process = (P_in @ P_in.T)[None] / lam[:, None, None]  # P σ_w² Pᵀ, σ_w² = 1 / λ
     if _kernels.enabled():
-        return _compiled_filter_gains(T, Q, process, n_samples, steady_tol)
+        return _compiled_filter_gains(T, Q, process, n_samples, steady_tol, keep_predicted)
     identity = np.eye(m)
     active = np.arange(n_lam)  # λ still iterated
     P = np.zeros((n_lam, n_z, n_z))  # P_1 = 0: known part exact, diffuse part apart
@@ -293,12 +296,13 @@ def _filter_gains(
 
 
 def _compiled_filter_gains(T: np.ndarray, Q: np.ndarray, process: np.ndarray, n_samples: int,
-                           steady_tol: float | None) -> _Gains:
+                           steady_tol: float | None, keep_predicted: bool) -> _Gains:
     """:func:`_filter_gains` by the compiled kernel :func:`._kernels.filter_gains`.
 
     Each λ runs until its ``P_j`` converges at step ``c`` (and one step more); the stationary
     quantities are then those of step ``c + 1``, or of step ``c`` for the λ that converge last
-    (which end the numpy loop), as in :func:`_filter_gains`. The arrays are stored λ last.
+    (which end the numpy loop), as in :func:`_filter_gains`. The arrays are stored λ last;
+    without ``keep_predicted``, ``P_j`` in two rows (the kernel's ring), the stationary one kept.
     """
     tol = -1.0 if steady_tol is None else float(steady_tol)
     kernel = _kernels.kernel("filter_gains")
@@ -308,11 +312,13 @@ def _compiled_filter_gains(T: np.ndarray, Q: np.ndarray, process: np.ndarray, n_
         # one buffer for the five arrays, one allocation: separate ones of 1 to 12 MB were
         # mapped afresh at each call (measured on the default grid: 1 500 page faults and 7 ms
         # of system time per grid_statistics, against 60 and none with one buffer)
+        rows = capacity if keep_predicted else 2
         shapes = ((n_z, n_z), (m, m), (n_z, m), (n_z, n_z), ())
-        sizes = [capacity * int(np.prod(shape, dtype=np.int64)) * n_lam for shape in shapes]
+        sizes = [(rows if index == 0 else capacity) * int(np.prod(shape, dtype=np.int64))
+                 * n_lam for index, shape in enumerate(shapes)]
         buffer = np.empty(sum(sizes))
         offsets = np.cumsum([0, *sizes])
-        arrays = [buffer[start:stop].reshape(capacity, *shape, n_lam)
+        arrays = [buffer[start:stop].reshape(-1, *shape, n_lam)
                   for start, stop, shape in zip(offsets[:-1], offsets[1:], shapes, strict=True)]
         # Q P_j apart: in the buffer it would take it past 32 MB on the default grid (34 MB),
         # above which glibc maps every allocation afresh (measured: 5 ms more per call)
@@ -324,6 +330,8 @@ def _compiled_filter_gains(T: np.ndarray, Q: np.ndarray, process: np.ndarray, n_
         capacity = min(n_samples, 4 * capacity)
     predicted, inverse, gain, closed, observed, log_det = (array[: first + 1]
                                                            for array in arrays)
+    if not keep_predicted:
+        predicted = arrays[0][first % 2][None]  # the stationary P_j
     views = [np.moveaxis(array, -1, 1) for array in (predicted, inverse, gain, closed)]
     return _Gains(*views, log_det, first=first,
                   lam_last=(predicted, inverse, gain, closed, observed), stationary_rows=last)
@@ -482,8 +490,8 @@ def _compiled_information(gains: _Gains, split: ObservableSplit, n_samples: int,
     predicted, inverse, _, closed, observed = gains.lam_last
     Q = np.ascontiguousarray(split.observation)
     return _kernels.kernel("smoother_information")(
-        inverse, closed, predicted, observed, np.ascontiguousarray(split.transition), Q, Q.T @ Q,
-        gains.first, gains.stationary_rows, n_samples, tol, keep)
+        inverse, closed, predicted[-1], observed, np.ascontiguousarray(split.transition), Q,
+        Q.T @ Q, gains.first, gains.stationary_rows, n_samples, tol, keep)
 
 
 def _influence_trace(gains: _Gains, split: ObservableSplit, n_samples: int,
@@ -627,7 +635,8 @@ def grid_statistics(
     n_rhs, n_z, m = 1 + prior.diffuse.shape[1], split.transition.shape[0], Q.shape[0]
     # the gains, N_j and tr H given δ for all λ at once (their size is set by how fast the
     # recursions converge, not by the record); the means a few λ at a time
-    gains = _filter_gains(split, grid, n_samples, steady_tol)
+    # the compiled grid passes use Q P_j of the steps, not P_j
+    gains = _filter_gains(split, grid, n_samples, steady_tol, keep_predicted=False)
     first = gains.first
     log_det_f = gains.log_det[:first].sum(axis=0) + (n_samples - first) * gains.log_det[first]
     trace = np.full(grid.size, np.nan)
