@@ -1483,29 +1483,43 @@ def grid_smoother(
                 for b in range(n_z):
                     for index in range(n_lam):
                         r_next[b, index] += L[e, b, index] * later[e, index]
-            for b in range(n_z):  # r_{j−1} = Qᵀ F⁻¹ v_j + Lᵀ r_j
-                for index in range(n_lam):
-                    total[index] = 0.0
+            for b in range(n_z):  # r_{j−1} = Qᵀ F⁻¹ v_j + Lᵀ r_j (the sum's first term
+                # assigned; without a term, Lᵀ r_j alone: the same numbers, no pass of zeros)
+                terms = 0
                 for c in range(m):
                     q = observation[c, b]
                     if q == 0.0:  # an exact zero of Q or T adds nothing
                         continue
+                    if terms == 0:
+                        for index in range(n_lam):
+                            total[index] = weighted[c, index] * q
+                    else:
+                        for index in range(n_lam):
+                            total[index] += weighted[c, index] * q
+                    terms += 1
+                if terms == 0:
                     for index in range(n_lam):
-                        total[index] += weighted[c, index] * q
-                for index in range(n_lam):
-                    later[b, index] = total[index] + r_next[b, index]
+                        later[b, index] = r_next[b, index]
+                else:
+                    for index in range(n_lam):
+                        later[b, index] = total[index] + r_next[b, index]
             for c in range(m):  # Q P r_{j−1}
                 for index in range(n_lam):
                     total[index] = QP_s[c, 0, index] * later[0, index]
                 for b in range(1, n_z):
                     for index in range(n_lam):
                         total[index] += QP_s[c, b, index] * later[b, index]
-                for index in range(n_lam):
-                    if rhs == 0:
+                if rhs == 0:
+                    for index in range(n_lam):
                         fit[rhs, c, index] = v[rhs, c, index] - total[index]
-                    else:
+                else:
+                    for index in range(n_lam):
                         fit[rhs, c, index] = total[index] - v[rhs, c, index]
         for c in range(m):  # d_j − Q X̂_j = (d_j − Q ẑ⁰_j) − Q M_j δ̂
+            if n_diffuse == 0:  # d_j − Q X̂_j = d_j − Q ẑ⁰_j
+                for index in range(n_lam):
+                    residual_sq[index] += fit[0, c, index] * fit[0, c, index]
+                continue
             for index in range(n_lam):
                 value[index] = fit[0, c, index]
             for p in range(n_diffuse):
@@ -1537,27 +1551,37 @@ def grid_smoother(
                 for b in range(n_z):
                     for index in range(lanes):
                         r_next[b, index] += L_j[e, b, offset + index] * later_all[e, index]
-            for b in range(n_z):  # r_{j−1} = Qᵀ F_j⁻¹ v_j + L_jᵀ r_j
-                for index in range(n_lam):
-                    total[index] = 0.0
+            for b in range(n_z):  # r_{j−1} = Qᵀ F_j⁻¹ v_j + L_jᵀ r_j (the sum's first term
+                # assigned; without a term, Lᵀ r_j alone: the same numbers, no pass of zeros)
+                terms = 0
                 for c in range(m):
                     q = observation[c, b]
                     if q == 0.0:  # an exact zero of Q or T adds nothing
                         continue
+                    if terms == 0:
+                        for index in range(n_lam):
+                            total[index] = weighted[c, index] * q
+                    else:
+                        for index in range(n_lam):
+                            total[index] += weighted[c, index] * q
+                    terms += 1
+                if terms == 0:
                     for index in range(n_lam):
-                        total[index] += weighted[c, index] * q
-                for index in range(n_lam):
-                    later_all[b, index] = total[index] + r_next[b, index]
+                        later_all[b, index] = r_next[b, index]
+                else:
+                    for index in range(n_lam):
+                        later_all[b, index] = total[index] + r_next[b, index]
             for c in range(m):  # Q P_j r_{j−1}
                 for index in range(lanes):
                     total[index] = QP[c, 0, offset + index] * later_all[0, index]
                 for b in range(1, n_z):
                     for index in range(lanes):
                         total[index] += QP[c, b, offset + index] * later_all[b, index]
-                for index in range(n_lam):
-                    if rhs == 0:
+                if rhs == 0:
+                    for index in range(n_lam):
                         fit[rhs, c, index] = v_all[c, index] - total[index]
-                    else:
+                else:
+                    for index in range(n_lam):
                         fit[rhs, c, index] = total[index] - v_all[c, index]
         for c in range(m):  # d_j − Q X̂_j = (d_j − Q ẑ⁰_j) − Q M_j δ̂
             for index in range(n_lam):
