@@ -712,17 +712,26 @@ def filter_gains(
     while low < n_lam:
         if j == capacity:
             return -1, np.empty(0, np.int64)
+        # the sums of the products from their first nonzero term (assigned: no pass of zeros,
+        # the same numbers), zeros where they have none
         for c in range(m):  # F_j = Q P_j Qᵀ + σ² I
-            for b in range(n_z):
-                for lane in range(lanes, end):
-                    QP[c, b, lane] = 0.0
+            terms = 0
             for e in range(n_z):
                 q = observation[c, e]
                 if q == 0.0:  # an exact zero of Q or T adds nothing
                     continue
                 for b in range(n_z):
+                    if terms == 0:
+                        for lane in range(lanes, end):
+                            QP[c, b, lane] = q * P[e, b, lane]
+                    else:
+                        for lane in range(lanes, end):
+                            QP[c, b, lane] += q * P[e, b, lane]
+                terms += 1
+            if terms == 0:
+                for b in range(n_z):
                     for lane in range(lanes, end):
-                        QP[c, b, lane] += q * P[e, b, lane]
+                        QP[c, b, lane] = 0.0
         for c in range(m):
             for d in range(m):
                 for lane in range(lanes, end):
@@ -747,16 +756,23 @@ def filter_gains(
                 for d in range(m):
                     F_inv[c, d, lane] = one_inverse[c, d]
         for a in range(n_z):  # K_j = T P_j Qᵀ F_j⁻¹
-            for b in range(n_z):
-                for lane in range(lanes, end):
-                    TP[a, b, lane] = 0.0
+            terms = 0
             for e in range(n_z):
                 t = transition[a, e]
                 if t == 0.0:  # an exact zero of Q or T adds nothing
                     continue
                 for b in range(n_z):
+                    if terms == 0:
+                        for lane in range(lanes, end):
+                            TP[a, b, lane] = t * P[e, b, lane]
+                    else:
+                        for lane in range(lanes, end):
+                            TP[a, b, lane] += t * P[e, b, lane]
+                terms += 1
+            if terms == 0:
+                for b in range(n_z):
                     for lane in range(lanes, end):
-                        TP[a, b, lane] += t * P[e, b, lane]
+                        TP[a, b, lane] = 0.0
             for c in range(m):
                 for lane in range(lanes, end):
                     TPQt[a, c, lane] = 0.0
@@ -774,19 +790,25 @@ def filter_gains(
                     for lane in range(lanes, end):
                         K[a, c, lane] += TPQt[a, d, lane] * F_inv[d, c, lane]
             for b in range(n_z):  # L_j = T − K_j Q
-                for lane in range(lanes, end):
-                    L[a, b, lane] = 0.0
-            for c in range(m):
-                for b in range(n_z):
+                terms = 0
+                for c in range(m):
                     q = observation[c, b]
                     if q == 0.0:  # an exact zero of Q or T adds nothing
                         continue
-                    for lane in range(lanes, end):
-                        L[a, b, lane] += K[a, c, lane] * q
-            for b in range(n_z):
+                    if terms == 0:
+                        for lane in range(lanes, end):
+                            L[a, b, lane] = K[a, c, lane] * q
+                    else:
+                        for lane in range(lanes, end):
+                            L[a, b, lane] += K[a, c, lane] * q
+                    terms += 1
                 t = transition[a, b]
-                for lane in range(lanes, end):
-                    L[a, b, lane] = t - L[a, b, lane]
+                if terms == 0:  # T's entry: K_j Q adds 0 there
+                    for lane in range(lanes, end):
+                        L[a, b, lane] = t
+                else:
+                    for lane in range(lanes, end):
+                        L[a, b, lane] = t - L[a, b, lane]
         # row j: the stopped λ before `low` repeat row j − 1, the lanes store step j
         here, before = j % n_rows, (j - 1) % n_rows  # rows j and j − 1 of predicted
         for a in range(n_z):
