@@ -1114,7 +1114,8 @@ def smoother_information(
         for c in range(m):
             if observation[c, b] != 0.0:
                 fixed[b] = False
-    information = np.empty((n_z, n_z, n_lam))  # Qᵀ F_j⁻¹ Q of the current step
+    information = np.zeros((n_z, n_z, n_lam))  # Qᵀ F_j⁻¹ Q of the current step (zero in the
+    # rows and columns where Q's column is: `fixed`)
     QtF = np.empty((n_z, m, n_lam))
     information_step = -1
     head = np.empty((first if keep else 0, n_z, n_z, n_lam))
@@ -1156,6 +1157,8 @@ def smoother_information(
             # they hold from the stationary steps (the same numbers: the stored rows repeat it)
             start = np.uintp(low if j < first else 0)
             for a in range(n_z):
+                if fixed[a]:  # a zero row of Qᵀ F⁻¹ Q
+                    continue
                 for d in range(m):
                     for index in range(start, end):
                         QtF[a, d, index] = 0.0
@@ -1167,6 +1170,8 @@ def smoother_information(
                             QtF[a, d, index] += q * inverse[i, c, d, index]
             for a in range(n_z):
                 for b in range(n_z):
+                    if fixed[a] or fixed[b]:  # zero
+                        continue
                     for index in range(start, end):
                         information[a, b, index] = 0.0
                     for d in range(m):
