@@ -48,9 +48,10 @@ in the tests. On a grid whose information matrix converged backward (and is held
 filter's stationary step, as in numpy), the time-varying steps before it step ``N`` only for
 the λ whose filter quantities still change there: for the others those steps are the
 stationary recursion applied to its converged value, which numpy runs and which changes it
-by rounding and by what is left of the convergence (the held value is a fixed point of that
-recursion to ``steady_tol``; the λ whose filter converges last, the slowest also backward,
-are stepped throughout), so their ``N`` stays held (:func:`smoother_information`).
+by rounding and by what is left of the convergence (the held value passed the convergence
+test for every λ; the λ whose filter converges last are stepped throughout), so their ``N``
+stays held (:func:`smoother_information`; measured against stepping it: ``tr H`` equal to
+1e-16 relative on the default crossing and the lab vehicle).
 
 Selection, by the environment variable ``VBI_NUMBA``: unset, compiled when numba is installed
 (the ``fast`` extra), except inside :func:`numpy_unless_it_pays` for small work (one
