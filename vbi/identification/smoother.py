@@ -190,7 +190,8 @@ class _Gains:
     object's λ are those from ``offset`` on.
     """
 
-    predicted: np.ndarray  # P_j, (n_steps, n_lam, n_z, n_z)
+    predicted: np.ndarray  # P_j, (n_steps, n_lam, n_z, n_z); compiled, without
+    # keep_predicted (_filter_gains): the stationary P_j only, (1, n_lam, n_z, n_z)
     innovation_inverse: np.ndarray  # F_j⁻¹, (n_steps, n_lam, m, m)
     gain: np.ndarray  # K_j, (n_steps, n_lam, n_z, m)
     closed: np.ndarray  # L_j, (n_steps, n_lam, n_z, n_z)
