@@ -11,7 +11,8 @@ without numba; the tests compare both to 1e-10 (``tests/test_kernels.py``).
 
 The loops keep the equations of the numpy path: the same association of the products, the
 same symmetrisations, the same convergence tests at the same steps and the same choice of
-which step's quantities become the stationary ones. They differ from it by rounding only: the
+which step's quantities become the stationary ones (one exception, the held information
+matrix of a grid, below). They differ from it by rounding only: the
 small products run as loops (compiled with ``fastmath={"contract"}``, which allows fused
 multiply-adds, as BLAS uses, and no reassociation), the small inverses and the initial-state
 solve by Gauss–Jordan and Gaussian elimination with partial pivoting instead of LAPACK, and
@@ -33,11 +34,24 @@ gathered λ last once. The DP sweeps (:func:`dp_sweeps`) run the same way in blo
 :data:`DP_BLOCK` λ, after each λ's Riccati recursion. The single-λ posterior covariance of
 ``smoother.smooth`` is formed sample by sample (:func:`posterior_covariance`). Exact zeros
 of ``Q``, ``T`` and ``QᵀQ`` (the force columns and rows) are skipped in the products (adding
-``0 · x`` changes nothing).
+``0 · x`` changes nothing). Loops over the λ from a variable start (the lanes still running,
+a batch's columns of the gains) take unsigned bounds and indices (``np.uintp``): numba wraps
+negative indices, and with a signed start it cannot prove an index non-negative, so every
+access is checked and the loop does not vectorise (measured on the default grid's loops: 3 to
+4 times slower per multiply-add; ``filter_gains`` 12 ms against 18 ms).
 Where these differ from the numpy path's association beyond rounding of the same sums: the
 information matrix is formed as its upper triangle and mirrored (numpy averages the two
 triangles), ``log det F_j`` comes from the elimination of the kernels (numpy: LAPACK's LU),
-and the fit from the innovations, as above; measured differences are in the tests.
+the time-varying steps' part of ``tr H`` from ``Q P_j`` (``tr((Q P_j) N (Q P_j)ᵀ)``, numpy:
+``tr(P_j QᵀQ P_j N)``), and the fit from the innovations, as above; measured differences are
+in the tests. On a grid whose information matrix converged backward (and is held down to the
+filter's stationary step, as in numpy), the time-varying steps before it step ``N`` only for
+the λ whose filter quantities still change there: for the others those steps are the
+stationary recursion applied to its converged value, which numpy runs and which changes it
+by rounding and by what is left of the convergence (the held value passed the convergence
+test for every λ; the λ whose filter converges last are stepped throughout), so their ``N``
+stays held (:func:`smoother_information`; measured against stepping it: ``tr H`` equal to
+1e-16 relative on the default crossing and the lab vehicle).
 
 Selection, by the environment variable ``VBI_NUMBA``: unset, compiled when numba is installed
 (the ``fast`` extra), except inside :func:`numpy_unless_it_pays` for small work (one
@@ -72,7 +86,8 @@ ENVIRONMENT_VARIABLE = "VBI_NUMBA"
 
 #: Helpers first, kernels after: a compiled kernel may call only compiled helpers.
 _HELPERS = ("_converged", "_matmul", "_matmul_nt", "_matmul_tn", "_copy", "_symmetrise",
-            "_inverse", "_log_abs_det", "_solve", "_trace_product_last", "_covariance_products")
+            "_inverse", "_log_abs_det", "_solve", "_trace_product_last", "_covariance_products",
+            "_observed_traces")
 _KERNELS = (
     "dp_sweeps",
     "filter_gains",
@@ -311,49 +326,82 @@ def _solve(matrix: np.ndarray, rhs: np.ndarray, out: np.ndarray) -> None:
         out[a] = total / matrix[a, a]
 
 
-def _trace_product_last(left: np.ndarray, right: np.ndarray, out: np.ndarray) -> None:
-    """``out[l] = tr(A_l B_l)`` for matrices stored λ last, (n, n, n_lam) each."""
+def _trace_product_last(left: np.ndarray, right: np.ndarray, out: np.ndarray,
+                        stop: int) -> None:
+    """``out[l] = tr(A_l B_l)`` for matrices stored λ last, (n, n, n_lam) each, the λ before
+    ``stop``."""
     n = left.shape[0]
-    for index in range(out.shape[0]):
+    for index in range(stop):
         out[index] = 0.0
     for a in range(n):
         for b in range(n):
-            for index in range(out.shape[0]):
+            for index in range(stop):
                 out[index] += left[a, b, index] * right[b, a, index]
 
 
 def _covariance_products(qtq: np.ndarray, P: np.ndarray, PQ: np.ndarray, PQP: np.ndarray,
-                         signal: np.ndarray, low: int) -> None:
-    """``P QᵀQ``, ``(P QᵀQ) P`` and ``tr(QᵀQ P)`` for ``P`` stored λ last (n_z, n_z, n_lam),
-    for the λ from ``low`` on."""
+                         signal: np.ndarray) -> None:
+    """``P QᵀQ``, ``(P QᵀQ) P`` and ``tr(QᵀQ P)`` for ``P`` stored λ last (n_z, n_z,
+    n_lam)."""
     n_z, n_lam = P.shape[0], P.shape[2]
     for a in range(n_z):
         for b in range(n_z):
-            for index in range(low, n_lam):
+            for index in range(n_lam):
                 PQ[a, b, index] = 0.0
             for c in range(n_z):
                 q = qtq[c, b]
                 if q == 0.0:  # an exact zero of Q or T adds nothing
                     continue
-                for index in range(low, n_lam):
+                for index in range(n_lam):
                     PQ[a, b, index] += P[a, c, index] * q
     for a in range(n_z):
         for b in range(n_z):
-            for index in range(low, n_lam):
+            for index in range(n_lam):
                 PQP[a, b, index] = 0.0
         for c in range(n_z):
             for b in range(n_z):
-                for index in range(low, n_lam):
+                for index in range(n_lam):
                     PQP[a, b, index] += PQ[a, c, index] * P[c, b, index]
-    for index in range(low, n_lam):
+    for index in range(n_lam):
         signal[index] = 0.0
     for a in range(n_z):
         for b in range(n_z):
             q = qtq[a, b]
             if q == 0.0:  # an exact zero of Q or T adds nothing
                 continue
-            for index in range(low, n_lam):
+            for index in range(n_lam):
                 signal[index] += q * P[b, a, index]
+
+
+def _observed_traces(observation: np.ndarray, QP: np.ndarray, N: np.ndarray, QPN: np.ndarray,
+                     signal: np.ndarray, trace: np.ndarray, low: int) -> None:
+    """``tr(QᵀQ P)`` and ``tr(P QᵀQ P N) = tr((Q P) N (Q P)ᵀ)`` from ``Q P`` (m, n_z, n_lam) and
+    ``N`` (n_z, n_z, n_lam) stored λ last, for the λ from ``low`` on.
+
+    Through ``Q P`` (``QPN``: n_z × n_lam workspace): about 90 multiply-adds per λ for the
+    half-car against 350 through ``P QᵀQ P`` (:func:`_covariance_products`), for a ``P`` used
+    once.
+    """
+    m, n_z = observation.shape
+    start, end = np.uintp(low), np.uintp(QP.shape[2])  # unsigned: module docstring
+    for index in range(start, end):
+        signal[index] = 0.0
+        trace[index] = 0.0
+    for c in range(m):
+        for b in range(n_z):  # tr(QᵀQ P) = Σ Q ∘ (Q P)
+            q = observation[c, b]
+            if q == 0.0:  # an exact zero of Q or T adds nothing
+                continue
+            for index in range(start, end):
+                signal[index] += q * QP[c, b, index]
+        for b in range(n_z):  # row c of (Q P) N, then its product with row c of Q P
+            for index in range(start, end):
+                QPN[b, index] = 0.0
+            for a in range(n_z):
+                for index in range(start, end):
+                    QPN[b, index] += QP[c, a, index] * N[a, b, index]
+            for index in range(start, end):
+                trace[index] += QPN[b, index] * QP[c, b, index]
 
 
 #: λ of :func:`dp_sweeps` whose sweeps are stepped together (lane innermost).
@@ -596,20 +644,25 @@ def filter_gains(
     inverse: np.ndarray,
     gain: np.ndarray,
     closed: np.ndarray,
+    observed: np.ndarray,
     log_det: np.ndarray,
 ) -> tuple[int, np.ndarray]:
     """Covariance recursion of ``smoother._filter_gains`` from ``P_1 = 0``, every λ.
 
     ``process`` (n_lam, n_z, n_z) is ``P Pᵀ / λ``. Each λ runs until its ``P_{j+1}`` has
     converged against ``P_j`` (step ``c``; ``steady_tol < 0``: never), then one step more,
-    storing ``P_j, F_j⁻¹, K_j, L_j`` and ``log det F_j``. ``first`` is the step at which the
-    last λ converges (``n_samples − 1`` if one never does); a λ's stationary quantities are
-    those of step ``c + 1``, or of step ``c`` for the λ that converge last (as in the numpy
-    loop, which they end), repeated down to row ``first``. Writes them λ last to ``predicted``,
-    ``inverse``, ``gain``, ``closed`` and ``log_det`` ((capacity, n_z, n_z, n_lam), (capacity,
-    m, m, n_lam), (capacity, n_z, m, n_lam), (capacity, n_z, n_z, n_lam), (capacity, n_lam),
-    allocated by the caller: numpy backs large arrays with huge pages, a kernel's own allocation
-    faults in 7 000 small pages per call here; rows ``0 .. first`` valid) and returns ``first``
+    storing ``P_j, F_j⁻¹, K_j, L_j``, ``Q P_j`` and ``log det F_j``. ``first`` is the step
+    at which the last λ converges (``n_samples − 1`` if one never does); a λ's stationary
+    quantities are those of step ``c + 1``, or of step ``c`` for the λ that converge last (as
+    in the numpy loop, which they end), repeated down to row ``first``. Writes them λ last to
+    ``predicted``, ``inverse``, ``gain``, ``closed``, ``observed`` and ``log_det`` ((capacity,
+    n_z, n_z, n_lam), (capacity, m, m, n_lam), (capacity, n_z, m, n_lam), (capacity, n_z, n_z,
+    n_lam), (capacity, m, n_z, n_lam), (capacity, n_lam); ``Q P_j``, formed here for ``F_j``,
+    is what the smoother's grid passes use of ``P_j`` at the time-varying steps, so
+    ``predicted`` may have two rows instead, which then hold rows ``j`` and ``j − 1`` at row
+    ``j % 2``: row ``first % 2`` holds the stationary ``P`` at the end; allocated by the
+    caller: numpy backs large arrays with huge pages, a kernel's own allocation faults in
+    7 000 small pages per call here; rows ``0 .. first`` valid) and returns ``first``
     and per λ the row whose quantities are its stationary ones (the rows after it repeat it), or
     ``first = −1`` when ``capacity`` rows were too few.
 
@@ -628,7 +681,8 @@ def filter_gains(
     """
     n_lam, n_z = process.shape[0], transition.shape[0]
     m = observation.shape[0]
-    capacity = predicted.shape[0]
+    capacity = inverse.shape[0]
+    n_rows = predicted.shape[0]  # capacity, or 2: P_j at row j % n_rows
     # the grid's quantities, λ last (P_j, its successor and the products of one step)
     P = np.zeros((n_z, n_z, n_lam))  # P_1 = 0
     P_next = np.empty((n_z, n_z, n_lam))
@@ -654,34 +708,44 @@ def filter_gains(
     steps = np.full(n_lam, -1, dtype=np.int64)  # step c at which P converged, −1: never
     running = np.ones(n_lam, dtype=np.bool_)
     low = 0  # the first λ still running: steps run the lanes low .. n_lam − 1
+    lanes, end = np.uintp(low), np.uintp(n_lam)  # the lanes' bounds unsigned: module docstring
     j = 0
     while low < n_lam:
         if j == capacity:
             return -1, np.empty(0, np.int64)
+        # the sums of the products from their first nonzero term (assigned: no pass of zeros,
+        # the same numbers), zeros where they have none
         for c in range(m):  # F_j = Q P_j Qᵀ + σ² I
-            for b in range(n_z):
-                for lane in range(low, n_lam):
-                    QP[c, b, lane] = 0.0
+            terms = 0
             for e in range(n_z):
                 q = observation[c, e]
                 if q == 0.0:  # an exact zero of Q or T adds nothing
                     continue
                 for b in range(n_z):
-                    for lane in range(low, n_lam):
-                        QP[c, b, lane] += q * P[e, b, lane]
+                    if terms == 0:
+                        for lane in range(lanes, end):
+                            QP[c, b, lane] = q * P[e, b, lane]
+                    else:
+                        for lane in range(lanes, end):
+                            QP[c, b, lane] += q * P[e, b, lane]
+                terms += 1
+            if terms == 0:
+                for b in range(n_z):
+                    for lane in range(lanes, end):
+                        QP[c, b, lane] = 0.0
         for c in range(m):
             for d in range(m):
-                for lane in range(low, n_lam):
+                for lane in range(lanes, end):
                     F[c, d, lane] = 0.0
                 for b in range(n_z):
                     q = observation[d, b]
                     if q == 0.0:  # an exact zero of Q or T adds nothing
                         continue
-                    for lane in range(low, n_lam):
+                    for lane in range(lanes, end):
                         F[c, d, lane] += QP[c, b, lane] * q
-            for lane in range(low, n_lam):
+            for lane in range(lanes, end):
                 F[c, c, lane] += 1.0
-        for lane in range(low, n_lam):  # F_j⁻¹ and log det F_j, λ by λ (pivoting)
+        for lane in range(lanes, end):  # F_j⁻¹ and log det F_j, λ by λ (pivoting)
             for c in range(m):
                 for d in range(m):
                     one[c, d] = F[c, d, lane]
@@ -693,69 +757,88 @@ def filter_gains(
                 for d in range(m):
                     F_inv[c, d, lane] = one_inverse[c, d]
         for a in range(n_z):  # K_j = T P_j Qᵀ F_j⁻¹
-            for b in range(n_z):
-                for lane in range(low, n_lam):
-                    TP[a, b, lane] = 0.0
+            terms = 0
             for e in range(n_z):
                 t = transition[a, e]
                 if t == 0.0:  # an exact zero of Q or T adds nothing
                     continue
                 for b in range(n_z):
-                    for lane in range(low, n_lam):
-                        TP[a, b, lane] += t * P[e, b, lane]
+                    if terms == 0:
+                        for lane in range(lanes, end):
+                            TP[a, b, lane] = t * P[e, b, lane]
+                    else:
+                        for lane in range(lanes, end):
+                            TP[a, b, lane] += t * P[e, b, lane]
+                terms += 1
+            if terms == 0:
+                for b in range(n_z):
+                    for lane in range(lanes, end):
+                        TP[a, b, lane] = 0.0
             for c in range(m):
-                for lane in range(low, n_lam):
+                for lane in range(lanes, end):
                     TPQt[a, c, lane] = 0.0
                 for b in range(n_z):
                     q = observation[c, b]
                     if q == 0.0:  # an exact zero of Q or T adds nothing
                         continue
-                    for lane in range(low, n_lam):
+                    for lane in range(lanes, end):
                         TPQt[a, c, lane] += TP[a, b, lane] * q
-            for c in range(m):
-                for lane in range(low, n_lam):
-                    K[a, c, lane] = 0.0
-            for d in range(m):
+            for c in range(m):  # the first term assigned (no pass of zeros), then the others
+                for lane in range(lanes, end):
+                    K[a, c, lane] = TPQt[a, 0, lane] * F_inv[0, c, lane]
+            for d in range(1, m):
                 for c in range(m):
-                    for lane in range(low, n_lam):
+                    for lane in range(lanes, end):
                         K[a, c, lane] += TPQt[a, d, lane] * F_inv[d, c, lane]
             for b in range(n_z):  # L_j = T − K_j Q
-                for lane in range(low, n_lam):
-                    L[a, b, lane] = 0.0
-            for c in range(m):
-                for b in range(n_z):
+                terms = 0
+                for c in range(m):
                     q = observation[c, b]
                     if q == 0.0:  # an exact zero of Q or T adds nothing
                         continue
-                    for lane in range(low, n_lam):
-                        L[a, b, lane] += K[a, c, lane] * q
-            for b in range(n_z):
+                    if terms == 0:
+                        for lane in range(lanes, end):
+                            L[a, b, lane] = K[a, c, lane] * q
+                    else:
+                        for lane in range(lanes, end):
+                            L[a, b, lane] += K[a, c, lane] * q
+                    terms += 1
                 t = transition[a, b]
-                for lane in range(low, n_lam):
-                    L[a, b, lane] = t - L[a, b, lane]
+                if terms == 0:  # T's entry: K_j Q adds 0 there
+                    for lane in range(lanes, end):
+                        L[a, b, lane] = t
+                else:
+                    for lane in range(lanes, end):
+                        L[a, b, lane] = t - L[a, b, lane]
         # row j: the stopped λ before `low` repeat row j − 1, the lanes store step j
+        here, before = j % n_rows, (j - 1) % n_rows  # rows j and j − 1 of predicted
         for a in range(n_z):
             for b in range(n_z):
                 for index in range(low):
-                    predicted[j, a, b, index] = predicted[j - 1, a, b, index]
+                    predicted[here, a, b, index] = predicted[before, a, b, index]
                     closed[j, a, b, index] = closed[j - 1, a, b, index]
-                for lane in range(low, n_lam):
-                    predicted[j, a, b, lane] = P[a, b, lane]
+                for lane in range(lanes, end):
+                    predicted[here, a, b, lane] = P[a, b, lane]
                     closed[j, a, b, lane] = L[a, b, lane]
             for c in range(m):
                 for index in range(low):
                     gain[j, a, c, index] = gain[j - 1, a, c, index]
-                for lane in range(low, n_lam):
+                for lane in range(lanes, end):
                     gain[j, a, c, lane] = K[a, c, lane]
         for c in range(m):
             for d in range(m):
                 for index in range(low):
                     inverse[j, c, d, index] = inverse[j - 1, c, d, index]
-                for lane in range(low, n_lam):
+                for lane in range(lanes, end):
                     inverse[j, c, d, lane] = F_inv[c, d, lane]
+            for b in range(n_z):
+                for index in range(low):
+                    observed[j, c, b, index] = observed[j - 1, c, b, index]
+                for lane in range(lanes, end):
+                    observed[j, c, b, lane] = QP[c, b, lane]
         for index in range(low):
             log_det[j, index] = log_det[j - 1, index]
-        for lane in range(low, n_lam):
+        for lane in range(lanes, end):
             if running[lane]:
                 if steps[lane] >= 0 or j == n_samples - 1:  # its last step: it stops
                     rows[lane] = j + 1
@@ -764,51 +847,55 @@ def filter_gains(
             # stopped before a running λ: its row j repeats row j − 1
             for a in range(n_z):
                 for b in range(n_z):
-                    predicted[j, a, b, lane] = predicted[j - 1, a, b, lane]
+                    predicted[here, a, b, lane] = predicted[before, a, b, lane]
                     closed[j, a, b, lane] = closed[j - 1, a, b, lane]
                 for c in range(m):
                     gain[j, a, c, lane] = gain[j - 1, a, c, lane]
             for c in range(m):
                 for d in range(m):
                     inverse[j, c, d, lane] = inverse[j - 1, c, d, lane]
+                for b in range(n_z):
+                    observed[j, c, b, lane] = observed[j - 1, c, b, lane]
             log_det[j, lane] = log_det[j - 1, lane]
         while low < n_lam and not running[low]:
             low += 1
-        for a in range(n_z):  # P_{j+1} = L_j P_j L_jᵀ + K_j K_jᵀ + P Pᵀ / λ
+        lanes = np.uintp(low)
+        # P_{j+1} = L_j P_j L_jᵀ + K_j K_jᵀ + P Pᵀ / λ, each sum's first term assigned
+        for a in range(n_z):
             for b in range(n_z):
-                for lane in range(low, n_lam):
-                    LP[a, b, lane] = 0.0
-            for c in range(n_z):
+                for lane in range(lanes, end):
+                    LP[a, b, lane] = L[a, 0, lane] * P[0, b, lane]
+            for c in range(1, n_z):
                 for b in range(n_z):
-                    for lane in range(low, n_lam):
+                    for lane in range(lanes, end):
                         LP[a, b, lane] += L[a, c, lane] * P[c, b, lane]
         for a in range(n_z):
             for b in range(n_z):
-                for lane in range(low, n_lam):
-                    P_next[a, b, lane] = 0.0
-                for c in range(n_z):
-                    for lane in range(low, n_lam):
+                for lane in range(lanes, end):
+                    P_next[a, b, lane] = LP[a, 0, lane] * L[b, 0, lane]
+                for c in range(1, n_z):
+                    for lane in range(lanes, end):
                         P_next[a, b, lane] += LP[a, c, lane] * L[b, c, lane]
         for a in range(n_z):
             for b in range(n_z):
-                for lane in range(low, n_lam):
-                    total[lane] = 0.0
-                for c in range(m):
-                    for lane in range(low, n_lam):
+                for lane in range(lanes, end):
+                    total[lane] = K[a, 0, lane] * K[b, 0, lane]
+                for c in range(1, m):
+                    for lane in range(lanes, end):
                         total[lane] += K[a, c, lane] * K[b, c, lane]
-                for lane in range(low, n_lam):
+                for lane in range(lanes, end):
                     P_next[a, b, lane] = (P_next[a, b, lane] + total[lane]) + noise[a, b, lane]
         for a in range(n_z):  # Joseph form, symmetrised
             for b in range(a + 1, n_z):
-                for lane in range(low, n_lam):
+                for lane in range(lanes, end):
                     mean = 0.5 * (P_next[a, b, lane] + P_next[b, a, lane])
                     P_next[a, b, lane] = mean
                     P_next[b, a, lane] = mean
         if steady_tol >= 0.0:  # |P_{j+1} − P_j| <= tol √(P_aa P_bb), as _converged
             for a in range(n_z):
-                for lane in range(low, n_lam):
+                for lane in range(lanes, end):
                     scale[a, lane] = np.sqrt(np.abs(P_next[a, a, lane]))
-            for lane in range(low, n_lam):
+            for lane in range(lanes, end):
                 if not running[lane] or steps[lane] >= 0:
                     continue
                 done = True
@@ -983,7 +1070,8 @@ def smoothed_means(
 def smoother_information(
     inverse: np.ndarray,
     closed: np.ndarray,
-    predicted: np.ndarray,
+    steady_predicted: np.ndarray,
+    observed: np.ndarray,
     transition: np.ndarray,
     observation: np.ndarray,
     qtq: np.ndarray,
@@ -997,19 +1085,27 @@ def smoother_information(
     ``Σ_j tr(Q V_j Qᵀ)`` of ``smoother._influence_trace`` given δ (σ² = 1), all λ.
 
     ``inverse`` (n_stored, m, m, n_lam) is ``F_j⁻¹``, ``closed`` (n_stored, n_z, n_z, n_lam)
-    ``L_j``, ``predicted`` (n_stored, n_z, n_z, n_lam) ``P_j`` (λ last, stationary from
-    ``first``). With ``keep``, returns ``head`` (first, n_z, n_z, n_lam) and ``tail`` (steps
-    ``n_samples − 1`` downward, λ last; grown as needed) and the rows of ``tail`` filled,
+    ``L_j`` and ``observed`` (n_stored, m, n_z, n_lam) ``Q P_j`` (λ last, stationary from
+    ``first``), ``steady_predicted`` (n_z, n_z, n_lam) the stationary ``P``. With ``keep``,
+    returns ``head`` (first, n_z, n_z, n_lam) and ``tail`` (steps ``n_samples − 1`` downward,
+    λ last; grown as needed) and the rows of ``tail`` filled,
     else empty arrays and 0; then ``stop``, as in the numpy version (the same convergence
     test, all λ at once, so the same steps), and ``tr H`` given δ (n_lam,), summed on the way:
     ``V_j = P_j − P_j N_{j−1} P_j``, ``tr(Q V_j Qᵀ) = tr(QᵀQ P_j) − tr(P_j QᵀQ P_j N_{j−1})``
     (``qtq`` ``QᵀQ``), the stationary ``N`` of steps ``first .. stop − 1`` counted once, the
-    time-varying steps summed in their order; ``P_j QᵀQ P_j`` and ``Qᵀ F_j⁻¹ Q`` are formed at
-    step ``j`` only for the λ from the first whose ``P`` still changes there (``last``: per λ
-    the row from which its ``P`` is stationary), the others keep their stationary products (the
-    same numbers: the stored rows repeat them). The columns of ``L_j = T − K_j Q`` where ``Q``'s
-    column is zero are exactly ``transition``'s (``T``; ``K_j Q`` adds 0 there) and enter the
-    products as those numbers, without their exact zeros. λ innermost.
+    time-varying steps summed in their order. The stationary ``P`` enters through ``P QᵀQ P``,
+    formed once; at a time-varying step ``j`` the traces are formed only for the λ from the
+    first whose ``P`` still changes there (``last``: per λ the row from which its ``P`` is
+    stationary), as ``tr((Q P_j) N_{j−1} (Q P_j)ᵀ)`` and ``tr(Q P_j Qᵀ)`` from the stored
+    ``Q P_j`` (:func:`_observed_traces`: fewer products for a ``P`` used once; the numpy path forms
+    ``P_j QᵀQ P_j``, equal but for rounding), and ``Qᵀ F_j⁻¹ Q`` likewise; the others keep
+    their stationary products (the same numbers: the stored rows repeat them). When ``N``
+    converged (``stop > first``) those others also keep the held ``N`` at those steps, whose
+    traces are then the held steps' (module docstring; ``head`` repeats it for them): the
+    recursion runs the λ from the first whose ``P`` changes at step ``j``. The columns of
+    ``L_j = T − K_j Q`` where ``Q``'s column is zero are exactly ``transition``'s (``T``;
+    ``K_j Q`` adds 0 there) and enter the products as those numbers, without their exact
+    zeros. λ innermost.
     """
     n_lam, n_z, m = closed.shape[3], closed.shape[1], inverse.shape[1]
     # the columns of L_j = T − K_j Q where Q's column is zero: exactly T's (K_j Q adds 0 there)
@@ -1019,7 +1115,8 @@ def smoother_information(
         for c in range(m):
             if observation[c, b] != 0.0:
                 fixed[b] = False
-    information = np.empty((n_z, n_z, n_lam))  # Qᵀ F_j⁻¹ Q of the current step
+    information = np.zeros((n_z, n_z, n_lam))  # Qᵀ F_j⁻¹ Q of the current step (zero in the
+    # rows and columns where Q's column is: `fixed`)
     QtF = np.empty((n_z, m, n_lam))
     information_step = -1
     head = np.empty((first if keep else 0, n_z, n_z, n_lam))
@@ -1028,23 +1125,22 @@ def smoother_information(
     N_new = np.empty((n_z, n_z, n_lam))
     LtN = np.empty((n_z, n_z, n_lam))
     scale = np.empty((n_z, n_lam))
-    PQ = np.empty((n_z, n_z, n_lam))  # P QᵀQ and P QᵀQ P of the stationary P and of step j
+    PQ = np.empty((n_z, n_z, n_lam))  # P QᵀQ and P QᵀQ P of the stationary P
     PQP_steady = np.empty((n_z, n_z, n_lam))
-    PQP_step = np.empty((n_z, n_z, n_lam))
+    QPN = np.empty((n_z, n_lam))  # a row of (Q P_j) N_{j−1} at step j
     value = np.empty(n_lam)
     steady_signal = np.empty(n_lam)  # tr(QᵀQ P) of the stationary P
     signal_values = np.empty((first, n_lam))  # tr(QᵀQ P_j) and tr(P_j QᵀQ P_j N_{j−1}) of
     head_values = np.empty((first, n_lam))  # the time-varying steps
     middle = np.zeros(n_lam)  # of the held stationary N (once)
     later = np.zeros(n_lam)  # summed over the tail's steps
-    _covariance_products(qtq, predicted[first], PQ, PQP_steady, steady_signal, 0)
-    for a in range(n_z):
-        for b in range(n_z):
-            for index in range(n_lam):
-                PQP_step[a, b, index] = PQP_steady[a, b, index]
+    _covariance_products(qtq, steady_predicted, PQ, PQP_steady, steady_signal)
     low = n_lam  # the λ from `low` on have a time-varying P at the current step
+    end = np.uintp(n_lam)
+    run = 0  # the λ from `run` on are stepped: all, or from `low` once N is held
     n_tail = 0
     stop = first
+    moved = (0, 0, 0)  # (a, b, λ) of the entry of N that failed the last convergence test
     j = n_samples - 1
     while j >= 0:
         i = min(j, first)
@@ -1054,34 +1150,41 @@ def smoother_information(
                 if last[index] >= j:
                     low = index
                     break
+            if stop > first:  # N held: the λ before `low` keep it (module docstring)
+                run = low
+        stepped = np.uintp(run)  # unsigned bounds: module docstring
         if i != information_step:  # Qᵀ F_j⁻¹ Q, as (Qᵀ F_j⁻¹) Q; at a time-varying step for
             # the λ from `low` on only: the others' F_j is the stationary one, whose product
             # they hold from the stationary steps (the same numbers: the stored rows repeat it)
-            start = low if j < first else 0
+            start = np.uintp(low if j < first else 0)
             for a in range(n_z):
+                if fixed[a]:  # a zero row of Qᵀ F⁻¹ Q
+                    continue
                 for d in range(m):
-                    for index in range(start, n_lam):
+                    for index in range(start, end):
                         QtF[a, d, index] = 0.0
                     for c in range(m):
                         q = observation[c, a]
                         if q == 0.0:  # an exact zero of Q or T adds nothing
                             continue
-                        for index in range(start, n_lam):
+                        for index in range(start, end):
                             QtF[a, d, index] += q * inverse[i, c, d, index]
             for a in range(n_z):
                 for b in range(n_z):
-                    for index in range(start, n_lam):
+                    if fixed[a] or fixed[b]:  # zero
+                        continue
+                    for index in range(start, end):
                         information[a, b, index] = 0.0
                     for d in range(m):
                         q = observation[d, b]
                         if q == 0.0:  # an exact zero of Q or T adds nothing
                             continue
-                        for index in range(start, n_lam):
+                        for index in range(start, end):
                             information[a, b, index] += QtF[a, d, index] * q
             information_step = i
         for a in range(n_z):  # Lᵀ N
             for b in range(n_z):
-                for index in range(n_lam):
+                for index in range(stepped, end):
                     LtN[a, b, index] = 0.0
         for c in range(n_z):
             for a in range(n_z):
@@ -1090,17 +1193,17 @@ def smoother_information(
                     if entry == 0.0:  # an exact zero of Q or T adds nothing
                         continue
                     for b in range(n_z):
-                        for index in range(n_lam):
+                        for index in range(stepped, end):
                             LtN[a, b, index] += entry * N[c, b, index]
                     continue
                 for b in range(n_z):
-                    for index in range(n_lam):
+                    for index in range(stepped, end):
                         LtN[a, b, index] += L[c, a, index] * N[c, b, index]
         # (Lᵀ N) L + Qᵀ F⁻¹ Q, symmetric: its upper triangle, mirrored (the numpy path
         # averages the two triangles, equal but for rounding)
         for a in range(n_z):
             for b in range(a, n_z):
-                for index in range(n_lam):
+                for index in range(stepped, end):
                     N_new[a, b, index] = 0.0
             for c in range(n_z):
                 for b in range(a, n_z):
@@ -1108,13 +1211,13 @@ def smoother_information(
                         entry = transition[c, b]
                         if entry == 0.0:  # an exact zero of Q or T adds nothing
                             continue
-                        for index in range(n_lam):
+                        for index in range(stepped, end):
                             N_new[a, b, index] += LtN[a, c, index] * entry
                         continue
-                    for index in range(n_lam):
+                    for index in range(stepped, end):
                         N_new[a, b, index] += LtN[a, c, index] * L[c, b, index]
             for b in range(a, n_z):
-                for index in range(n_lam):
+                for index in range(stepped, end):
                     total = information[a, b, index] + N_new[a, b, index]
                     N_new[a, b, index] = total
                     N_new[b, a, index] = total
@@ -1133,33 +1236,48 @@ def smoother_information(
                 for b in range(n_z):
                     for index in range(n_lam):
                         target[a, b, index] = N_new[a, b, index]
-        if j < first:
+        if j < first:  # the λ before `low`: their stationary products
             for index in range(low):
                 signal_values[j, index] = steady_signal[index]
-            _covariance_products(qtq, predicted[j], PQ, PQP_step, signal_values[j], low)
-            _trace_product_last(PQP_step, N_new, head_values[j])
+            if run > 0:  # and their held N: the trace of the held steps
+                for index in range(low):
+                    head_values[j, index] = middle[index]
+            else:
+                _trace_product_last(PQP_steady, N_new, head_values[j], low)
+            _observed_traces(observation, observed[j], N_new, QPN, signal_values[j],
+                             head_values[j], low)
         else:
-            _trace_product_last(PQP_steady, N_new, value)
+            _trace_product_last(PQP_steady, N_new, value, n_lam)
             for index in range(n_lam):
                 later[index] += value[index]
         if j > first and steady_tol >= 0.0:  # |N_new − N| <= tol √(N_aa N_bb), every λ
-            for a in range(n_z):
-                for index in range(n_lam):
-                    scale[a, index] = np.sqrt(np.abs(N_new[a, a, index]))
-            done = True
-            for a in range(n_z):
-                for b in range(n_z):
+            # the entry that failed the last test first (it mostly fails again: one entry's
+            # test instead of the square roots of every λ and a scan), then all of them
+            a, b, index = moved
+            done = np.abs(N_new[a, b, index] - N[a, b, index]) <= steady_tol * (
+                np.sqrt(np.abs(N_new[a, a, index])) * np.sqrt(np.abs(N_new[b, b, index])))
+            if done:
+                for a in range(n_z):
                     for index in range(n_lam):
-                        if np.abs(N_new[a, b, index] - N[a, b, index]) > steady_tol * (
-                                scale[a, index] * scale[b, index]):
-                            done = False
+                        scale[a, index] = np.sqrt(np.abs(N_new[a, a, index]))
+                for a in range(n_z):
+                    for b in range(n_z):
+                        for index in range(n_lam):
+                            if np.abs(N_new[a, b, index] - N[a, b, index]) > steady_tol * (
+                                    scale[a, index] * scale[b, index]):
+                                done = False
+                                moved = (a, b, index)
+                                break
+                        if not done:
                             break
                     if not done:
                         break
-                if not done:
-                    break
             if done:
                 stop = j  # steps first .. j−1 hold the stationary N_new
+                for a in range(n_z):  # in both buffers: the λ that keep it are not stepped
+                    for b in range(n_z):
+                        for index in range(n_lam):
+                            N[a, b, index] = N_new[a, b, index]
                 for index in range(n_lam):
                     middle[index] = value[index]
                 j = first
@@ -1208,6 +1326,8 @@ def grid_filter(
     """
     n_samples, n_rhs, m, n_lam = innovations.shape
     n_z = transition.shape[0]
+    # the λ columns of the gains, unsigned (module docstring)
+    offset, lanes = np.uintp(lam_start), np.uintp(n_lam)
     now = np.empty((n_rhs, n_z, n_lam))
     after = np.empty((n_rhs, n_z, n_lam))
     total = np.empty(n_lam)
@@ -1240,8 +1360,8 @@ def grid_filter(
                 for index in range(n_lam):
                     total[index] = 0.0
                 for e in range(m):
-                    for index in range(n_lam):
-                        total[index] += F_inv[c, e, lam_start + index] * v[e, index]
+                    for index in range(lanes):
+                        total[index] += F_inv[c, e, offset + index] * v[e, index]
                 for index in range(n_lam):
                     weighted[rhs, c, index] = total[index]
             for b in range(n_z):  # a_{j+1} = T a_j + K_j v_j
@@ -1254,8 +1374,8 @@ def grid_filter(
                     for index in range(n_lam):
                         total[index] += t * now[rhs, e, index]
                 for c in range(m):
-                    for index in range(n_lam):
-                        total[index] += K[b, c, lam_start + index] * v[c, index]
+                    for index in range(lanes):
+                        total[index] += K[b, c, offset + index] * v[c, index]
                 for index in range(n_lam):
                     after[rhs, b, index] = total[index]
         for rhs in range(n_rhs):  # Σ v_rᵀ F⁻¹ v_q
@@ -1268,8 +1388,8 @@ def grid_filter(
     L = np.empty((n_z, n_z, n_lam))  # the stationary gains, λ last
     K_s = np.empty((n_z, m, n_lam))
     F_s = np.empty((m, m, n_lam))
-    for index in range(n_lam):
-        column = lam_start + index
+    for index in range(lanes):
+        column = offset + index
         for b in range(n_z):
             for e in range(n_z):
                 L[b, e, index] = closed[first, b, e, column]
@@ -1327,7 +1447,7 @@ def grid_filter(
 def grid_smoother(
     inverse: np.ndarray,
     closed: np.ndarray,
-    predicted: np.ndarray,
+    observed: np.ndarray,
     first: int,
     lam_start: int,
     observation: np.ndarray,
@@ -1336,11 +1456,13 @@ def grid_smoother(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Smoother pass of ``smoother.grid_statistics``: ``‖d − Q X̂‖²`` and ``Σ (Q M_j)ᵀ Q M_j``.
 
-    The backward recursion of :func:`smoothed_means` (``r_{j−1} = Qᵀ F_j⁻¹ v_j + L_jᵀ r_j``)
-    on the innovations of :func:`grid_filter` (``innovations``, as written there; the
-    stationary steps first, with the stationary quantities gathered λ last once, then the
-    time-varying ones; λ innermost throughout), with the fit formed
-    from the innovations: ``d_j − Q ẑ⁰_j = v_j − Q P_j r_{j−1}`` for the data and
+    The backward recursion of :func:`smoothed_means` (``r_{j−1} = Qᵀ F_j⁻¹ v_j + L_jᵀ r_j``;
+    ``inverse``, ``closed``, ``observed``: ``F_j⁻¹``, ``L_j`` and ``Q P_j`` of
+    :func:`filter_gains`, λ last, stationary from ``first``, the λ run ``lam_start ..
+    lam_start + n_lam``) on the innovations of :func:`grid_filter` (``innovations``, as
+    written there; the stationary steps first, with the stationary quantities gathered λ last
+    once, then the time-varying ones; λ innermost throughout), with the fit formed from the
+    innovations: ``d_j − Q ẑ⁰_j = v_j − Q P_j r_{j−1}`` for the data and
     ``Q M_j = Q P_j r_{j−1} − v_j`` for each diffuse column, so that ``d_j − Q X̂_j =
     (v_j − Q P_j r_{j−1}) − Q M_j δ̂`` (``delta`` (n_δ, n_lam)). Returns the residual sums of
     squares (n_lam,) and the Gram matrices ``Σ_j (Q M_j)ᵀ (Q M_j)`` (n_δ, n_δ, n_lam), each
@@ -1348,6 +1470,8 @@ def grid_smoother(
     """
     n_samples, n_rhs, m, n_lam = innovations.shape
     n_z = observation.shape[1]
+    # the λ columns of the gains, unsigned (module docstring)
+    offset, lanes = np.uintp(lam_start), np.uintp(n_lam)
     n_diffuse = n_rhs - 1
     r = np.zeros((n_rhs, n_z, n_lam))
     residual_sq = np.zeros(n_lam)
@@ -1355,8 +1479,8 @@ def grid_smoother(
     L = np.empty((n_z, n_z, n_lam))  # the stationary quantities, λ last
     F_s = np.empty((m, m, n_lam))
     QP_s = np.empty((m, n_z, n_lam))
-    for index in range(n_lam):
-        column = lam_start + index
+    for index in range(lanes):
+        column = offset + index
         for b in range(n_z):
             for e in range(n_z):
                 L[b, e, index] = closed[first, b, e, column]
@@ -1364,10 +1488,7 @@ def grid_smoother(
             for e in range(m):
                 F_s[c, e, index] = inverse[first, c, e, column]
             for b in range(n_z):
-                total_s = 0.0
-                for e in range(n_z):
-                    total_s += observation[c, e] * predicted[first, e, b, column]
-                QP_s[c, b, index] = total_s
+                QP_s[c, b, index] = observed[first, c, b, column]
     total = np.empty(n_lam)
     value = np.empty(n_lam)
     weighted = np.empty((m, n_lam))
@@ -1377,44 +1498,56 @@ def grid_smoother(
         v = innovations[j]
         for rhs in range(n_rhs):
             later = r[rhs]
-            for c in range(m):  # F⁻¹ v_j
+            for c in range(m):  # F⁻¹ v_j (the first term assigned: no pass of zeros)
                 for index in range(n_lam):
-                    total[index] = 0.0
-                for e in range(m):
+                    weighted[c, index] = F_s[c, 0, index] * v[rhs, 0, index]
+                for e in range(1, m):
                     for index in range(n_lam):
-                        total[index] += F_s[c, e, index] * v[rhs, e, index]
-                for index in range(n_lam):
-                    weighted[c, index] = total[index]
+                        weighted[c, index] += F_s[c, e, index] * v[rhs, e, index]
             for b in range(n_z):  # L_jᵀ r_j
                 for index in range(n_lam):
-                    r_next[b, index] = 0.0
-            for e in range(n_z):
+                    r_next[b, index] = L[0, b, index] * later[0, index]
+            for e in range(1, n_z):
                 for b in range(n_z):
                     for index in range(n_lam):
                         r_next[b, index] += L[e, b, index] * later[e, index]
-            for b in range(n_z):  # r_{j−1} = Qᵀ F⁻¹ v_j + Lᵀ r_j
-                for index in range(n_lam):
-                    total[index] = 0.0
+            for b in range(n_z):  # r_{j−1} = Qᵀ F⁻¹ v_j + Lᵀ r_j (the sum's first term
+                # assigned; without a term, Lᵀ r_j alone: the same numbers, no pass of zeros)
+                terms = 0
                 for c in range(m):
                     q = observation[c, b]
                     if q == 0.0:  # an exact zero of Q or T adds nothing
                         continue
+                    if terms == 0:
+                        for index in range(n_lam):
+                            total[index] = weighted[c, index] * q
+                    else:
+                        for index in range(n_lam):
+                            total[index] += weighted[c, index] * q
+                    terms += 1
+                if terms == 0:
                     for index in range(n_lam):
-                        total[index] += weighted[c, index] * q
-                for index in range(n_lam):
-                    later[b, index] = total[index] + r_next[b, index]
+                        later[b, index] = r_next[b, index]
+                else:
+                    for index in range(n_lam):
+                        later[b, index] = total[index] + r_next[b, index]
             for c in range(m):  # Q P r_{j−1}
                 for index in range(n_lam):
-                    total[index] = 0.0
-                for b in range(n_z):
+                    total[index] = QP_s[c, 0, index] * later[0, index]
+                for b in range(1, n_z):
                     for index in range(n_lam):
                         total[index] += QP_s[c, b, index] * later[b, index]
-                for index in range(n_lam):
-                    if rhs == 0:
+                if rhs == 0:
+                    for index in range(n_lam):
                         fit[rhs, c, index] = v[rhs, c, index] - total[index]
-                    else:
+                else:
+                    for index in range(n_lam):
                         fit[rhs, c, index] = total[index] - v[rhs, c, index]
         for c in range(m):  # d_j − Q X̂_j = (d_j − Q ẑ⁰_j) − Q M_j δ̂
+            if n_diffuse == 0:  # d_j − Q X̂_j = d_j − Q ẑ⁰_j
+                for index in range(n_lam):
+                    residual_sq[index] += fit[0, c, index] * fit[0, c, index]
+                continue
             for index in range(n_lam):
                 value[index] = fit[0, c, index]
             for p in range(n_diffuse):
@@ -1426,61 +1559,57 @@ def grid_smoother(
                 for q in range(n_diffuse):
                     for index in range(n_lam):
                         gram[p, q, index] += fit[1 + p, c, index] * fit[1 + q, c, index]
-    QP = np.empty((m, n_z, n_lam))  # Q P_j of the current step (time-varying steps
-    # first − 1 .. 0, λ innermost)
-    for j in range(first - 1, -1, -1):
+    for j in range(first - 1, -1, -1):  # time-varying steps first − 1 .. 0, λ innermost
         F_inv = inverse[j]
         L_j = closed[j]
-        P = predicted[j]
-        for c in range(m):
-            for b in range(n_z):
-                for index in range(n_lam):
-                    QP[c, b, index] = 0.0
-                for e in range(n_z):
-                    q = observation[c, e]
-                    if q == 0.0:  # an exact zero of Q or T adds nothing
-                        continue
-                    for index in range(n_lam):
-                        QP[c, b, index] += q * P[e, b, lam_start + index]
+        QP = observed[j]
         for rhs in range(n_rhs):
             later_all = r[rhs]
             v_all = innovations[j, rhs]
-            for c in range(m):  # F_j⁻¹ v_j
-                for index in range(n_lam):
-                    total[index] = 0.0
-                for e in range(m):
-                    for index in range(n_lam):
-                        total[index] += F_inv[c, e, lam_start + index] * v_all[e, index]
-                for index in range(n_lam):
-                    weighted[c, index] = total[index]
+            for c in range(m):  # F_j⁻¹ v_j (the first term assigned: no pass of zeros)
+                for index in range(lanes):
+                    weighted[c, index] = F_inv[c, 0, offset + index] * v_all[0, index]
+                for e in range(1, m):
+                    for index in range(lanes):
+                        weighted[c, index] += F_inv[c, e, offset + index] * v_all[e, index]
             for b in range(n_z):  # L_jᵀ r_j
-                for index in range(n_lam):
-                    r_next[b, index] = 0.0
-            for e in range(n_z):
+                for index in range(lanes):
+                    r_next[b, index] = L_j[0, b, offset + index] * later_all[0, index]
+            for e in range(1, n_z):
                 for b in range(n_z):
-                    for index in range(n_lam):
-                        r_next[b, index] += L_j[e, b, lam_start + index] * later_all[e, index]
-            for b in range(n_z):  # r_{j−1} = Qᵀ F_j⁻¹ v_j + L_jᵀ r_j
-                for index in range(n_lam):
-                    total[index] = 0.0
+                    for index in range(lanes):
+                        r_next[b, index] += L_j[e, b, offset + index] * later_all[e, index]
+            for b in range(n_z):  # r_{j−1} = Qᵀ F_j⁻¹ v_j + L_jᵀ r_j (the sum's first term
+                # assigned; without a term, Lᵀ r_j alone: the same numbers, no pass of zeros)
+                terms = 0
                 for c in range(m):
                     q = observation[c, b]
                     if q == 0.0:  # an exact zero of Q or T adds nothing
                         continue
-                    for index in range(n_lam):
-                        total[index] += weighted[c, index] * q
-                for index in range(n_lam):
-                    later_all[b, index] = total[index] + r_next[b, index]
-            for c in range(m):  # Q P_j r_{j−1}
-                for index in range(n_lam):
-                    total[index] = 0.0
-                for b in range(n_z):
-                    for index in range(n_lam):
-                        total[index] += QP[c, b, index] * later_all[b, index]
-                for index in range(n_lam):
-                    if rhs == 0:
-                        fit[rhs, c, index] = v_all[c, index] - total[index]
+                    if terms == 0:
+                        for index in range(n_lam):
+                            total[index] = weighted[c, index] * q
                     else:
+                        for index in range(n_lam):
+                            total[index] += weighted[c, index] * q
+                    terms += 1
+                if terms == 0:
+                    for index in range(n_lam):
+                        later_all[b, index] = r_next[b, index]
+                else:
+                    for index in range(n_lam):
+                        later_all[b, index] = total[index] + r_next[b, index]
+            for c in range(m):  # Q P_j r_{j−1}
+                for index in range(lanes):
+                    total[index] = QP[c, 0, offset + index] * later_all[0, index]
+                for b in range(1, n_z):
+                    for index in range(lanes):
+                        total[index] += QP[c, b, offset + index] * later_all[b, index]
+                if rhs == 0:
+                    for index in range(n_lam):
+                        fit[rhs, c, index] = v_all[c, index] - total[index]
+                else:
+                    for index in range(n_lam):
                         fit[rhs, c, index] = total[index] - v_all[c, index]
         for c in range(m):  # d_j − Q X̂_j = (d_j − Q ẑ⁰_j) − Q M_j δ̂
             for index in range(n_lam):

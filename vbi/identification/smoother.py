@@ -184,12 +184,14 @@ class _Prior:
 class _Gains:
     """Data-independent filter quantities for steps ``j = 0 .. first`` (``first``: stationary).
 
-    On the compiled path the arrays are views of ``lam_last``: ``(P_j, F_j⁻¹, K_j, L_j)`` for
-    the whole grid with the λ axis last and contiguous, as the kernels run λ innermost; this
+    On the compiled path the arrays are views of ``lam_last``: ``(P_j, F_j⁻¹, K_j, L_j, Q P_j)``
+    for the whole grid with the λ axis last and contiguous, as the kernels run λ innermost
+    (``Q P_j``, formed for ``F_j``, is what the smoother's grid passes use of ``P_j``); this
     object's λ are those from ``offset`` on.
     """
 
-    predicted: np.ndarray  # P_j, (n_steps, n_lam, n_z, n_z)
+    predicted: np.ndarray  # P_j, (n_steps, n_lam, n_z, n_z); compiled, without
+    # keep_predicted (_filter_gains): the stationary P_j only, (1, n_lam, n_z, n_z)
     innovation_inverse: np.ndarray  # F_j⁻¹, (n_steps, n_lam, m, m)
     gain: np.ndarray  # K_j, (n_steps, n_lam, n_z, m)
     closed: np.ndarray  # L_j, (n_steps, n_lam, n_z, n_z)
@@ -232,20 +234,23 @@ def _prior(
 
 
 def _filter_gains(
-    split: ObservableSplit, lam: np.ndarray, n_samples: int, steady_tol: float | None
+    split: ObservableSplit, lam: np.ndarray, n_samples: int, steady_tol: float | None,
+    keep_predicted: bool = True,
 ) -> _Gains:
     """Covariance recursion of the filter from ``P_1 = 0``, all λ at once (σ² = 1).
 
     A λ whose ``P_j`` has converged is held from the next step on: its quantities of that step
     are stationary, and it leaves the batch (the others are not slowed down by it). The step
-    at which the last λ converges is ``first``.
+    at which the last λ converges is ``first``. ``keep_predicted=False``: on the compiled path
+    ``predicted`` holds the stationary ``P_j`` only (one row; the grid's passes use ``Q P_j``
+    of ``lam_last``), the numpy path keeps every step.
     """
     T, Q, P_in = split.transition, split.observation, split.input_matrix
     n_z, m = T.shape[0], Q.shape[0]
     n_lam = lam.size
     process = (P_in @ P_in.T)[None] / lam[:, None, None]  # P σ_w² Pᵀ, σ_w² = 1 / λ
     if _kernels.enabled():
-        return _compiled_filter_gains(T, Q, process, n_samples, steady_tol)
+        return _compiled_filter_gains(T, Q, process, n_samples, steady_tol, keep_predicted)
     identity = np.eye(m)
     active = np.arange(n_lam)  # λ still iterated
     P = np.zeros((n_lam, n_z, n_z))  # P_1 = 0: known part exact, diffuse part apart
@@ -292,12 +297,13 @@ def _filter_gains(
 
 
 def _compiled_filter_gains(T: np.ndarray, Q: np.ndarray, process: np.ndarray, n_samples: int,
-                           steady_tol: float | None) -> _Gains:
+                           steady_tol: float | None, keep_predicted: bool) -> _Gains:
     """:func:`_filter_gains` by the compiled kernel :func:`._kernels.filter_gains`.
 
     Each λ runs until its ``P_j`` converges at step ``c`` (and one step more); the stationary
     quantities are then those of step ``c + 1``, or of step ``c`` for the λ that converge last
-    (which end the numpy loop), as in :func:`_filter_gains`. The arrays are stored λ last.
+    (which end the numpy loop), as in :func:`_filter_gains`. The arrays are stored λ last;
+    without ``keep_predicted``, ``P_j`` in two rows (the kernel's ring), the stationary one kept.
     """
     tol = -1.0 if steady_tol is None else float(steady_tol)
     kernel = _kernels.kernel("filter_gains")
@@ -307,21 +313,29 @@ def _compiled_filter_gains(T: np.ndarray, Q: np.ndarray, process: np.ndarray, n_
         # one buffer for the five arrays, one allocation: separate ones of 1 to 12 MB were
         # mapped afresh at each call (measured on the default grid: 1 500 page faults and 7 ms
         # of system time per grid_statistics, against 60 and none with one buffer)
+        rows = capacity if keep_predicted else 2
         shapes = ((n_z, n_z), (m, m), (n_z, m), (n_z, n_z), ())
-        sizes = [capacity * int(np.prod(shape, dtype=np.int64)) * n_lam for shape in shapes]
+        sizes = [(rows if index == 0 else capacity) * int(np.prod(shape, dtype=np.int64))
+                 * n_lam for index, shape in enumerate(shapes)]
         buffer = np.empty(sum(sizes))
         offsets = np.cumsum([0, *sizes])
-        arrays = [buffer[start:stop].reshape(capacity, *shape, n_lam)
+        arrays = [buffer[start:stop].reshape(-1, *shape, n_lam)
                   for start, stop, shape in zip(offsets[:-1], offsets[1:], shapes, strict=True)]
+        # Q P_j apart: in the buffer it would take it past 32 MB on the default grid (34 MB),
+        # above which glibc maps every allocation afresh (measured: 5 ms more per call)
+        arrays.insert(4, np.empty((capacity, m, n_z, n_lam)))
         first, last = kernel(np.ascontiguousarray(T), np.ascontiguousarray(Q),
                              np.ascontiguousarray(process), tol, n_samples, *arrays)
         if first >= 0:
             break
         capacity = min(n_samples, 4 * capacity)
-    predicted, inverse, gain, closed, log_det = (array[: first + 1] for array in arrays)
+    predicted, inverse, gain, closed, observed, log_det = (array[: first + 1]
+                                                           for array in arrays)
+    if not keep_predicted:
+        predicted = arrays[0][first % 2][None]  # the stationary P_j
     views = [np.moveaxis(array, -1, 1) for array in (predicted, inverse, gain, closed)]
-    return _Gains(*views, log_det, first=first, lam_last=(predicted, inverse, gain, closed),
-                  stationary_rows=last)
+    return _Gains(*views, log_det, first=first,
+                  lam_last=(predicted, inverse, gain, closed, observed), stationary_rows=last)
 
 
 def _filter_means(
@@ -341,7 +355,7 @@ def _filter_means(
     if gains.lam_last is not None:  # compiled, λ innermost: stored λ last, returned as views
         a = np.empty((n_samples, n_rhs, n_z, n_lam))
         innovations = np.empty((n_samples, n_rhs, Q.shape[0], n_lam))
-        _, _, gain, closed = gains.lam_last
+        _, _, gain, closed, _ = gains.lam_last
         _kernels.kernel("filter_means")(
             gain, closed, first, gains.offset, np.ascontiguousarray(T), np.ascontiguousarray(Q),
             np.ascontiguousarray(data),
@@ -371,7 +385,7 @@ def _smoothed_means(
     if gains.lam_last is not None:  # compiled, λ innermost (λ-last storage, as a and v)
         a_last = np.ascontiguousarray(np.moveaxis(a, 1, -1))
         smoothed = np.empty(a_last.shape)
-        predicted, inverse, _, closed = gains.lam_last
+        predicted, inverse, _, closed, _ = gains.lam_last
         _kernels.kernel("smoothed_means")(
             inverse, closed, predicted, first, gains.offset, np.ascontiguousarray(Q), a_last,
             np.ascontiguousarray(np.moveaxis(innovations, 1, -1)), smoothed)
@@ -474,11 +488,11 @@ def _compiled_information(gains: _Gains, split: ObservableSplit, n_samples: int,
     """:func:`._kernels.smoother_information`: ``N_{j−1}`` (with ``keep``) and ``tr H`` given
     δ for all λ of the grid, λ innermost (λ-last storage)."""
     tol = -1.0 if steady_tol is None else float(steady_tol)
-    predicted, inverse, _, closed = gains.lam_last
+    predicted, inverse, _, closed, observed = gains.lam_last
     Q = np.ascontiguousarray(split.observation)
     return _kernels.kernel("smoother_information")(
-        inverse, closed, predicted, np.ascontiguousarray(split.transition), Q, Q.T @ Q,
-        gains.first, gains.stationary_rows, n_samples, tol, keep)
+        inverse, closed, predicted[-1], observed, np.ascontiguousarray(split.transition), Q,
+        Q.T @ Q, gains.first, gains.stationary_rows, n_samples, tol, keep)
 
 
 def _influence_trace(gains: _Gains, split: ObservableSplit, n_samples: int,
@@ -622,7 +636,8 @@ def grid_statistics(
     n_rhs, n_z, m = 1 + prior.diffuse.shape[1], split.transition.shape[0], Q.shape[0]
     # the gains, N_j and tr H given δ for all λ at once (their size is set by how fast the
     # recursions converge, not by the record); the means a few λ at a time
-    gains = _filter_gains(split, grid, n_samples, steady_tol)
+    # the compiled grid passes use Q P_j of the steps, not P_j
+    gains = _filter_gains(split, grid, n_samples, steady_tol, keep_predicted=False)
     first = gains.first
     log_det_f = gains.log_det[:first].sum(axis=0) + (n_samples - first) * gains.log_det[first]
     trace = np.full(grid.size, np.nan)
@@ -692,7 +707,7 @@ def _compiled_batch(
     T, Q = split.transition, split.observation
     n_lam = gains.predicted.shape[1]
     n_rhs = 1 + prior.diffuse.shape[1]
-    predicted, inverse, gain, closed = gains.lam_last
+    _, inverse, gain, closed, observed = gains.lam_last
     first, m = gains.first, Q.shape[0]
     innovations = np.empty((data.shape[0], n_rhs, m, n_lam))  # λ last
     gram = np.empty((n_rhs, n_rhs, n_lam))
@@ -705,7 +720,7 @@ def _compiled_batch(
     residual_sq = np.full(n_lam, np.nan)
     if influence:
         residual_sq, fit_gram = _kernels.kernel("grid_smoother")(
-            inverse, closed, predicted, first, gains.offset, observation, innovations,
+            inverse, closed, observed, first, gains.offset, observation, innovations,
             np.ascontiguousarray(delta.T))
         # + Σ_j tr(Q M_j S_δ⁻¹ M_jᵀ Qᵀ)
         trace[batch] += np.einsum("lpq,pql->l", S_inv, fit_gram)
