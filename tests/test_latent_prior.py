@@ -721,3 +721,37 @@ def test_refinement_finds_the_likelihood_between_grid_points(vehicle, family):
     assert got >= on_grid.max()
     assert brute - got <= 0.5 * (brute - on_grid.max()) + 1e-9
     assert chosen not in grid or chosen_corner not in corners  # the refinement acted here
+
+
+def test_profile_bands_and_iri_intervals_calibrated_on_data_from_the_prior(vehicle):
+    """The chord-referenced 95 % profile band (both wheels) and the 90 % IRI interval (rear
+    wheel), scored as the uncertainty study scores them, on 120 records of 400 samples (40 m
+    at 20 m/s) drawn from the Matérn prior itself, 100 posterior draws each. The sample
+    quantiles of 100 draws cover ≈ 93 % (band) and ≈ 88 % (interval) of a new draw; per record
+    the band's coverage scatters by ≈ 20 % (a long-wavelength error is one error over the
+    record), so the pooled band has a standard error of ≈ 1.5 %, the interval's share a
+    binomial one of ≈ 3 %: the band must cover 88–97 %, the interval hold the truth in 78–96 %
+    (measured: 94 %; draws with 0.7 times their spread about the mean give a band of 81 %)."""
+    from vbi.identification.posterior import profile_bands
+    from vbi.metrics import iri
+    from vbi.profiles import Profile, remove_chord
+
+    model = latent.latent_force_model(vehicle, vehicle.default_sensors, FS, CORNER, CORNER)
+    n_samples, n_records, speed = 400, 120, 20.0
+    x_true, d = _simulate(model, n_samples, n_records, np.random.default_rng(31))
+    truth = x_true @ model.displacement_rows.T  # (n_samples, records, 2) [m]
+    x = speed * np.arange(n_samples) / FS
+    x_a, x_b = 0.0, float(x[-1])
+    inside, held = [], []
+    for r in range(n_records):
+        draws = road.posterior_draws(model, d[:, r], LAM, SIGMA2, 100, seed=r,
+                                     rows=model.displacement_rows)
+        for axle in range(2):
+            bands = profile_bands(x, draws[:, :, axle], x_a, x_b, level=0.95)
+            referenced = remove_chord(x, truth[:, r, axle], *bands.reference)
+            inside.append((referenced >= bands.lower) & (referenced <= bands.upper))
+        values = [iri(Profile(x, draw)) for draw in draws[:, :, 1]]
+        low, high = np.quantile(values, [0.05, 0.95])
+        held.append(low <= iri(Profile(x, truth[:, r, 1])) <= high)
+    assert 0.88 <= np.mean(inside) <= 0.97, np.mean(inside)
+    assert 0.78 <= np.mean(held) <= 0.96, np.mean(held)
