@@ -404,9 +404,10 @@ class _CornerSearch:
         return int(index[0]) if index.size else None
 
 
-#: The latest search of each family (:class:`_CornerSearch`), by family name: on the rule's
-#: grid, and (the families with :data:`REFINEMENT`) at its best point and the λ between it
-#: and its neighbours, refined as the method refines (what the method reuses).
+#: The latest rule's search that its method reuses (:class:`_CornerSearch`), by family name:
+#: ``_SEARCHES`` the rule's grid (``"matern-tail"``), ``_REFINED`` its best grid point and the
+#: λ between it and its neighbours, refined as the method refines (the families with
+#: :data:`REFINEMENT`).
 _SEARCHES: dict[str, _CornerSearch] = {}
 _REFINED: dict[str, _CornerSearch] = {}
 
@@ -508,11 +509,11 @@ def _between(grid: np.ndarray, best: int) -> np.ndarray:
 def _choose(problem: Problem, lam_grid: np.ndarray, family: str) -> LamChoice:
     grid = np.asarray(lam_grid, dtype=float)
     models, values, predicted = _search(problem, grid, family)
-    _SEARCHES[family] = _CornerSearch(weakref.ref(problem), np.array(problem.data), models,
-                                      grid.copy(), values, predicted)
     scores = values.max(axis=0)
     best = int(np.argmax(scores))
     if family == "matern-tail":
+        _SEARCHES[family] = _CornerSearch(weakref.ref(problem), np.array(problem.data),
+                                          models, grid.copy(), values, predicted)
         return LamChoice(lam=float(grid[best]), scores=scores)
     # the best grid point and the λ between it and its neighbours, each searched as the
     # method searches a λ (the grid's corners and those between the best of them)
