@@ -25,8 +25,8 @@ from vbi.identification.posterior import draws_of
 from vbi.identification.registry import DEFAULT_DRAWS
 from vbi.metrics import iri
 from vbi.profiles import Profile
-from vbi.study.cases import IRI_LEVEL, UncertaintyCase, crossing_of
-from vbi.study.grid import grid_case
+from vbi.study.cases import IRI_LEVEL, crossing_of
+from vbi.study.uncertainty import crossing_case
 
 #: Frequency bands of the force error [Hz].
 BANDS = ((0.0, 2.0), (2.0, 8.0), (8.0, 16.0), (16.0, 32.0), (32.0, 64.0), (64.0, np.inf))
@@ -44,9 +44,7 @@ def main(argv: list[str] | None = None) -> int:
     power = np.zeros(len(BANDS))
     z: dict[float, list[float]] = {start: [] for start in STARTS}
     for k in range(args.seeds):
-        grid = grid_case("A", 25, k, "wilson")
-        case = UncertaintyCase(bridge=grid.bridge, road_class="A", profile_seed=grid.profile_seed,
-                               noise_seed=grid.noise_seed, variants=("matern",))
+        case = crossing_case("A", 25, k, variants=("matern",))
         crossing = dataclasses.replace(
             crossing_of(case),
             identification={"lam": "matern-ml", "method": "matern", "draws": DEFAULT_DRAWS})

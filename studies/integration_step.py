@@ -19,12 +19,9 @@ import time
 
 import numpy as np
 
-from vbi.study.cases import UncertaintyCase, compute
-from vbi.study.grid import grid_case
+from vbi.study.cases import compute
+from vbi.study.uncertainty import CHECK_GROUPS, crossing_case
 
-#: The crossings: (speed [m/s], class, span [m]): the default cell, the fastest of the sweep
-#: and a rough class on the short span.
-GROUPS = ((22.0, "A", 25), (30.0, "A", 25), (22.0, "C", 15))
 _METRICS = ("force_rmse", "iri_error", "coverage_force", "coverage_profile")
 
 
@@ -48,14 +45,11 @@ def main(argv: list[str] | None = None) -> int:
     print("speed class span seed substeps | force RMSE [%] | IRI error [%] | cov F | cov w | z")
     table: dict[tuple, list[list[float]]] = {}
     started = time.perf_counter()
-    for speed, road_class, span in GROUPS:
+    for speed, road_class, span in CHECK_GROUPS:
         for k in range(args.seeds):
-            grid = grid_case(road_class, span, k, "wilson")
             for substeps in steps:
-                case = UncertaintyCase(bridge=grid.bridge, road_class=road_class,
-                                       profile_seed=grid.profile_seed,
-                                       noise_seed=grid.noise_seed, speed=speed,
-                                       variants=("matern",), substeps=substeps)
+                case = crossing_case(road_class, span, k, speed, variants=("matern",),
+                                     substeps=substeps)
                 metrics = compute(case).metrics
                 row = [metrics[f"matern_{name}"] for name in _METRICS] + [_z(metrics)]
                 table.setdefault((speed, road_class, span, substeps), []).append(row)

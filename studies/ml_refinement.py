@@ -20,11 +20,8 @@ import numpy as np
 
 from vbi.identification import latent
 from vbi.identification.orchestrator import default_lam_grid
-from vbi.study.cases import UncertaintyCase, crossing_of
-from vbi.study.grid import grid_case
-
-#: The crossings: (speed [m/s], class, span [m]), as in studies/integration_step.py.
-GROUPS = ((22.0, "A", 25), (30.0, "A", 25), (22.0, "C", 15))
+from vbi.study.cases import crossing_of
+from vbi.study.uncertainty import CHECK_GROUPS, crossing_case
 
 
 def _log_p(measurement, vehicle, corner: float, lam: np.ndarray) -> np.ndarray:
@@ -42,13 +39,9 @@ def main(argv: list[str] | None = None) -> int:
     print("speed class span seed | log p: grid | rule (refined) | brute force | "
           "gain of the rule | gain by brute force")
     gains = []
-    for speed, road_class, span in GROUPS:
+    for speed, road_class, span in CHECK_GROUPS:
         for k in range(args.seeds):
-            grid_seed = grid_case(road_class, span, k, "wilson")
-            case = UncertaintyCase(bridge=grid_seed.bridge, road_class=road_class,
-                                   profile_seed=grid_seed.profile_seed,
-                                   noise_seed=grid_seed.noise_seed, speed=speed,
-                                   variants=("matern",))
+            case = crossing_case(road_class, span, k, speed, variants=("matern",))
             crossing = dataclasses.replace(crossing_of(case),
                                            identification={"lam": "matern-ml"})
             result = crossing.run()

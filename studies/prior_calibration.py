@@ -64,9 +64,11 @@ def main(argv: list[str] | None = None) -> int:
     if args.records < CELL_RECORDS:
         parser.error(f"--records must be >= {CELL_RECORDS}, got {args.records}")
     started = time.perf_counter()
-    scenario = vbi.Scenario.from_names("halfcar", "span25", road_class="A", seed=0)
-    measurement = vbi.simulate(scenario, solver="wilson").measure(snr_db=20.0, seed=1)
-    fitted = vbi.identify(measurement, scenario.vehicle)  # the default: Matérn, λ and f_c by ML
+    # the default crossing, identified by default (Matérn, λ and f_c by maximum likelihood)
+    result = vbi.Crossing.from_names("halfcar", "span25", road_class="A", seed=0, noise_seed=1,
+                                     solver="wilson", snr_db=20.0).run()
+    scenario = result.crossing.scenario
+    measurement, fitted = result.measurement, result.identification
     lam, corner = fitted.lam, fitted.info["corner_frequency"]
     sigma2 = fitted.info["noise_variance"]
     vehicle = scenario.vehicle

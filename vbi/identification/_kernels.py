@@ -87,7 +87,7 @@ ENVIRONMENT_VARIABLE = "VBI_NUMBA"
 #: Helpers first, kernels after: a compiled kernel may call only compiled helpers.
 _HELPERS = ("_converged", "_matmul", "_matmul_nt", "_matmul_tn", "_copy", "_symmetrise",
             "_inverse", "_log_abs_det", "_solve", "_trace_product_last", "_covariance_products",
-            "_observed_traces")
+            "_row_product", "_backward_information", "_observed_traces")
 _KERNELS = (
     "dp_sweeps",
     "filter_gains",
@@ -371,6 +371,60 @@ def _covariance_products(qtq: np.ndarray, P: np.ndarray, PQ: np.ndarray, PQP: np
                 continue
             for index in range(n_lam):
                 signal[index] += q * P[b, a, index]
+
+
+def _row_product(matrix: np.ndarray, row: int, right: np.ndarray, out: np.ndarray,
+                 start: np.uintp, end: np.uintp) -> None:
+    """Row ``row`` of ``matrix @ right`` into ``out[row]``, ``right`` and ``out`` stored λ
+    last ((n, k, n_lam) and (·, k, n_lam)), for the λ ``start .. end − 1``: the sum from its
+    first nonzero term (assigned, no pass of zeros before it), zeros where the row has none."""
+    terms = 0
+    for e in range(matrix.shape[1]):
+        q = matrix[row, e]
+        if q == 0.0:  # an exact zero of Q or T adds nothing
+            continue
+        for b in range(right.shape[1]):
+            if terms == 0:
+                for lane in range(start, end):
+                    out[row, b, lane] = q * right[e, b, lane]
+            else:
+                for lane in range(start, end):
+                    out[row, b, lane] += q * right[e, b, lane]
+        terms += 1
+    if terms == 0:
+        for b in range(right.shape[1]):
+            for lane in range(start, end):
+                out[row, b, lane] = 0.0
+
+
+def _backward_information(observation: np.ndarray, weighted: np.ndarray,
+                          propagated: np.ndarray, total: np.ndarray,
+                          out: np.ndarray) -> None:
+    """``r_{j−1} = Qᵀ w + Lᵀ r_j`` into ``out`` (n_z, n_lam) from ``w = F⁻¹ v`` (m, n_lam)
+    and ``propagated = Lᵀ r_j`` (n_z, n_lam): each entry's sum over ``Q``'s column from its
+    first nonzero term (assigned; ``total`` (n_lam,) the workspace), ``Lᵀ r_j`` alone where
+    the column is zero (the same numbers, no pass of zeros)."""
+    m, n_z = observation.shape
+    n_lam = out.shape[1]
+    for b in range(n_z):
+        terms = 0
+        for c in range(m):
+            q = observation[c, b]
+            if q == 0.0:  # an exact zero of Q or T adds nothing
+                continue
+            if terms == 0:
+                for index in range(n_lam):
+                    total[index] = weighted[c, index] * q
+            else:
+                for index in range(n_lam):
+                    total[index] += weighted[c, index] * q
+            terms += 1
+        if terms == 0:
+            for index in range(n_lam):
+                out[b, index] = propagated[b, index]
+        else:
+            for index in range(n_lam):
+                out[b, index] = total[index] + propagated[b, index]
 
 
 def _observed_traces(observation: np.ndarray, QP: np.ndarray, N: np.ndarray, QPN: np.ndarray,
@@ -716,23 +770,7 @@ def filter_gains(
         # the sums of the products from their first nonzero term (assigned: no pass of zeros,
         # the same numbers), zeros where they have none
         for c in range(m):  # F_j = Q P_j Qᵀ + σ² I
-            terms = 0
-            for e in range(n_z):
-                q = observation[c, e]
-                if q == 0.0:  # an exact zero of Q or T adds nothing
-                    continue
-                for b in range(n_z):
-                    if terms == 0:
-                        for lane in range(lanes, end):
-                            QP[c, b, lane] = q * P[e, b, lane]
-                    else:
-                        for lane in range(lanes, end):
-                            QP[c, b, lane] += q * P[e, b, lane]
-                terms += 1
-            if terms == 0:
-                for b in range(n_z):
-                    for lane in range(lanes, end):
-                        QP[c, b, lane] = 0.0
+            _row_product(observation, c, P, QP, lanes, end)
         for c in range(m):
             for d in range(m):
                 for lane in range(lanes, end):
@@ -757,23 +795,7 @@ def filter_gains(
                 for d in range(m):
                     F_inv[c, d, lane] = one_inverse[c, d]
         for a in range(n_z):  # K_j = T P_j Qᵀ F_j⁻¹
-            terms = 0
-            for e in range(n_z):
-                t = transition[a, e]
-                if t == 0.0:  # an exact zero of Q or T adds nothing
-                    continue
-                for b in range(n_z):
-                    if terms == 0:
-                        for lane in range(lanes, end):
-                            TP[a, b, lane] = t * P[e, b, lane]
-                    else:
-                        for lane in range(lanes, end):
-                            TP[a, b, lane] += t * P[e, b, lane]
-                terms += 1
-            if terms == 0:
-                for b in range(n_z):
-                    for lane in range(lanes, end):
-                        TP[a, b, lane] = 0.0
+            _row_product(transition, a, P, TP, lanes, end)
             for c in range(m):
                 for lane in range(lanes, end):
                     TPQt[a, c, lane] = 0.0
@@ -1511,26 +1533,8 @@ def grid_smoother(
                 for b in range(n_z):
                     for index in range(n_lam):
                         r_next[b, index] += L[e, b, index] * later[e, index]
-            for b in range(n_z):  # r_{j−1} = Qᵀ F⁻¹ v_j + Lᵀ r_j (the sum's first term
-                # assigned; without a term, Lᵀ r_j alone: the same numbers, no pass of zeros)
-                terms = 0
-                for c in range(m):
-                    q = observation[c, b]
-                    if q == 0.0:  # an exact zero of Q or T adds nothing
-                        continue
-                    if terms == 0:
-                        for index in range(n_lam):
-                            total[index] = weighted[c, index] * q
-                    else:
-                        for index in range(n_lam):
-                            total[index] += weighted[c, index] * q
-                    terms += 1
-                if terms == 0:
-                    for index in range(n_lam):
-                        later[b, index] = r_next[b, index]
-                else:
-                    for index in range(n_lam):
-                        later[b, index] = total[index] + r_next[b, index]
+            # r_{j−1} = Qᵀ F⁻¹ v_j + Lᵀ r_j
+            _backward_information(observation, weighted, r_next, total, later)
             for c in range(m):  # Q P r_{j−1}
                 for index in range(n_lam):
                     total[index] = QP_s[c, 0, index] * later[0, index]
@@ -1579,26 +1583,8 @@ def grid_smoother(
                 for b in range(n_z):
                     for index in range(lanes):
                         r_next[b, index] += L_j[e, b, offset + index] * later_all[e, index]
-            for b in range(n_z):  # r_{j−1} = Qᵀ F_j⁻¹ v_j + L_jᵀ r_j (the sum's first term
-                # assigned; without a term, Lᵀ r_j alone: the same numbers, no pass of zeros)
-                terms = 0
-                for c in range(m):
-                    q = observation[c, b]
-                    if q == 0.0:  # an exact zero of Q or T adds nothing
-                        continue
-                    if terms == 0:
-                        for index in range(n_lam):
-                            total[index] = weighted[c, index] * q
-                    else:
-                        for index in range(n_lam):
-                            total[index] += weighted[c, index] * q
-                    terms += 1
-                if terms == 0:
-                    for index in range(n_lam):
-                        later_all[b, index] = r_next[b, index]
-                else:
-                    for index in range(n_lam):
-                        later_all[b, index] = total[index] + r_next[b, index]
+            # r_{j−1} = Qᵀ F_j⁻¹ v_j + L_jᵀ r_j
+            _backward_information(observation, weighted, r_next, total, later_all)
             for c in range(m):  # Q P_j r_{j−1}
                 for index in range(lanes):
                     total[index] = QP[c, 0, offset + index] * later_all[0, index]

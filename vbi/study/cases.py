@@ -231,12 +231,11 @@ def simulation_key(case: object) -> tuple | None:
     if isinstance(case, CrossingCase):
         return ("crossing", case.vehicle, case.bridge, case.road_class, case.profile_seed,
                 case.solver, case.speed, case.fs, case.approach_length)
-    if isinstance(case, LambdaRulesCase):
-        return ("crossing", "halfcar", case.bridge, case.road_class, case.profile_seed,
-                "wilson", case.speed, GRID_FS, case.approach_length)
-    if isinstance(case, UncertaintyCase):  # its own integration step: shared among its cases
-        return ("crossing", "halfcar", case.bridge, case.road_class, case.profile_seed,
-                "wilson", case.speed, GRID_FS, case.approach_length, case.substeps)
+    if isinstance(case, (LambdaRulesCase, UncertaintyCase)):
+        key = ("crossing", "halfcar", case.bridge, case.road_class, case.profile_seed,
+               "wilson", case.speed, GRID_FS, case.approach_length)
+        # the uncertainty study's own integration step: shared among its cases only
+        return key + (case.substeps,) if isinstance(case, UncertaintyCase) else key
     return None
 
 

@@ -26,12 +26,16 @@ from vbi.study.cases import BAND_LEVEL, IRI_LEVEL, UNCERTAINTY_VARIANTS, Uncerta
 from vbi.study.grid import CLASSES, SPANS, grid_case
 from vbi.study.report import Table
 
-__all__ = ["SUBSET_VARIANTS", "subset_cases", "subset_report", "uncertainty_cases",
-           "uncertainty_report"]
+__all__ = ["CHECK_GROUPS", "SUBSET_VARIANTS", "crossing_case", "subset_cases", "subset_report",
+           "uncertainty_cases", "uncertainty_report"]
 
 #: Speed sweep [m/s] and its classes.
 SPEEDS = (10.0, 20.0, 30.0)
 SPEED_CLASSES = ("A", "C")
+#: Crossings of the studies/ scripts that check the study's data and search (integration
+#: step, maximum-likelihood refinement): (speed [m/s], class, span [m]): the default cell, the
+#: sweep's fastest and a rough class on the short span.
+CHECK_GROUPS = ((22.0, "A", 25), (30.0, "A", 25), (22.0, "C", 15))
 #: Variants of the subset study: GCV (the default until session 10) beside the road prior and the
 #: Matérn-3/2 force prior (the latent-force family's best fit, benchmarks/compare_force_priors.py).
 SUBSET_VARIANTS = ("gcv", "road", "matern")
@@ -65,12 +69,20 @@ _DESIGNS = {
 }
 
 
-def _case(design: _Design, road_class: str, span: int, index: int,
-          speed: float = 22.0) -> UncertaintyCase:
+def crossing_case(road_class: str, span: int, index: int, speed: float = 22.0,
+                  **fields) -> UncertaintyCase:
+    """The uncertainty study's case of crossing ``index`` of a cell: the Table 4 grid's road
+    and noise seeds (:func:`vbi.study.grid.grid_case`) at ``speed`` [m/s]; ``fields``: other
+    :class:`~vbi.study.cases.UncertaintyCase` fields (``variants``, ``substeps``)."""
     grid = grid_case(road_class, span, index, "wilson")
     return UncertaintyCase(bridge=grid.bridge, road_class=road_class,
                            profile_seed=grid.profile_seed, noise_seed=grid.noise_seed,
-                           speed=speed, variants=design.variants)
+                           speed=speed, **fields)
+
+
+def _case(design: _Design, road_class: str, span: int, index: int,
+          speed: float = 22.0) -> UncertaintyCase:
+    return crossing_case(road_class, span, index, speed, variants=design.variants)
 
 
 def _grid(design: _Design) -> list[UncertaintyCase]:
