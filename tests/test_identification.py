@@ -208,11 +208,11 @@ def test_suspension_law_is_exact_for_linear_forces():
     "options, message",
     [
         ({"method": "kalman"},
-         "method must be one of 'dp', 'smoother', 'road', 'latent', 'matern', 'matern-tail'; "
-         "got 'kalman'"),
+         "method must be one of 'dp', 'smoother', 'road', 'latent', 'matern', 'matern-tail', "
+         "'matern-shared'; got 'kalman'"),
         ({"lam": "aic"},
          "lam must be one of 'lcurve', 'gcv', 'ml', 'road-ml', 'latent-ml', 'matern-ml', "
-         "'matern-tail-ml'; got 'aic'"),
+         "'matern-tail-ml', 'matern-shared-ml'; got 'aic'"),
     ],
 )
 def test_unknown_names_list_the_registry(default_crossing, options, message):
@@ -229,9 +229,10 @@ def test_unknown_names_list_the_registry(default_crossing, options, message):
 def test_registry_entries_load_their_implementations():
     """Every registered name imports; the λ rules are in report order (lcurve, gcv, ml, ...)."""
     assert tuple(vbi.identification.LAM_RULES) == ("lcurve", "gcv", "ml", "road-ml",
-                                                   "latent-ml", "matern-ml", "matern-tail-ml")
+                                                   "latent-ml", "matern-ml", "matern-tail-ml",
+                                                   "matern-shared-ml")
     assert tuple(vbi.identification.METHODS) == ("dp", "smoother", "road", "latent", "matern",
-                                                 "matern-tail")
+                                                 "matern-tail", "matern-shared")
     for name in registry.METHODS:
         assert callable(registry.get_method(name))
     for name in registry.LAM_RULES:
@@ -302,7 +303,7 @@ def _short(response, n=200):
         ({"drift_correction": 3.0}, ParameterError, "two road coordinates"),
         ({"lam": "gcv", "noise_std": 0.1}, ParameterError,
          "only by method='smoother' and method='road' and method='latent' and method='matern' "
-         "and method='matern-tail' and lam='ml'"),
+         "and method='matern-tail' and method='matern-shared' and lam='ml'"),
         ({"method": "smoother", "noise_std": [0.1, 0.2, 0.3]}, ParameterError, "one per channel"),
         ({"lam": "gcv", "draws": 5}, ParameterError, "draws is used only by"),
         ({"lam": "lcurve", "unknown_option": 1}, TypeError, "unknown_option"),

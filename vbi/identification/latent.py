@@ -118,6 +118,7 @@ __all__ = [
     "estimate_matern_tail",
     "latent_force_model",
     "log_likelihood",
+    "most_likely_model",
 ]
 
 #: The families without a zero: name -> the low corner ``f_L`` as a function of ``f_c`` [Hz]
@@ -542,8 +543,10 @@ def choose_matern(problem: Problem, lam_grid: np.ndarray) -> LamChoice:
     return _choose(problem, lam_grid, "matern")
 
 
-def _estimate(problem: Problem, lam: float, family: str) -> Estimate:
-    lam = _checks.positive("lam", lam)
+def _most_likely(problem: Problem, lam: float, family: str
+                 ) -> tuple[LatentForceModel, np.ndarray]:
+    """The model of ``family`` that the method takes at λ and its ``P_∞`` (the rule's search
+    at λ when it is of this problem, a search at λ otherwise)."""
     refine = family != "matern-tail"  # the families with REFINEMENT
     search = (_REFINED if refine else _SEARCHES).get(family)
     index = None if search is None else search.at(problem, lam)
@@ -554,10 +557,27 @@ def _estimate(problem: Problem, lam: float, family: str) -> Estimate:
         models, values, predicted = _search(problem, np.array([lam]), family, refine=refine)
         values, predicted = values[:, 0], predicted[:, 0]
     best = int(np.argmax(values))
-    model = models[best]
+    return models[best], predicted[best]
+
+
+def most_likely_model(problem: Problem, lam: float, family: str = "matern"
+                      ) -> tuple[LatentForceModel, float]:
+    """The model of ``family`` (``"latent"``, ``"matern"``, ``"matern-tail"``) that its method
+    takes at λ [(m/s²)² / N²], searched as the method searches it, and σ² [(m/s²)²] (the
+    problem's, or its maximum-likelihood value under that model at λ)."""
+    lam = _checks.positive("lam", lam)
+    model, _ = _most_likely(problem, lam, family)
+    if problem.noise_variance is not None:
+        return model, float(problem.noise_variance)
+    return model, float(road.log_likelihood(model, problem.data, np.array([lam]))[1][0])
+
+
+def _estimate(problem: Problem, lam: float, family: str) -> Estimate:
+    lam = _checks.positive("lam", lam)
+    model, predicted = _most_likely(problem, lam, family)
     force_maps = model.force_rows @ model.observable_basis
     posterior = road._smooth(model, problem.data, lam, problem.noise_variance,
-                             predicted[best], variances_of=force_maps)
+                             predicted, variances_of=force_maps)
     n = model.n_dof
     # X̂ = {y, ẏ, g = −F} (with a zero, −F = g + ġ / ω_z is a combination of g and s)
     states = np.hstack([posterior.states[:, : 2 * n], -posterior.states @ model.force_rows.T])
@@ -575,7 +595,7 @@ def _estimate(problem: Problem, lam: float, family: str) -> Estimate:
                                         problem.draws,
                                         derived_seed("latent draws", *problem.data.shape),
                                         rows=model.displacement_rows,
-                                        predicted=predicted[best])
+                                        predicted=predicted)
         # w_draws: (n_draws, n_samples, n_axles)
         w_std = np.std(w_draws, axis=0, ddof=1)
         info["contact_displacement_draws"] = w_draws

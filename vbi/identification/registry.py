@@ -199,6 +199,11 @@ METHODS: dict[str, Entry] = {
                          "shaping filter (flat, f^-4 above a corner, f^-2 above the zero), "
                          "with bands",
                          uses_noise_variance=True, draws=True),
+    "matern-shared": Entry("vbi.identification.shared_road:estimate",
+                           "smoother under the Matern-3/2 force prior with the wheels on one "
+                           "road (each following wheel meets the leading wheel's road one "
+                           "spacing later), with bands",
+                           uses_noise_variance=True, draws=True),
 }
 
 #: λ rules, in report order: name -> implementation of the λ-rule contract.
@@ -225,6 +230,10 @@ LAM_RULES: dict[str, Entry] = {
                             "maximum marginal likelihood of λ, the corner and the zero "
                             "frequency (Matern-3/2 force prior with an f^-2 tail)",
                             uses_noise_variance=True, method="matern-tail"),
+    "matern-shared-ml": Entry("vbi.identification.shared_road:choose",
+                              "maximum marginal likelihood of λ under the Matern-3/2 force "
+                              "prior with the wheels on one road",
+                              uses_noise_variance=True, method="matern-shared"),
 }
 
 

@@ -126,11 +126,10 @@ class LabCase:
 
 
 #: The λ rules compared by :class:`LambdaRulesCase`, in report order (L-curve first: the
-#: reference the others are compared with): those of the random-walk prior of Eq. (11)
-#: (``"road-ml"``, ``"latent-ml"``, ``"matern-ml"`` and ``"matern-tail-ml"`` belong to their
-#: own priors, compared in :class:`UncertaintyCase`).
-LAMBDA_RULES = tuple(rule for rule in LAM_RULES
-                     if rule not in ("road-ml", "latent-ml", "matern-ml", "matern-tail-ml"))
+#: reference the others are compared with): those of the random-walk prior of Eq. (11), whose
+#: method is dynamic programming (``"road-ml"``, ``"latent-ml"``, ``"matern-ml"``, ... belong to
+#: their own priors, compared in :class:`UncertaintyCase`).
+LAMBDA_RULES = tuple(rule for rule, entry in LAM_RULES.items() if entry.method == "dp")
 
 
 @dataclass(frozen=True)
@@ -173,6 +172,7 @@ UNCERTAINTY_VARIANTS = {
     "latent": ("latent-ml", "latent"),
     "matern": ("matern-ml", "matern"),
     "matern-tail": ("matern-tail-ml", "matern-tail"),
+    "matern-shared": ("matern-shared-ml", "matern-shared"),
 }
 #: Wilson-θ steps per 1 ms sample of the uncertainty study's crossings (a 0.1 ms step). The
 #: identification models the continuous vehicle, exactly discretised; at one step per sample

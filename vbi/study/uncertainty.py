@@ -217,7 +217,7 @@ def _report(design: _Design, results: Mapping[UncertaintyCase, CaseResult], fold
     if "road" in variants:
         parts += ["## Road prior: roughness, IRI intervals, bands (Table 4 grid, per class)", "",
                   _road(results, grid).write(folder, f"{prefix}_road"), ""]
-    for name in ("latent", "matern", "matern-tail"):
+    for name in ("latent", "matern", "matern-tail", "matern-shared"):
         if name in variants:
             parts += [f"## Prior `{name}`: the corner frequency chosen by maximum likelihood",
                       "", _latent(results, grid + sweep, name).write(folder, f"{prefix}_{name}"),

@@ -1,0 +1,185 @@
+"""Tests of the shared-road prior (vbi.identification.shared_road) against dense Gaussian algebra.
+
+Reference: the joint Gaussian of the stacked states and observations (accelerations and the
+relations' zeros) of the model itself, built directly from ``x_j = T^{j−1} x_1 + Σ_{i<j}
+T^{j−1−i} η_i`` and conditioned by a dense solve (no filter). At 100 Hz and 22 m/s the
+half-car's rear axle is 21.6 samples behind the front, so the state has 36 entries and a
+record of 60 samples is 2160 stacked states.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+import vbi
+from vbi.errors import ParameterError
+from vbi.identification import latent, road, shared_road
+
+FS = 100.0
+SPEED = 22.0
+CORNER = 8.0  # Hz
+LAM = 4e-8  # (m/s²)²/N²
+SIGMA2 = 3e-3  # (m/s²)²
+
+
+@pytest.fixture(scope="module")
+def vehicle():
+    return vbi.load_vehicle("halfcar")
+
+
+@pytest.fixture(scope="module")
+def model(vehicle):
+    base = latent.latent_force_model(vehicle, vehicle.default_sensors, FS, CORNER, CORNER)
+    return shared_road.shared_road_model(base, vehicle.axle_offsets, SPEED, LAM, SIGMA2)
+
+
+def _simulate(model, n_samples, rng):
+    """A record of the unconditioned model: accelerations only (the relations' draws left)."""
+    n = model.transition.shape[0]
+    x = road.covariance_square_root(model.start) @ rng.standard_normal(n)
+    root = road.covariance_square_root(model.process)
+    n_sensors = model.base.observation.shape[0]
+    data = np.empty((n_samples, n_sensors))
+    for j in range(n_samples):
+        data[j] = (model.observation[:n_sensors] @ x
+                   + math.sqrt(SIGMA2) * rng.standard_normal(n_sensors))
+        x = model.transition @ x + root @ rng.standard_normal(n)
+    return data
+
+
+def _dense(model, n_samples):
+    """Covariance of the stacked states and the stacked observation matrix and noise."""
+    T, Q, C = model.transition, model.process, model.observation
+    n, m = T.shape[0], C.shape[0]
+    cov = np.zeros((n_samples * n, n_samples * n))
+    cov[:n, :n] = model.start
+    for j in range(1, n_samples):  # Cov(x_j, x_i) = T Cov(x_{j−1}, x_i) (i < j)
+        rows = slice(j * n, (j + 1) * n)
+        previous = slice((j - 1) * n, j * n)
+        cov[rows, : j * n] = T @ cov[previous, : j * n]
+        cov[rows, rows] = T @ cov[previous, previous] @ T.T + Q
+        cov[: j * n, rows] = cov[rows, : j * n].T
+    H = np.kron(np.eye(n_samples), C)
+    noise = np.tile(model.noise, n_samples)
+    return cov, H, noise, m
+
+
+def _observations(model, data):
+    observed = np.zeros((data.shape[0], model.observation.shape[0]))
+    observed[:, : data.shape[1]] = data
+    return observed.ravel()
+
+
+def _gaussian_log_density(values, covariance):
+    sign, log_det = np.linalg.slogdet(covariance)
+    assert sign > 0
+    return -0.5 * (values.size * math.log(2 * math.pi) + log_det
+                   + values @ np.linalg.solve(covariance, values))
+
+
+def test_smoother_equals_dense_conditioning(model):
+    """Means and force variances of the filter/smoother, and ``log p(d | model) =
+    log p(d, 0) − log p(0)``, against the dense conditional Gaussian, to 1e-8."""
+    n_samples = 60
+    data = _simulate(model, n_samples, np.random.default_rng(1))
+    cov, H, noise, m = _dense(model, n_samples)
+    o = _observations(model, data)
+    S = H @ cov @ H.T + np.diag(noise)
+    gain = np.linalg.solve(S, H @ cov).T
+    mean = (gain @ o).reshape(n_samples, -1)
+    posterior = cov - gain @ H @ cov
+    n = model.transition.shape[0]
+    f = np.zeros((model.base.force_rows.shape[0], n))
+    f[:, : model.n_x] = model.base.force_rows
+    force_var = np.array([np.diag(f @ posterior[j * n : (j + 1) * n, j * n : (j + 1) * n] @ f.T)
+                          for j in range(n_samples)])
+    relations = np.flatnonzero(np.tile(np.arange(m) >= data.shape[1], n_samples))
+    dense_ll = (_gaussian_log_density(o, S)
+                - _gaussian_log_density(o[relations], S[np.ix_(relations, relations)]))
+
+    result = shared_road.smooth(model, data)
+    assert result.steady == n_samples - 1  # the record is shorter than the filter's settling
+    expected = mean[:, : model.n_x]
+    assert np.all(np.abs(result.states - expected) <= 1e-8 * np.abs(expected).max(axis=0))
+    np.testing.assert_allclose(result.force_variances, force_var, rtol=1e-8)
+    assert result.log_likelihood == pytest.approx(dense_ll, rel=1e-8)
+    assert shared_road.log_likelihood(model, data) == pytest.approx(dense_ll, rel=1e-8)
+
+
+def test_posterior_draws_have_the_smoother_mean_and_covariance(model):
+    """4000 draws of ``w_v`` against the dense posterior: sample means within 4 standard
+    errors, sample variances within 12 % (the standard error of a variance from 4000 draws is
+    2.2 %), at every sample of a 40-sample record."""
+    n_samples, n_draws = 40, 4000
+    data = _simulate(model, n_samples, np.random.default_rng(2))
+    cov, H, noise, _ = _dense(model, n_samples)
+    o = _observations(model, data)
+    S = H @ cov @ H.T + np.diag(noise)
+    gain = np.linalg.solve(S, H @ cov).T
+    n = model.transition.shape[0]
+    w = np.zeros((model.base.displacement_rows.shape[0], n))
+    w[:, : model.n_x] = model.base.displacement_rows
+    W = np.kron(np.eye(n_samples), w)
+    mean = (W @ gain @ o).reshape(n_samples, -1)
+    variance = np.diag(W @ (cov - gain @ H @ cov) @ W.T).reshape(n_samples, -1)
+    draws = shared_road.posterior_draws(model, data, n_draws, 7, model.base.displacement_rows)
+    assert draws.shape == (n_draws, n_samples, 2)
+    std_error = np.sqrt(variance / n_draws)
+    assert np.all(np.abs(draws.mean(axis=0) - mean) <= 4.0 * std_error)
+    np.testing.assert_allclose(draws.var(axis=0, ddof=1), variance, rtol=0.12)
+
+
+def test_held_gain_matches_the_full_recursion(model, monkeypatch):
+    """On a record long enough for the filter to settle, holding its gain changes the forces
+    and the displacements under the wheels by less than 1e-5 of their scale (measured 7e-7
+    and 2e-7; the body pitch, which only the relation between the wheels sees, 1.3e-5 of its
+    scale), the force variances by less than 1e-5 and ``log p`` by less than 0.5."""
+    data = _simulate(model, 1500, np.random.default_rng(3))
+    held = shared_road.smooth(model, data)
+    assert held.steady < 1000
+    monkeypatch.setattr(shared_road, "STEADY_TOLERANCE", 0.0)
+    monkeypatch.setattr(shared_road, "STEADY_LOG_DET", -1.0)
+    full = shared_road.smooth(model, data)
+    assert full.steady == data.shape[0] - 1
+    for rows in (model.base.force_rows, model.base.displacement_rows):
+        expected = full.states @ rows.T
+        error = np.abs(held.states @ rows.T - expected).max(axis=0)
+        assert np.all(error <= 1e-5 * np.abs(expected).max(axis=0))
+    scale = np.abs(full.states).max(axis=0)
+    assert np.all(np.abs(held.states - full.states) <= 1e-4 * scale)
+    np.testing.assert_allclose(held.force_variances, full.force_variances, rtol=1e-5)
+    assert abs(held.log_likelihood - full.log_likelihood) < 0.5
+
+
+def test_relations_tie_the_wheels_to_one_road(vehicle):
+    """Without noise in the relation (and no bridge), the smoothed rear-wheel displacement is
+    the front's one spacing earlier: the relation the prior is conditioned on."""
+    base = latent.latent_force_model(vehicle, vehicle.default_sensors, FS, CORNER, CORNER)
+    model = shared_road.shared_road_model(base, vehicle.axle_offsets, SPEED, LAM, SIGMA2)
+    data = _simulate(model, 200, np.random.default_rng(4))
+    w = shared_road.smooth(model, data).states @ base.displacement_rows.T
+    delay = model.delays[1]
+    j = np.arange(30, 200)
+    front = np.interp(j - delay, np.arange(200), w[:, 0])
+    difference = w[j, 1] - front
+    # what is left is Δ (the bridge's term, 0.2 mm std) and the interpolation: far below w
+    assert np.std(difference) < 0.1 * np.std(w[j, 1])
+
+
+def test_bad_input_is_refused(vehicle, model):
+    base = model.base
+    with pytest.raises(ParameterError, match="at least two axles"):
+        shared_road.shared_road_model(base, np.array([0.0]), SPEED, LAM, SIGMA2)
+    with pytest.raises(ParameterError, match="speed"):
+        shared_road.shared_road_model(base, vehicle.axle_offsets, -1.0, LAM, SIGMA2)
+    with pytest.raises(ParameterError, match="one sample behind"):
+        shared_road.shared_road_model(base, np.array([0.01, 0.0]), SPEED, LAM, SIGMA2)
+    damped = dataclasses.replace(base, displacement_rows=None)
+    with pytest.raises(ParameterError, match="undamped"):
+        shared_road.shared_road_model(damped, vehicle.axle_offsets, SPEED, LAM, SIGMA2)
+    with pytest.raises(ParameterError, match="data"):
+        shared_road.smooth(model, np.zeros((10, 3)))

@@ -1,0 +1,631 @@
+"""The Matérn-3/2 force prior with the wheels on one road: the rear wheels meet the front's road.
+
+The latent-force priors (:mod:`vbi.identification.latent`) take the tyre force of each axle
+as an independent process, so the contact displacement ``w_k = Lᵀ_k y − F_k / k_t`` under each
+wheel (Eq. 3–4) is estimated as if every wheel ran on a road of its own. At a constant speed
+``v`` wheel ``k`` runs where the leading wheel ran ``τ_k = s_k / v`` earlier (``s_k`` its
+distance behind the leading axle):
+
+    w_k(t) = w_1(t − τ_k) + Δ_k(t),
+
+with ``Δ_k`` the difference of the bridge's deflection at the same point at the two times (zero
+off the bridge). This module conditions the Matérn-3/2 model of one corner frequency and λ on
+that relation. The state is the Matérn model's ``x = {y, ẏ, g, s}`` (``n_x = 2 n_dof + 2
+n_axles``), a delay line ``ζ_i = w_1(t_j − i h)``, ``i = 1 … D + 1`` with ``D = ⌊max τ_k / h⌋``
+(``ζ_1(j + 1) = w_1(j)``, ``ζ_{i+1}(j + 1) = ζ_i(j)``: no noise), and per following axle the two
+states of a Matérn-3/2 process ``Δ_k`` (standard deviation :data:`DISCREPANCY_STD`, corner
+:data:`DISCREPANCY_CORNER`); the relation is a further observation of zero,
+
+    0 = Lᵀ_k y − F_k / k_t − [(1 − α_k) ζ_{D_k} + α_k ζ_{D_k + 1}] − Δ_k + ε_k,
+
+``τ_k / h = D_k + α_k`` (the road linear between samples, ``h v`` = 22 mm apart at 22 m/s and
+1 kHz; ``ε_k`` of standard deviation :data:`INTERPOLATION_STD` takes up that interpolation).
+For the half-car at 22 m/s and 1 kHz that is 230 states (12 + 216 + 2).
+
+Start. The record is a window of a longer drive: the Matérn model's observable part (forces
+and suspension states) starts from its stationary prior, the rigid-body positions and
+velocities of the free vehicle, which the relation makes observable (a pitch of the vehicle
+moves its wheels apart on the road; only a common heave stays unseen), start unknown
+(standard deviations :data:`START_POSITION_STD`, :data:`START_VELOCITY_STD`), and so does the
+road between the wheels, which the rear wheels cross first (:data:`START_ROAD_STD` a sample).
+The filter is therefore time-varying: a Kalman filter over the full state whose covariance
+prediction uses the structure of the transition (the delay line is a shift), ``O(n² m)`` a
+step, then the smoother of Durbin & Koopman (2012, §4.4: ``r_{j−1}``, the fast state smoother)
+for the means and the backward recursion of ``N_j`` for the variances of the forces.
+
+Hyperparameters. The corner frequency, λ and σ² are those of the independent Matérn prior
+(:func:`vbi.identification.latent.estimate_matern` at the same λ: its most likely corner and
+σ²): the conditioning halves the prior variance of what the wheels share, and the study of
+this prior (docs/uncertainty.md, session 12) measures the force error against λ; the
+discrepancy and start standard deviations are stated constants.
+
+Units SI: ``w`` [m], forces [N], accelerations [m/s²]. Force sign as in
+:mod:`vbi.identification.latent` (``F`` positive in extension, ``g = −F``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from vbi import _checks
+from vbi.errors import ParameterError
+from vbi.identification import latent, road
+from vbi.identification.registry import Estimate, LamChoice, Problem
+from vbi.seeds import derived_seed
+
+__all__ = [
+    "DISCREPANCY_CORNER",
+    "DISCREPANCY_STD",
+    "INTERPOLATION_STD",
+    "START_POSITION_STD",
+    "START_ROAD_STD",
+    "START_VELOCITY_STD",
+    "SharedRoadModel",
+    "SharedRoadPosterior",
+    "choose",
+    "estimate",
+    "log_likelihood",
+    "posterior_draws",
+    "relations_log_likelihood",
+    "shared_road_model",
+    "smooth",
+]
+
+#: Standard deviation of the bridge's deflection difference ``Δ_k`` [m] (the deflection under a
+#: heavy vehicle on a short-span bridge is of the order of millimetres; off the bridge it is 0).
+DISCREPANCY_STD = 2e-4
+#: Corner frequency of ``Δ_k`` [Hz]: a vehicle crosses a span in about a second.
+DISCREPANCY_CORNER = 1.0
+#: Standard deviation of the linear interpolation of the road between samples [m].
+INTERPOLATION_STD = 2e-6
+#: Standard deviations of the rigid-body positions [m or rad] and velocities [m/s or rad/s]
+#: of the vehicle, and of the road between the wheels [m], at the first sample.
+START_POSITION_STD = 0.05
+START_VELOCITY_STD = 0.1
+START_ROAD_STD = 0.05
+
+
+@dataclass(frozen=True)
+class SharedRoadModel:
+    """The Matérn-3/2 model of one corner and λ conditioned on one road (module docstring).
+
+    Attributes
+    ----------
+    base : LatentForceModel
+        The independent Matérn-3/2 model (state ``x``, ``n_x`` entries).
+    transition, process : ndarray, shape (n, n)
+        ``T`` and the process covariance [state units²] of the full state
+        ``{x, ζ_1 … ζ_{D+1}, Δ}``.
+    observation : ndarray, shape (m, n)
+        Sensors (rows ``0 … n_sensors − 1``) and the relation of each following axle.
+    noise : ndarray, shape (m,)
+        Variances of the observation noise: σ² [(m/s²)²] and ``ε²`` [m²].
+    start : ndarray, shape (n, n)
+        Covariance of the state at the first sample.
+    delays : ndarray, shape (n_axles,) [samples]
+        ``τ_k / h`` of each axle behind the leading one (0 for it).
+    leading : int
+        Index of the leading axle.
+    n_x, n_delay : int
+        Length of ``x`` and of the delay line (``D + 1``).
+    """
+
+    base: latent.LatentForceModel
+    transition: np.ndarray
+    process: np.ndarray
+    observation: np.ndarray
+    noise: np.ndarray
+    start: np.ndarray
+    delays: np.ndarray
+    leading: int
+
+    n_x: int
+    n_delay: int
+
+    def predict(self, matrix: np.ndarray) -> np.ndarray:
+        """``T @ matrix`` (rows are states), the delay line applied as a shift."""
+        n_x, n_delay = self.n_x, self.n_delay
+        out = np.empty_like(matrix)
+        T = self.transition
+        out[:n_x] = T[:n_x, :n_x] @ matrix[:n_x]
+        out[n_x] = T[n_x, :n_x] @ matrix[:n_x]
+        out[n_x + 1 : n_x + n_delay] = matrix[n_x : n_x + n_delay - 1]
+        rest = slice(n_x + n_delay, None)
+        out[rest] = T[rest, rest] @ matrix[rest]
+        return out
+
+    def predict_transposed(self, vector: np.ndarray) -> np.ndarray:
+        """``Tᵀ @ vector`` (rows are states)."""
+        n_x, n_delay = self.n_x, self.n_delay
+        T = self.transition
+        out = np.empty_like(vector)
+        out[:n_x] = T[:n_x, :n_x].T @ vector[:n_x] + np.multiply.outer(
+            T[n_x, :n_x], vector[n_x])
+        out[n_x : n_x + n_delay - 1] = vector[n_x + 1 : n_x + n_delay]
+        out[n_x + n_delay - 1] = 0.0
+        rest = slice(n_x + n_delay, None)
+        out[rest] = T[rest, rest].T @ vector[rest]
+        return out
+
+
+def _matern_pair(std: float, corner: float, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact discretisation of a Matérn-3/2 process of standard deviation ``std`` and corner
+    ``corner`` [Hz]: ``(T, Q)`` of the state ``{Δ, Δ̇}``."""
+    omega = 2.0 * math.pi * corner
+    generator = np.array([[0.0, 1.0], [-omega**2, -2.0 * omega]])
+    spread = np.array([[0.0, 0.0], [0.0, 4.0 * omega**3 * std**2]])
+    block = np.zeros((4, 4))
+    block[:2, :2] = -generator
+    block[:2, 2:] = spread
+    block[2:, 2:] = generator.T
+    exponential = scipy.linalg.expm(block * h)
+    transition = exponential[2:, 2:].T
+    process = transition @ exponential[:2, 2:]
+    return transition, 0.5 * (process + process.T)
+
+
+def shared_road_model(base: latent.LatentForceModel, axle_offsets: np.ndarray, speed: float,
+                      lam: float, noise_variance: float) -> SharedRoadModel:
+    """The model of the module docstring around ``base`` at λ and σ².
+
+    Parameters
+    ----------
+    base : LatentForceModel
+        A Matérn-3/2 model (``low_corner == corner_frequency``) with ``displacement_rows``.
+    axle_offsets : ndarray, shape (n_axles,) [m]
+        Longitudinal position of each axle, positive forward (:attr:`vbi.vehicle.Vehicle.
+        axle_offsets`).
+    speed : float [m/s]
+    lam : float [(m/s²)² / N²]
+    noise_variance : float [(m/s²)²]
+    """
+    if base.displacement_rows is None:
+        raise ParameterError("the shared-road prior needs undamped contact elements (tyres): "
+                             "w_v = Lᵀy − F/k_t must be a combination of the states")
+    offsets = np.asarray(axle_offsets, dtype=float)
+    if offsets.size < 2:
+        raise ParameterError(f"the shared-road prior needs at least two axles, got "
+                             f"{offsets.size}")
+    if not (math.isfinite(speed) and speed > 0.0):
+        raise ParameterError(f"speed must be a positive number [m/s], got {speed!r}")
+    h = base.time_step
+    leading = int(np.argmax(offsets))
+    delays = (offsets[leading] - offsets) / (speed * h)
+    following = [k for k in range(offsets.size) if k != leading]
+    if min(delays[following]) < 1.0:
+        raise ParameterError(
+            f"the shared-road prior needs every axle at least one sample behind the leading "
+            f"one; axle offsets {offsets.tolist()} m at {speed} m/s and {1.0 / h:g} Hz")
+    n_x = base.n_state
+    n_delay = int(math.floor(delays.max())) + 1
+    n = n_x + n_delay + 2 * len(following)
+    scale = float(base.process_scale(lam)) * noise_variance  # q [N²/s³]
+    T = np.zeros((n, n))
+    Q = np.zeros((n, n))
+    start = np.zeros((n, n))
+    T[:n_x, :n_x] = base.transition
+    Q[:n_x, :n_x] = base.process * scale
+    w_rows = base.displacement_rows
+    T[n_x, :n_x] = w_rows[leading]  # ζ_1(j + 1) = w_1(j)
+    T[n_x + 1 : n_x + n_delay, n_x : n_x + n_delay - 1] = np.eye(n_delay - 1)
+    # start: the observable part of x from its stationary prior, rigid modes unknown
+    V, U = base.observable_basis, base.rigid_basis
+    Tz = V.T @ base.transition @ V
+    prior = scipy.linalg.solve_discrete_lyapunov(Tz, V.T @ Q[:n_x, :n_x] @ V)
+    k = U.shape[1] // 2
+    start[:n_x, :n_x] = (V @ prior @ V.T + START_POSITION_STD**2 * U[:, :k] @ U[:, :k].T
+                         + START_VELOCITY_STD**2 * U[:, k:] @ U[:, k:].T)
+    start[n_x : n_x + n_delay, n_x : n_x + n_delay] = START_ROAD_STD**2 * np.eye(n_delay)
+    n_sensors = base.observation.shape[0]
+    C = np.zeros((n_sensors + len(following), n))
+    C[:n_sensors, :n_x] = base.observation
+    pair_T, pair_Q = _matern_pair(DISCREPANCY_STD, DISCREPANCY_CORNER, h)
+    pair_start = scipy.linalg.solve_discrete_lyapunov(pair_T, pair_Q)
+    for i, axle in enumerate(following):
+        pair = slice(n_x + n_delay + 2 * i, n_x + n_delay + 2 * i + 2)
+        T[pair, pair], Q[pair, pair], start[pair, pair] = pair_T, pair_Q, pair_start
+        whole = int(math.floor(delays[axle]))
+        alpha = delays[axle] - whole
+        row = C[n_sensors + i]
+        row[:n_x] = w_rows[axle]
+        row[n_x + whole - 1] -= 1.0 - alpha  # ζ_D = w_1(j − D)
+        row[n_x + whole] -= alpha
+        row[pair.start] = -1.0
+    noise = np.concatenate([np.full(n_sensors, float(noise_variance)),
+                            np.full(len(following), INTERPOLATION_STD**2)])
+    return SharedRoadModel(base=base, transition=T, process=Q, observation=C, noise=noise,
+                           start=start, delays=delays, leading=leading, n_x=n_x,
+                           n_delay=n_delay)
+
+
+#: The filter's gain counts as converged, and is held from then on, once its largest change in
+#: a step is below this share of its largest entry for :data:`STEADY_STEPS` steps in a row
+#: (the same test holds ``N_j`` of the backward pass); the recursion's own rounding keeps
+#: the change at 1e-9 to 1e-8 (measured on the half-car's crossings, session 12).
+STEADY_TOLERANCE = 1e-8
+STEADY_STEPS = 20
+#: The relations' filter counts as steady once the mean of ``log det F_j`` over a window of
+#: :data:`LOG_DET_WINDOW` steps moves by less than this from the previous window's; what the
+#: rest of its drift adds to ``log p(0)`` then is about 0.1 (half-car, 22 m/s, session 12).
+STEADY_LOG_DET = 1e-5
+LOG_DET_WINDOW = 100
+#: Steps between the symmetrisations of the filter's covariance (against rounding drift).
+SYMMETRISE_EVERY = 50
+
+
+@dataclass(frozen=True)
+class _Filtered:
+    """A time-varying filter run, held stationary from step ``steady`` on.
+
+    ``gains[j]`` (``K_j = T P_j Cᵀ F_j⁻¹``), ``filtered[j]`` (``P_j Cᵀ F_j⁻¹``),
+    ``innovation_inverse[j]`` and ``maps[j]`` (``P_j Aᵀ`` of the rows ``A`` asked for) for
+    ``j < steady``, and at index ``steady`` the stationary values; ``log_det[j]`` likewise.
+    """
+
+    gains: np.ndarray
+    filtered: np.ndarray
+    innovation_inverse: np.ndarray
+    maps: np.ndarray
+    log_det: np.ndarray
+    steady: int
+
+    def at(self, j: int) -> int:
+        return min(j, self.steady)
+
+
+def _run_filter(model: SharedRoadModel, C: np.ndarray, R: np.ndarray, n_samples: int,
+                rows: np.ndarray, *, log_det_only: bool = False) -> _Filtered:
+    """The covariance recursion of the filter for observation rows ``C`` and noise ``R``, from
+    ``P_1 = model.start``, until its gain is steady (:data:`STEADY_TOLERANCE`); ``rows``
+    (k, n): the maps ``P_j rowsᵀ`` kept for variances. ``log_det_only``: only ``log det F_j``
+    is wanted (the relations' filter, whose gain converges slowly while ``log det F_j``
+    settles): steady once its mean over :data:`LOG_DET_WINDOW` steps moves by less than
+    :data:`STEADY_LOG_DET` from the previous window's."""
+    support = np.flatnonzero(np.any(C != 0.0, axis=0))
+    C_s = C[:, support]
+    driven = np.flatnonzero(np.any(model.process != 0.0, axis=0))
+    driven_block = np.ix_(driven, driven)
+    Q_driven = model.process[driven_block]
+    gains, filtered, inverse, maps, log_det = [], [], [], [], []
+    P = model.start.copy()
+    quiet = 0
+    for j in range(n_samples):
+        PC = P[:, support] @ C_s.T
+        F = C_s @ PC[support] + R
+        F_inv = np.linalg.inv(F)
+        F_inv = 0.5 * (F_inv + F_inv.T)
+        gain_filtered = PC @ F_inv
+        log_det.append(np.linalg.slogdet(F)[1])
+        if log_det_only:
+            w = LOG_DET_WINDOW
+            steady = (j + 1 >= 2 * w and (j + 1) % w == 0 and abs(
+                np.mean(log_det[-w:]) - np.mean(log_det[-2 * w : -w])) <= STEADY_LOG_DET)
+        else:
+            K = model.predict(gain_filtered)
+            if gains:
+                change = np.max(np.abs(K - gains[-1]))
+                quiet = quiet + 1 if change <= STEADY_TOLERANCE * np.max(np.abs(K)) else 0
+            steady = quiet >= STEADY_STEPS
+            gains.append(K)
+            filtered.append(gain_filtered)
+            inverse.append(F_inv)
+            maps.append(P @ rows.T)
+        if steady or j == n_samples - 1:
+            break
+        P -= gain_filtered @ PC.T
+        P = model.predict(model.predict(P).T)
+        P[driven_block] += Q_driven
+        if j % SYMMETRISE_EVERY == 0:
+            P = 0.5 * (P + P.T)
+    if log_det_only:
+        return _Filtered(np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0), np.array(log_det),
+                         len(log_det) - 1)
+    return _Filtered(np.array(gains), np.array(filtered), np.array(inverse), np.array(maps),
+                     np.array(log_det), len(gains) - 1)
+
+
+def _innovations(model: SharedRoadModel, run: _Filtered, C: np.ndarray,
+                 observed: np.ndarray) -> np.ndarray:
+    """Innovations ``v_j = o_j − C a_j`` of ``observed`` (n_samples, m[, k]), from
+    ``a_1 = 0``."""
+    a = np.zeros((model.process.shape[0], *observed.shape[2:]))
+    innovations = np.empty_like(observed)
+    for j in range(observed.shape[0]):
+        v = observed[j] - C @ a
+        innovations[j] = v
+        a = model.predict(a + run.filtered[run.at(j)] @ v)
+    return innovations
+
+
+def _smoothed_states(model: SharedRoadModel, run: _Filtered, C: np.ndarray,
+                     innovations: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """Smoothed means of ``rows @ x`` (``rows`` (k, n_x) on the Matérn model's states), shape
+    (N, k[, n_draws]), from the innovations (N, m[, n_draws]) of a filter run from ``a_1 = 0``.
+
+    Backward ``r_{j−1} = Cᵀ F_j⁻¹ v_j + L_jᵀ r_j`` from ``r_N = 0`` (``L_j = T − K_j C``),
+    keeping ``r_j`` only on the states that ``Q`` touches; then the fast state smoother
+    (D&K 2012, §4.6.2) ``x̂_1 = P_1 r_0``, ``x̂_{j+1} = T x̂_j + Q r_j``.
+    """
+    n = model.process.shape[0]
+    n_samples = innovations.shape[0]
+    keep = np.flatnonzero(np.any(model.process != 0.0, axis=0))
+    r = np.zeros((n, *innovations.shape[2:]))
+    kept = np.empty((n_samples + 1, keep.size, *innovations.shape[2:]))
+    kept[n_samples] = 0.0
+    for j in range(n_samples - 1, -1, -1):
+        i = run.at(j)
+        r = model.predict_transposed(r) + C.T @ (run.innovation_inverse[i] @ innovations[j]
+                                                 - run.gains[i].T @ r)
+        kept[j] = r[keep]
+    Q = model.process[:, keep]
+    x = model.start @ r
+    states = np.empty((n_samples, rows.shape[0], *innovations.shape[2:]))
+    for j in range(n_samples):
+        states[j] = rows @ x[: model.n_x]
+        x = model.predict(x) + Q @ kept[j + 1]
+    return states
+
+
+def _force_variances(model: SharedRoadModel, run: _Filtered, C: np.ndarray, rows: np.ndarray,
+                     n_samples: int) -> np.ndarray:
+    """``Var A x_j = A P_j Aᵀ − (P_j Aᵀ)ᵀ N_{j−1} (P_j Aᵀ)``, with
+    ``N_{j−1} = Cᵀ F_j⁻¹ C + L_jᵀ N_j L_j`` from ``N_N = 0`` (held once steady while the
+    filter is); shape (N, k)."""
+    n = model.process.shape[0]
+    support = np.flatnonzero(np.any(C != 0.0, axis=0))
+    C_s = C[:, support]
+    block = np.ix_(support, support)
+    N = np.zeros((n, n))
+    out = np.empty((n_samples, rows.shape[0]))
+    quiet, held = 0, False
+    for j in range(n_samples - 1, -1, -1):
+        i = run.at(j)
+        if not (held and i == run.steady):
+            K = run.gains[i]
+            NK = N @ K
+            W = model.predict_transposed(NK) @ C_s  # Tᵀ N K C on the support's columns
+            inner = run.innovation_inverse[i] + K.T @ NK  # F⁻¹ + Kᵀ N K
+            new = model.predict_transposed(model.predict_transposed(N).T)  # Tᵀ N T
+            new[:, support] -= W
+            new[support, :] -= W.T
+            new[block] += C_s.T @ inner @ C_s
+            new = 0.5 * (new + new.T)
+            if i == run.steady:
+                change = np.max(np.abs(new - N))
+                quiet = quiet + 1 if change <= STEADY_TOLERANCE * np.max(np.abs(new)) else 0
+                held = quiet >= STEADY_STEPS
+            N = new
+        maps = run.maps[i]
+        out[j] = np.einsum("nk,kn->k", maps, rows) - np.einsum("nk,nk->k", maps, N @ maps)
+    return out
+
+
+def _log_likelihood(run: _Filtered, innovations: np.ndarray) -> float:
+    """Prediction-error decomposition of ``log p`` of the observations behind ``innovations``."""
+    index = np.minimum(np.arange(innovations.shape[0]), run.steady)
+    quadratic = np.einsum("jm,jmn,jn->", innovations, run.innovation_inverse[index],
+                          innovations)
+    return float(-0.5 * (run.log_det[index].sum() + quadratic
+                         + innovations.size * math.log(2.0 * math.pi)))
+
+
+@dataclass(frozen=True)
+class SharedRoadPosterior:
+    """Posterior of the shared-road model for one record.
+
+    Attributes
+    ----------
+    states : ndarray, shape (n_samples, n_x)
+        Smoothed means of the Matérn model's state ``x = {y, ẏ, g, s}``.
+    force_variances : ndarray, shape (n_samples, n_axles) [N²]
+    log_likelihood : float
+        ``log p(d | model) = log p(d, 0) − log p(0)``: the accelerations' likelihood under
+        the prior conditioned on the relations (their zero observations' likelihood under
+        the unconditioned prior taken out).
+    steady : int
+        The step from which the filter's gain was held (its covariance recursion converged).
+    """
+
+    states: np.ndarray
+    force_variances: np.ndarray
+    log_likelihood: float
+    steady: int
+
+
+def _observed(model: SharedRoadModel, data: np.ndarray) -> np.ndarray:
+    data = np.asarray(data, dtype=float)
+    n_sensors = model.base.observation.shape[0]
+    if data.ndim != 2 or data.shape[1] != n_sensors or not np.all(np.isfinite(data)):
+        raise ParameterError(f"data must be a finite (n_samples, {n_sensors}) array, got "
+                             f"shape {data.shape}")
+    observed = np.zeros((data.shape[0], model.observation.shape[0]))
+    observed[:, :n_sensors] = data
+    return observed
+
+
+def _force_rows(model: SharedRoadModel) -> np.ndarray:
+    rows = np.zeros((model.base.force_rows.shape[0], model.process.shape[0]))
+    rows[:, : model.n_x] = model.base.force_rows
+    return rows
+
+
+def relations_log_likelihood(model: SharedRoadModel, n_samples: int) -> float:
+    """``log p(0)``: the relations' zero observations under the unconditioned prior (the
+    filter of the relations alone; all innovations are then 0 − its prediction, 0)."""
+    n_sensors = model.base.observation.shape[0]
+    C = model.observation[n_sensors:]
+    run = _run_filter(model, C, np.diag(model.noise[n_sensors:]), n_samples,
+                      np.zeros((0, model.process.shape[0])), log_det_only=True)
+    index = np.minimum(np.arange(n_samples), run.steady)
+    return float(-0.5 * (run.log_det[index].sum() + n_samples * C.shape[0]
+                         * math.log(2.0 * math.pi)))
+
+
+def smooth(model: SharedRoadModel, data: np.ndarray) -> SharedRoadPosterior:
+    """The filter and the smoothers of the module docstring.
+
+    Parameters
+    ----------
+    model : SharedRoadModel
+    data : ndarray, shape (n_samples, n_sensors) [m/s²]
+    """
+    observed = _observed(model, data)
+    C, R = model.observation, np.diag(model.noise)
+    rows = _force_rows(model)
+    run = _run_filter(model, C, R, observed.shape[0], rows)
+    innovations = _innovations(model, run, C, observed)
+    states = _smoothed_states(model, run, C, innovations, np.eye(model.n_x))
+    value = (_log_likelihood(run, innovations)
+             - relations_log_likelihood(model, observed.shape[0]))
+    return SharedRoadPosterior(states=states,
+                               force_variances=_force_variances(model, run, C, rows,
+                                                                observed.shape[0]),
+                               log_likelihood=value, steady=run.steady)
+
+
+def log_likelihood(model: SharedRoadModel, data: np.ndarray) -> float:
+    """``log p(d | model)`` of :class:`SharedRoadPosterior` without the smoothing."""
+    observed = _observed(model, data)
+    C = model.observation
+    run = _run_filter(model, C, np.diag(model.noise), observed.shape[0],
+                      np.zeros((0, C.shape[1])))
+    return (_log_likelihood(run, _innovations(model, run, C, observed))
+            - relations_log_likelihood(model, observed.shape[0]))
+
+
+def posterior_draws(model: SharedRoadModel, data: np.ndarray, n_draws: int, seed: int,
+                    rows: np.ndarray) -> np.ndarray:
+    """Draws of ``rows @ x`` from the posterior, shape (n_draws, n_samples, k).
+
+    The simulation smoother of Durbin & Koopman (2002): a draw ``x⁺`` of the unconditioned
+    model with its observations ``o⁺`` (accelerations and relations, with their noise), then
+    ``x̃ = x⁺ + E[x | o − o⁺]`` (the smoother's mean of the residual record ``o − o⁺``, whose
+    relations' part is ``−o⁺``: the draws satisfy the relations as the mean does). Draws
+    run in blocks of :data:`DRAW_BLOCK`.
+
+    Parameters
+    ----------
+    model : SharedRoadModel
+    data : ndarray, shape (n_samples, n_sensors) [m/s²]
+    n_draws : int
+    seed : int
+        Seed of ``numpy.random.default_rng``.
+    rows : ndarray, shape (k, n_x)
+        Combinations of the Matérn model's states to return (``displacement_rows``: ``w_v``).
+    """
+    observed = _observed(model, data)
+    C = model.observation
+    n_samples, (m, n) = observed.shape[0], C.shape
+    run = _run_filter(model, C, np.diag(model.noise), n_samples, np.zeros((0, n)))
+    rng = np.random.default_rng(seed)
+    start_root = road.covariance_square_root(model.start)
+    driven = np.flatnonzero(np.any(model.process != 0.0, axis=0))
+    process_root = road.covariance_square_root(model.process[np.ix_(driven, driven)])
+    noise_std = np.sqrt(model.noise)[:, None]
+    draws = np.empty((n_draws, n_samples, rows.shape[0]))
+    for first in range(0, n_draws, DRAW_BLOCK):
+        k = min(DRAW_BLOCK, n_draws - first)
+        x = start_root @ rng.standard_normal((n, k))
+        residual = np.empty((n_samples, m, k))
+        plus = np.empty((n_samples, rows.shape[0], k))
+        for j in range(n_samples):
+            residual[j] = observed[j][:, None] - (C @ x + noise_std * rng.standard_normal((m, k)))
+            plus[j] = rows @ x[: model.n_x]
+            x = model.predict(x)
+            x[driven] += process_root @ rng.standard_normal((driven.size, k))
+        smoothed = _smoothed_states(model, run, C, _innovations(model, run, C, residual), rows)
+        draws[first : first + k] = np.moveaxis(plus + smoothed, 2, 0)
+    return draws
+
+
+#: Posterior draws simulated together (memory: about 5 n_samples kB a draw block).
+DRAW_BLOCK = 50
+#: The λ searched by :func:`choose`, as ``λ_0 2^{−u}`` from the independent Matérn rule's
+#: ``λ_0``: ``u`` from :data:`SEARCH_START` in steps of :data:`SEARCH_STEP`, extended while
+#: the most likely is at an end, within :data:`SEARCH_RANGE`. The start brackets ``u = 1``:
+#: conditioning two independent priors on one road halves the prior variance of what the
+#: wheels share (measured: the likelihood's maximum lies at u ≈ 1, session 12).
+SEARCH_START = (0.5, 1.0, 1.5)
+SEARCH_STEP = 0.5
+SEARCH_RANGE = (-1.0, 3.0)
+
+
+def _model_at(problem: Problem, lam: float) -> SharedRoadModel:
+    if problem.speed is None:
+        raise ParameterError("the shared-road prior needs the vehicle speed (Problem.speed) "
+                             "[m/s]")
+    base, sigma2 = latent.most_likely_model(problem, lam, "matern")
+    return shared_road_model(base, problem.vehicle.axle_offsets, problem.speed, lam, sigma2)
+
+
+def choose(problem: Problem, lam_grid: np.ndarray) -> LamChoice:
+    """λ rule ``"matern-shared-ml"``: maximum marginal likelihood of λ under the shared-road
+    prior.
+
+    ``λ_0`` from the independent Matérn-3/2 rule (:func:`vbi.identification.latent.
+    choose_matern` on ``lam_grid``), then ``log p(d | λ)`` (:func:`log_likelihood`, the model
+    of :func:`estimate` at each λ) at ``λ_0 2^{−u}`` (:data:`SEARCH_START`, ...); the λ
+    returned is the most likely of those evaluated. No scores on the grid.
+    """
+    lam_0 = latent.choose_matern(problem, lam_grid).lam
+    values: dict[float, float] = {}
+
+    def value(u: float) -> float:
+        if u not in values:
+            values[u] = log_likelihood(_model_at(problem, lam_0 * 2.0**-u), problem.data)
+        return values[u]
+
+    for u in SEARCH_START:
+        value(u)
+    while True:
+        best = max(values, key=values.get)
+        low, high = min(values), max(values)
+        if best == low and low - SEARCH_STEP >= SEARCH_RANGE[0]:
+            value(low - SEARCH_STEP)
+        elif best == high and high + SEARCH_STEP <= SEARCH_RANGE[1]:
+            value(high + SEARCH_STEP)
+        else:
+            return LamChoice(lam=float(lam_0 * 2.0**-best))
+
+
+def estimate(problem: Problem, lam: float) -> Estimate:
+    """Method ``"matern-shared"`` of :data:`vbi.identification.registry.METHODS`.
+
+    At λ, the corner frequency and σ² that the independent Matérn-3/2 method takes at λ
+    (:func:`vbi.identification.latent.most_likely_model`), then the posterior with the wheels
+    on one road (module docstring): states ``X̂ = {y, ẏ, g}`` at the sample times, the force
+    standard deviations, and in ``info``: ``noise_variance``, ``corner_frequency`` [Hz],
+    ``log_likelihood`` (:class:`SharedRoadPosterior`), ``forces_at_samples``,
+    ``zero_frequency`` (``inf``), and with ``problem.draws > 0`` the
+    ``contact_displacement_draws`` (n_draws, n_samples, n_axles) [m]
+    (:func:`posterior_draws`) with the std of ``w_v`` from them.
+
+    Raises
+    ------
+    ParameterError
+        Without the speed (``Problem.speed``), for a single axle or axles less than a sample
+        apart, damped contact elements, or a vehicle the latent-force priors refuse.
+    """
+    model = _model_at(problem, _checks.positive("lam", lam))
+    base, sigma2 = model.base, float(model.noise[0])
+    posterior = smooth(model, problem.data)
+    n = base.n_dof
+    forces = posterior.states @ base.force_rows.T
+    states = np.hstack([posterior.states[:, : 2 * n], -forces])
+    info = {"noise_variance": sigma2, "corner_frequency": base.corner_frequency,
+            "log_likelihood": posterior.log_likelihood, "forces_at_samples": True,
+            "zero_frequency": math.inf}
+    w_std = None
+    if problem.draws:
+        w_draws = posterior_draws(model, problem.data, problem.draws,
+                                  derived_seed("shared-road draws", *problem.data.shape),
+                                  base.displacement_rows)
+        w_std = np.std(w_draws, axis=0, ddof=1)
+        info["contact_displacement_draws"] = w_draws
+    return Estimate(states=states,
+                    force_std=np.sqrt(np.maximum(posterior.force_variances, 0.0)),
+                    contact_displacement_std=w_std, info=info)
