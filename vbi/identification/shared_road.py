@@ -46,7 +46,7 @@ Units SI: ``w`` [m], forces [N], accelerations [m/s²]. Force sign as in
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg
@@ -428,12 +428,15 @@ class SharedRoadPosterior:
         the unconditioned prior taken out).
     steady : int
         The step from which the filter's gain was held (its covariance recursion converged).
+    run : optional
+        The filter's gains, for :func:`posterior_draws` of the same record.
     """
 
     states: np.ndarray
     force_variances: np.ndarray
     log_likelihood: float
     steady: int
+    run: _Filtered | None = field(default=None, repr=False, compare=False)
 
 
 def _observed(model: SharedRoadModel, data: np.ndarray) -> np.ndarray:
@@ -484,7 +487,7 @@ def smooth(model: SharedRoadModel, data: np.ndarray) -> SharedRoadPosterior:
     return SharedRoadPosterior(states=states,
                                force_variances=_force_variances(model, run, C, rows,
                                                                 observed.shape[0]),
-                               log_likelihood=value, steady=run.steady)
+                               log_likelihood=value, steady=run.steady, run=run)
 
 
 def log_likelihood(model: SharedRoadModel, data: np.ndarray) -> float:
@@ -498,14 +501,15 @@ def log_likelihood(model: SharedRoadModel, data: np.ndarray) -> float:
 
 
 def posterior_draws(model: SharedRoadModel, data: np.ndarray, n_draws: int, seed: int,
-                    rows: np.ndarray) -> np.ndarray:
+                    rows: np.ndarray, *, _run: _Filtered | None = None) -> np.ndarray:
     """Draws of ``rows @ x`` from the posterior, shape (n_draws, n_samples, k).
 
     The simulation smoother of Durbin & Koopman (2002): a draw ``x⁺`` of the unconditioned
     model with its observations ``o⁺`` (accelerations and relations, with their noise), then
     ``x̃ = x⁺ + E[x | o − o⁺]`` (the smoother's mean of the residual record ``o − o⁺``, whose
     relations' part is ``−o⁺``: the draws satisfy the relations as the mean does). Draws
-    run in blocks of :data:`DRAW_BLOCK`.
+    run in blocks of at most :data:`DRAW_BLOCK`, fewer on long records (a block holds about
+    ``160 n_samples`` bytes a draw; :data:`DRAW_MEMORY`).
 
     Parameters
     ----------
@@ -520,15 +524,17 @@ def posterior_draws(model: SharedRoadModel, data: np.ndarray, n_draws: int, seed
     observed = _observed(model, data)
     C = model.observation
     n_samples, (m, n) = observed.shape[0], C.shape
-    run = _run_filter(model, C, np.diag(model.noise), n_samples, np.zeros((0, n)))
+    run = _run if _run is not None else _run_filter(model, C, np.diag(model.noise), n_samples,
+                                                    np.zeros((0, n)))
     rng = np.random.default_rng(seed)
+    block = int(max(1, min(DRAW_BLOCK, DRAW_MEMORY // (160 * n_samples))))
     start_root = road.covariance_square_root(model.start)
     driven = np.flatnonzero(np.any(model.process != 0.0, axis=0))
     process_root = road.covariance_square_root(model.process[np.ix_(driven, driven)])
     noise_std = np.sqrt(model.noise)[:, None]
     draws = np.empty((n_draws, n_samples, rows.shape[0]))
-    for first in range(0, n_draws, DRAW_BLOCK):
-        k = min(DRAW_BLOCK, n_draws - first)
+    for first in range(0, n_draws, block):
+        k = min(block, n_draws - first)
         x = start_root @ rng.standard_normal((n, k))
         residual = np.empty((n_samples, m, k))
         plus = np.empty((n_samples, rows.shape[0], k))
@@ -542,8 +548,9 @@ def posterior_draws(model: SharedRoadModel, data: np.ndarray, n_draws: int, seed
     return draws
 
 
-#: Posterior draws simulated together (memory: about 5 n_samples kB a draw block).
-DRAW_BLOCK = 50
+#: Posterior draws simulated together, at most, and the memory a block may take [bytes].
+DRAW_BLOCK = 200
+DRAW_MEMORY = 256 * 2**20
 #: The λ searched by :func:`choose`, as ``λ_0 2^{−u}`` from the independent Matérn rule's
 #: ``λ_0``: ``u`` from :data:`SEARCH_START` in steps of :data:`SEARCH_STEP`, extended while
 #: the most likely is at an end, within :data:`SEARCH_RANGE`. The start brackets ``u = 1``:
@@ -623,7 +630,7 @@ def estimate(problem: Problem, lam: float) -> Estimate:
     if problem.draws:
         w_draws = posterior_draws(model, problem.data, problem.draws,
                                   derived_seed("shared-road draws", *problem.data.shape),
-                                  base.displacement_rows)
+                                  base.displacement_rows, _run=posterior.run)
         w_std = np.std(w_draws, axis=0, ddof=1)
         info["contact_displacement_draws"] = w_draws
     return Estimate(states=states,
