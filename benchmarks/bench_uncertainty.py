@@ -14,7 +14,10 @@ samples, Wilson-θ data, SNR 20 dB). Timed, best of ``--repeats``:
   frequency by maximum likelihood (13 corners × the λ grid), bands and 200 posterior draws;
 * the Matérn-3/2 prior with an ``f⁻²`` tail (``lam="matern-tail-ml"``): the Matérn search and
   6 more models with a zero (:data:`vbi.identification.latent.TAIL_RATIOS` on two corners) at
-  each λ, and 200 draws.
+  each λ, and 200 draws;
+* the Matérn-3/2 prior with the wheels on one road (``lam="matern-shared-ml"``): the Matérn
+  rule, then the shared-road likelihood at three or more λ (time-varying filter of 230
+  states), bands and 200 draws; and at one given λ with its force bands (no draws).
 
 Each line prints the best wall time, the CPU time of that call (``time.process_time``: the
 machine may be shared), and the wall-time ratio to DP only; the load average, the path
@@ -64,6 +67,10 @@ def main(argv: list[str] | None = None) -> int:
             lambda: vbi.identify(measurement, vehicle, lam="matern-ml", draws=draws),
         f"Matérn-3/2 prior with f⁻² tail (matern-tail-ml, matern-tail; {draws} draws)":
             lambda: vbi.identify(measurement, vehicle, lam="matern-tail-ml", draws=draws),
+        f"shared road (matern-shared-ml, matern-shared; bands, {draws} draws)":
+            lambda: vbi.identify(measurement, vehicle, lam="matern-shared-ml", draws=draws),
+        f"shared road at a given λ = {default.lam:.3g} (matern-shared; bands, no draws)":
+            lambda: vbi.identify(measurement, vehicle, lam=default.lam, method="matern-shared"),
     }
     print(f"vbi {vbi.__version__}; {platform.machine()}, {os.cpu_count()} CPUs, "
           f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}, "

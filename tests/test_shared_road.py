@@ -183,3 +183,40 @@ def test_bad_input_is_refused(vehicle, model):
         shared_road.shared_road_model(damped, vehicle.axle_offsets, SPEED, LAM, SIGMA2)
     with pytest.raises(ParameterError, match="data"):
         shared_road.smooth(model, np.zeros((10, 3)))
+
+
+def test_identify_with_the_rule_takes_its_most_likely_lambda(default_crossing, monkeypatch):
+    """``vbi.identify(..., lam="matern-shared-ml")`` on 1500 samples of the default crossing:
+    the λ returned is the most likely of those the rule evaluated (factors 2^{−u} of the
+    Matérn rule's λ on the search's lattice), and the method returns forces, bands and draws
+    of the documented shapes."""
+    scenario, response = default_crossing
+    m = response.measure(snr_db=20.0, seed=1)
+    n = 1500
+    measurement = vbi.Measurement(m.signals[:n], m.fs, m.speed, m.sensors, m.axle_positions[:n])
+    lams, values = [], []
+    model_at, log_likelihood = shared_road._model_at, shared_road.log_likelihood
+
+    def model_spy(problem, lam):
+        lams.append(lam)
+        return model_at(problem, lam)
+
+    def value_spy(model, data):
+        values.append(log_likelihood(model, data))
+        return values[-1]
+
+    monkeypatch.setattr(shared_road, "_model_at", model_spy)
+    monkeypatch.setattr(shared_road, "log_likelihood", value_spy)
+    result = vbi.identify(measurement, scenario.vehicle, lam="matern-shared-ml", draws=20)
+    searched = lams[: len(values)]
+    assert len(values) >= 3
+    assert result.lam == searched[int(np.argmax(values))]
+    assert result.method == "matern-shared"
+    assert result.forces.shape == (n, 2) and result.force_std.shape == (n, 2)
+    assert np.all(result.force_std[1:] > 0.0)
+    assert result.info["contact_displacement_draws"].shape == (20, n, 2)
+    lam_0 = vbi.identify(measurement, scenario.vehicle, lam="matern-ml").lam
+    for lam in searched:
+        u = -math.log2(lam / lam_0)
+        assert shared_road.SEARCH_RANGE[0] <= u <= shared_road.SEARCH_RANGE[1]
+        assert u == pytest.approx(round(u / shared_road.SEARCH_STEP) * shared_road.SEARCH_STEP)

@@ -30,7 +30,9 @@ This prior does **not** use that: it treats the wheels as two independent random
 the delay exactly needs the road over the wheelbase as state: ``s v⁻¹ fs`` ≈ 216 further
 states for the half-car at 22 m/s and 1 kHz, a ~10⁴-fold dearer Riccati recursion, beyond
 the time budget of an identification; the independent prior keeps each wheel's roughness
-right and leaves the wheel-to-wheel correlation to the data.
+right and leaves the wheel-to-wheel correlation to the data. The Matérn-3/2 force prior
+with the wheels on one road (:mod:`vbi.identification.shared_road`) carries that state, with
+a time-varying filter instead of the stationary one.
 
 Unobservable part. A rigid-body position of the vehicle standing on a shifted road
 (``y = φ c``, ``ẏ = 0``, ``w = Lᵀ φ c`` for each rigid mode ``φ``) causes no acceleration, and
