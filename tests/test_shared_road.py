@@ -83,7 +83,10 @@ def _gaussian_log_density(values, covariance):
 
 def test_smoother_equals_dense_conditioning(model):
     """Means and force variances of the filter/smoother, and ``log p(d | model) =
-    log p(d, 0) − log p(0)``, against the dense conditional Gaussian, to 1e-8."""
+    log p(d, 0) − log p(0)``, against the dense conditional Gaussian: means to 1e-7 of each
+    state's scale and force variances to 1e-7 (measured up to 4e-8 and 3e-8: the dense
+    observation covariance has a condition number of 7e10, from the broad start against the
+    relations' micrometres), ``log p`` to 1e-8."""
     n_samples = 60
     data = _simulate(model, n_samples, np.random.default_rng(1))
     cov, H, noise, m = _dense(model, n_samples)
@@ -104,8 +107,8 @@ def test_smoother_equals_dense_conditioning(model):
     result = shared_road.smooth(model, data)
     assert result.steady == n_samples - 1  # the record is shorter than the filter's settling
     expected = mean[:, : model.n_x]
-    assert np.all(np.abs(result.states - expected) <= 1e-8 * np.abs(expected).max(axis=0))
-    np.testing.assert_allclose(result.force_variances, force_var, rtol=1e-8)
+    assert np.all(np.abs(result.states - expected) <= 1e-7 * np.abs(expected).max(axis=0))
+    np.testing.assert_allclose(result.force_variances, force_var, rtol=1e-7)
     assert result.log_likelihood == pytest.approx(dense_ll, rel=1e-8)
     assert shared_road.log_likelihood(model, data) == pytest.approx(dense_ll, rel=1e-8)
 
@@ -166,7 +169,7 @@ def test_relations_tie_the_wheels_to_one_road(vehicle):
     j = np.arange(30, 200)
     front = np.interp(j - delay, np.arange(200), w[:, 0])
     difference = w[j, 1] - front
-    # what is left is Δ (the bridge's term, 0.2 mm std) and the interpolation: far below w
+    # what is left is Δ (the bridge term, DISCREPANCY_STD) and the interpolation: far below w
     assert np.std(difference) < 0.1 * np.std(w[j, 1])
 
 

@@ -25,9 +25,12 @@ For the half-car at 22 m/s and 1 kHz that is 230 states (12 + 216 + 2).
 Start. The record is a window of a longer drive: the Matérn model's observable part (forces
 and suspension states) starts from its stationary prior, the rigid-body positions and
 velocities of the free vehicle, which the relation makes observable (a pitch of the vehicle
-moves its wheels apart on the road; only a common heave stays unseen), start unknown
-(standard deviations :data:`START_POSITION_STD`, :data:`START_VELOCITY_STD`), and so does the
-road between the wheels, which the rear wheels cross first (:data:`START_ROAD_STD` a sample).
+moves its wheels apart on the road), start unknown (standard deviations
+:data:`START_POSITION_STD`, :data:`START_VELOCITY_STD`), but for the motions that keep all
+wheels on one straight road (a common height and grade), which the relations do not see and
+which are the reference of ``w_v`` (0 at the first sample, as in the independent prior); so
+does the road between the wheels, which the rear wheels cross first (:data:`START_ROAD_STD` a
+sample).
 The filter is therefore time-varying: a Kalman filter over the full state whose covariance
 prediction uses the structure of the transition (the delay line is a shift), ``O(n² m)`` a
 step, then the smoother of Durbin & Koopman (2012, §4.4: ``r_{j−1}``, the fast state smoother)
@@ -52,7 +55,7 @@ import numpy as np
 import scipy.linalg
 
 from vbi import _checks
-from vbi.errors import ParameterError
+from vbi.errors import ParameterError, SolverError
 from vbi.identification import latent, road
 from vbi.identification.registry import Estimate, LamChoice, Problem
 from vbi.seeds import derived_seed
@@ -75,18 +78,27 @@ __all__ = [
     "smooth",
 ]
 
-#: Standard deviation of the bridge's deflection difference ``Δ_k`` [m] (the deflection under a
-#: heavy vehicle on a short-span bridge is of the order of millimetres; off the bridge it is 0).
-DISCREPANCY_STD = 2e-4
+#: Standard deviation of the bridge's deflection difference ``Δ_k`` [m]: off the bridge it is
+#: 0; on the study's bridges under the half-car ``w_2(t) − w_1(t − τ)`` measured 0.17–0.76 mm
+#: rms (span 15 class A to span 35 class E, session 12); 1 mm instead changed no result by
+#: more than 0.02 points of force RMSE on two span-35 crossings.
+DISCREPANCY_STD = 5e-4
 #: Corner frequency of ``Δ_k`` [Hz]: a vehicle crosses a span in about a second.
 DISCREPANCY_CORNER = 1.0
-#: Standard deviation of the linear interpolation of the road between samples [m].
+#: Standard deviation of the linear interpolation of the road between samples [m] (measured on
+#: the approach: 0.9 µm rms for class A, 15 µm for class E; 15 µm instead of 2 µm changed
+#: nothing measurable on two span-35 crossings).
 INTERPOLATION_STD = 2e-6
 #: Standard deviations of the rigid-body positions [m or rad] and velocities [m/s or rad/s]
-#: of the vehicle, and of the road between the wheels [m], at the first sample.
-START_POSITION_STD = 0.05
-START_VELOCITY_STD = 0.1
-START_ROAD_STD = 0.05
+#: of the vehicle, and of the road between the wheels [m], at the first sample: broad against
+#: what a road holds within a wheelbase (a record's start is unknown), not diffuse: with
+#: 5 m and 1 m/s the covariance filter loses its precision (a likelihood growing without
+#: bound with λ on a class C record), and 5 cm was too narrow for class E roads (session 12:
+#: 5 cm against 0.5 m, log p 94 lower on a class E record, and its IRI 2.1 % high against
+#: 0.35 %).
+START_POSITION_STD = 0.5
+START_VELOCITY_STD = 1.0
+START_ROAD_STD = 0.5
 
 
 @dataclass(frozen=True)
@@ -168,6 +180,35 @@ def _matern_pair(std: float, corner: float, h: float) -> tuple[np.ndarray, np.nd
     return transition, 0.5 * (process + process.T)
 
 
+def _rigid_start(U: np.ndarray, w_rows: np.ndarray, n_dof: int, behind: np.ndarray,
+                 speed: float) -> np.ndarray:
+    """Start covariance of the rigid-body coefficients ``u`` (``x = U u``; positions, then
+    velocities): :data:`START_POSITION_STD` and :data:`START_VELOCITY_STD` on every
+    combination but those that put all wheels on one straight road, ``w_a = a + g (x_a)``
+    (a common height ``a`` and grade ``g``: a vehicle rising at ``g v`` with the pitch of the
+    grade), which the relations do not see (they hold on any straight road); these are the
+    reference of ``w_v`` and start at zero, as the rigid modes of the independent prior do.
+    Variance on them would stay on every delay-line entry, and the relations' differences
+    would cancel it only to rounding.
+
+    ``behind`` (n_axles,) [m]: each axle's distance behind the leading one.
+    """
+    k = U.shape[1] // 2
+    at_wheels = w_rows[:, :n_dof]  # Lᵀ on y (positions) and, on ẏ, on the velocities
+    W_p = at_wheels @ U[:n_dof, :k]
+    W_v = at_wheels @ U[n_dof : 2 * n_dof, k:]
+    n_axles = w_rows.shape[0]
+    ones = np.ones((n_axles, 1))
+    # (c_p, c_v, a, g): W_p c_p = a − g behind, W_v c_v = g v at every wheel
+    system = np.block([[W_p, np.zeros((n_axles, k)), -ones, behind[:, None]],
+                       [np.zeros((n_axles, k)), W_v, np.zeros((n_axles, 1)), -speed * ones]])
+    unseen = scipy.linalg.orth(scipy.linalg.null_space(system)[: 2 * k])
+    keep = np.eye(2 * k) - unseen @ unseen.T
+    scale = np.diag(np.concatenate([np.full(k, START_POSITION_STD),
+                                    np.full(k, START_VELOCITY_STD)]))
+    return keep @ scale @ scale @ keep
+
+
 def shared_road_model(base: latent.LatentForceModel, axle_offsets: np.ndarray, speed: float,
                       lam: float, noise_variance: float) -> SharedRoadModel:
     """The model of the module docstring around ``base`` at λ and σ².
@@ -212,13 +253,13 @@ def shared_road_model(base: latent.LatentForceModel, axle_offsets: np.ndarray, s
     w_rows = base.displacement_rows
     T[n_x, :n_x] = w_rows[leading]  # ζ_1(j + 1) = w_1(j)
     T[n_x + 1 : n_x + n_delay, n_x : n_x + n_delay - 1] = np.eye(n_delay - 1)
-    # start: the observable part of x from its stationary prior, rigid modes unknown
+    # start: the observable part of x from its stationary prior, the rigid modes unknown but
+    # for a common heave of every wheel (unseen: the reference of w_v, 0 at the start)
     V, U = base.observable_basis, base.rigid_basis
     Tz = V.T @ base.transition @ V
     prior = scipy.linalg.solve_discrete_lyapunov(Tz, V.T @ Q[:n_x, :n_x] @ V)
-    k = U.shape[1] // 2
-    start[:n_x, :n_x] = (V @ prior @ V.T + START_POSITION_STD**2 * U[:, :k] @ U[:, :k].T
-                         + START_VELOCITY_STD**2 * U[:, k:] @ U[:, k:].T)
+    rigid = _rigid_start(U, w_rows, base.n_dof, offsets[leading] - offsets, speed)
+    start[:n_x, :n_x] = V @ prior @ V.T + U @ rigid @ U.T
     start[n_x : n_x + n_delay, n_x : n_x + n_delay] = START_ROAD_STD**2 * np.eye(n_delay)
     n_sensors = base.observation.shape[0]
     C = np.zeros((n_sensors + len(following), n))
@@ -299,7 +340,13 @@ def _run_filter(model: SharedRoadModel, C: np.ndarray, R: np.ndarray, n_samples:
         F_inv = np.linalg.inv(F)
         F_inv = 0.5 * (F_inv + F_inv.T)
         gain_filtered = PC @ F_inv
-        log_det.append(np.linalg.slogdet(F)[1])
+        sign, value = np.linalg.slogdet(F)
+        if not (sign > 0.0 and math.isfinite(value)):
+            raise SolverError(
+                f"the shared-road filter lost the positive definiteness of its innovation "
+                f"covariance at sample {j} (its covariance recursion is not accurate for this "
+                f"record and these hyperparameters); use method='matern'")
+        log_det.append(value)
         if log_det_only:
             w = LOG_DET_WINDOW
             steady = (j + 1 >= 2 * w and (j + 1) % w == 0 and abs(
