@@ -86,7 +86,8 @@ def test_smoother_equals_dense_conditioning(model):
     log p(d, 0) − log p(0)``, against the dense conditional Gaussian: means to 1e-7 of each
     state's scale and force variances to 1e-7 (measured up to 4e-8 and 3e-8: the dense
     observation covariance has a condition number of 7e10, from the broad start against the
-    relations' micrometres), ``log p`` to 1e-8."""
+    relations' micrometres), ``log p`` to 1e-5 (absolute: what the rule compares are
+    differences of ``log p``, of order 1–100 between its λ)."""
     n_samples = 60
     data = _simulate(model, n_samples, np.random.default_rng(1))
     cov, H, noise, m = _dense(model, n_samples)
@@ -109,8 +110,8 @@ def test_smoother_equals_dense_conditioning(model):
     expected = mean[:, : model.n_x]
     assert np.all(np.abs(result.states - expected) <= 1e-7 * np.abs(expected).max(axis=0))
     np.testing.assert_allclose(result.force_variances, force_var, rtol=1e-7)
-    assert result.log_likelihood == pytest.approx(dense_ll, rel=1e-8)
-    assert shared_road.log_likelihood(model, data) == pytest.approx(dense_ll, rel=1e-8)
+    assert result.log_likelihood == pytest.approx(dense_ll, abs=1e-5)
+    assert shared_road.log_likelihood(model, data) == pytest.approx(dense_ll, abs=1e-5)
 
 
 def test_posterior_draws_have_the_smoother_mean_and_covariance(model):

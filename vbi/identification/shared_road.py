@@ -90,14 +90,15 @@ DISCREPANCY_CORNER = 1.0
 #: nothing measurable on two span-35 crossings).
 INTERPOLATION_STD = 2e-6
 #: Standard deviations of the rigid-body positions [m or rad] and velocities [m/s or rad/s]
-#: of the vehicle, and of the road between the wheels [m], at the first sample: broad against
-#: what a road holds within a wheelbase (a record's start is unknown), not diffuse: with
-#: 5 m and 1 m/s the covariance filter loses its precision (a likelihood growing without
-#: bound with λ on a class C record), and 5 cm was too narrow for class E roads (session 12:
-#: 5 cm against 0.5 m, log p 94 lower on a class E record, and its IRI 2.1 % high against
-#: 0.35 %).
+#: of the vehicle, and of the road between the wheels [m], at the first sample, on the motions
+#: the relations see (the straight-road motions are the reference: :func:`_rigid_start`):
+#: broad against what a road holds within a wheelbase, not diffuse. Measured (session 12):
+#: 5 cm on the positions and the road gave a class E record a log p 94 lower and an IRI 2.1 %
+#: high (0.5 m: 0.35 %); 1 m/s on the velocities let the covariance filter lose precision (on
+#: 6 of 10 span-15 class A records the likelihood grew as λ fell, and the rule took the end of
+#: its range), 5 m and 1 m/s broke it on a class C record.
 START_POSITION_STD = 0.5
-START_VELOCITY_STD = 1.0
+START_VELOCITY_STD = 0.1
 START_ROAD_STD = 0.5
 
 
