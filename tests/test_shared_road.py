@@ -63,15 +63,17 @@ def _dense(model, n_samples):
         cov[rows, : j * n] = T @ cov[previous, : j * n]
         cov[rows, rows] = T @ cov[previous, previous] @ T.T + Q
         cov[: j * n, rows] = cov[rows, : j * n].T
-    H = np.kron(np.eye(n_samples), C)
-    noise = np.tile(model.noise, n_samples)
-    return cov, H, noise, m
+    # a relation is observed from its start on (model.starts): the rows actually made
+    made = (np.arange(n_samples)[:, None] >= model.starts[None, :]).ravel()
+    H = np.kron(np.eye(n_samples), C)[made]
+    noise = np.tile(model.noise, n_samples)[made]
+    return cov, H, noise, made
 
 
-def _observations(model, data):
+def _observations(model, data, made):
     observed = np.zeros((data.shape[0], model.observation.shape[0]))
     observed[:, : data.shape[1]] = data
-    return observed.ravel()
+    return observed.ravel()[made]
 
 
 def _gaussian_log_density(values, covariance):
@@ -90,8 +92,8 @@ def test_smoother_equals_dense_conditioning(model):
     differences of ``log p``, of order 1–100 between its λ)."""
     n_samples = 60
     data = _simulate(model, n_samples, np.random.default_rng(1))
-    cov, H, noise, m = _dense(model, n_samples)
-    o = _observations(model, data)
+    cov, H, noise, made = _dense(model, n_samples)
+    o = _observations(model, data, made)
     S = H @ cov @ H.T + np.diag(noise)
     gain = np.linalg.solve(S, H @ cov).T
     mean = (gain @ o).reshape(n_samples, -1)
@@ -101,7 +103,8 @@ def test_smoother_equals_dense_conditioning(model):
     f[:, : model.n_x] = model.base.force_rows
     force_var = np.array([np.diag(f @ posterior[j * n : (j + 1) * n, j * n : (j + 1) * n] @ f.T)
                           for j in range(n_samples)])
-    relations = np.flatnonzero(np.tile(np.arange(m) >= data.shape[1], n_samples))
+    m = model.observation.shape[0]
+    relations = np.flatnonzero(np.tile(np.arange(m) >= data.shape[1], n_samples)[made])
     dense_ll = (_gaussian_log_density(o, S)
                 - _gaussian_log_density(o[relations], S[np.ix_(relations, relations)]))
 
@@ -120,8 +123,8 @@ def test_posterior_draws_have_the_smoother_mean_and_covariance(model):
     2.2 %), at every sample of a 40-sample record."""
     n_samples, n_draws = 40, 4000
     data = _simulate(model, n_samples, np.random.default_rng(2))
-    cov, H, noise, _ = _dense(model, n_samples)
-    o = _observations(model, data)
+    cov, H, noise, made = _dense(model, n_samples)
+    o = _observations(model, data, made)
     S = H @ cov @ H.T + np.diag(noise)
     gain = np.linalg.solve(S, H @ cov).T
     n = model.transition.shape[0]
@@ -160,18 +163,23 @@ def test_held_gain_matches_the_full_recursion(model, monkeypatch):
 
 
 def test_relations_tie_the_wheels_to_one_road(vehicle):
-    """Without noise in the relation (and no bridge), the smoothed rear-wheel displacement is
-    the front's one spacing earlier: the relation the prior is conditioned on."""
+    """The smoothed rear-wheel displacement is the front's one spacing earlier, up to the bridge
+    term (standard deviation DISCREPANCY_STD): on a record of the unconditioned model, whose
+    wheels run on two roads, the shared-road posterior's difference is within 3 of those
+    standard deviations, and a third of the independent prior's or less."""
     base = latent.latent_force_model(vehicle, vehicle.default_sensors, FS, CORNER, CORNER)
     model = shared_road.shared_road_model(base, vehicle.axle_offsets, SPEED, LAM, SIGMA2)
     data = _simulate(model, 200, np.random.default_rng(4))
-    w = shared_road.smooth(model, data).states @ base.displacement_rows.T
-    delay = model.delays[1]
-    j = np.arange(30, 200)
-    front = np.interp(j - delay, np.arange(200), w[:, 0])
-    difference = w[j, 1] - front
-    # what is left is Δ (the bridge term, DISCREPANCY_STD) and the interpolation: far below w
-    assert np.std(difference) < 0.1 * np.std(w[j, 1])
+    j = np.arange(int(model.starts[-1]), 200)
+
+    def difference(states):
+        w = states @ base.displacement_rows.T
+        return w[j, 1] - np.interp(j - model.delays[1], np.arange(200), w[:, 0])
+
+    shared = difference(shared_road.smooth(model, data).states)
+    independent = difference(road._smooth(base, data, LAM, SIGMA2).states)
+    assert np.std(shared) < 3.0 * shared_road.DISCREPANCY_STD
+    assert np.std(shared) < np.std(independent) / 3.0
 
 
 def test_bad_input_is_refused(vehicle, model):

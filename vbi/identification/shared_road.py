@@ -23,14 +23,18 @@ states of a Matérn-3/2 process ``Δ_k`` (standard deviation :data:`DISCREPANCY_
 For the half-car at 22 m/s and 1 kHz that is 230 states (12 + 216 + 2).
 
 Start. The record is a window of a longer drive: the Matérn model's observable part (forces
-and suspension states) starts from its stationary prior, the rigid-body positions and
+and suspension states) starts as the independent prior starts it, from ``σ² P_∞`` of its
+stationary filter (the state known as well as a long-running filter of the accelerations
+knows it; its stationary prior instead, measured in session 12, made the rear wheel's first
+10 m of profile 6× worse), the rigid-body positions and
 velocities of the free vehicle, which the relation makes observable (a pitch of the vehicle
 moves its wheels apart on the road), start unknown (standard deviations
 :data:`START_POSITION_STD`, :data:`START_VELOCITY_STD`), but for the motions that keep all
 wheels on one straight road (a common height and grade), which the relations do not see and
-which are the reference of ``w_v`` (0 at the first sample, as in the independent prior); so
-does the road between the wheels, which the rear wheels cross first (:data:`START_ROAD_STD` a
-sample).
+which are the reference of ``w_v`` (0 at the first sample, as in the independent prior). A
+relation is observed only once its wheel runs on road that the leading wheel crossed within
+the record (from sample ``⌊τ_k / h⌋ + 1``): the road between the wheels at the start, which
+no relation reads, needs no prior.
 The filter is therefore time-varying: a Kalman filter over the full state whose covariance
 prediction uses the structure of the transition (the delay line is a shift), ``O(n² m)`` a
 step, then the smoother of Durbin & Koopman (2012, §4.4: ``r_{j−1}``, the fast state smoother)
@@ -65,7 +69,6 @@ __all__ = [
     "DISCREPANCY_STD",
     "INTERPOLATION_STD",
     "START_POSITION_STD",
-    "START_ROAD_STD",
     "START_VELOCITY_STD",
     "SharedRoadModel",
     "SharedRoadPosterior",
@@ -90,7 +93,7 @@ DISCREPANCY_CORNER = 1.0
 #: nothing measurable on two span-35 crossings).
 INTERPOLATION_STD = 2e-6
 #: Standard deviations of the rigid-body positions [m or rad] and velocities [m/s or rad/s]
-#: of the vehicle, and of the road between the wheels [m], at the first sample, on the motions
+#: of the vehicle at the first sample, on the motions
 #: the relations see (the straight-road motions are the reference: :func:`_rigid_start`):
 #: broad against what a road holds within a wheelbase, not diffuse. Measured (session 12):
 #: 5 cm on the positions and the road gave a class E record a log p 94 lower and an IRI 2.1 %
@@ -99,7 +102,6 @@ INTERPOLATION_STD = 2e-6
 #: its range), 5 m and 1 m/s broke it on a class C record.
 START_POSITION_STD = 0.5
 START_VELOCITY_STD = 0.1
-START_ROAD_STD = 0.5
 
 
 @dataclass(frozen=True)
@@ -125,6 +127,10 @@ class SharedRoadModel:
         Index of the leading axle.
     n_x, n_delay : int
         Length of ``x`` and of the delay line (``D + 1``).
+    starts : ndarray of int, shape (m,)
+        First sample at which each observation row is made: 0 for the sensors,
+        ``⌊τ_k / h⌋ + 1`` for the relation of axle ``k`` (before it the wheel runs on road the
+        leading wheel crossed before the record began).
     """
 
     base: latent.LatentForceModel
@@ -138,6 +144,7 @@ class SharedRoadModel:
 
     n_x: int
     n_delay: int
+    starts: np.ndarray
 
     def predict(self, matrix: np.ndarray) -> np.ndarray:
         """``T @ matrix`` (rows are states), the delay line applied as a shift."""
@@ -254,14 +261,12 @@ def shared_road_model(base: latent.LatentForceModel, axle_offsets: np.ndarray, s
     w_rows = base.displacement_rows
     T[n_x, :n_x] = w_rows[leading]  # ζ_1(j + 1) = w_1(j)
     T[n_x + 1 : n_x + n_delay, n_x : n_x + n_delay - 1] = np.eye(n_delay - 1)
-    # start: the observable part of x from its stationary prior, the rigid modes unknown but
-    # for a common heave of every wheel (unseen: the reference of w_v, 0 at the start)
+    # start: the observable part of x as the independent prior starts it (σ² P_∞ of its
+    # stationary filter), the rigid modes unknown but for the straight-road motions
     V, U = base.observable_basis, base.rigid_basis
-    Tz = V.T @ base.transition @ V
-    prior = scipy.linalg.solve_discrete_lyapunov(Tz, V.T @ Q[:n_x, :n_x] @ V)
+    prior = road.stationary_covariance(base, lam) * noise_variance
     rigid = _rigid_start(U, w_rows, base.n_dof, offsets[leading] - offsets, speed)
     start[:n_x, :n_x] = V @ prior @ V.T + U @ rigid @ U.T
-    start[n_x : n_x + n_delay, n_x : n_x + n_delay] = START_ROAD_STD**2 * np.eye(n_delay)
     n_sensors = base.observation.shape[0]
     C = np.zeros((n_sensors + len(following), n))
     C[:n_sensors, :n_x] = base.observation
@@ -279,9 +284,13 @@ def shared_road_model(base: latent.LatentForceModel, axle_offsets: np.ndarray, s
         row[pair.start] = -1.0
     noise = np.concatenate([np.full(n_sensors, float(noise_variance)),
                             np.full(len(following), INTERPOLATION_STD**2)])
+    # a relation holds from the first sample at which its wheel is on road the leading wheel
+    # crossed within the record (both delay-line entries it reads are of the record)
+    starts = np.concatenate([np.zeros(n_sensors, dtype=int),
+                             [int(math.floor(delays[axle])) + 1 for axle in following]])
     return SharedRoadModel(base=base, transition=T, process=Q, observation=C, noise=noise,
                            start=start, delays=delays, leading=leading, n_x=n_x,
-                           n_delay=n_delay)
+                           n_delay=n_delay, starts=starts)
 
 
 #: The filter's gain counts as converged, and is held from then on, once its largest change in
@@ -314,16 +323,19 @@ class _Filtered:
     maps: np.ndarray
     log_det: np.ndarray
     steady: int
+    count: int  # observations made (rows times the samples at which they are observed)
 
     def at(self, j: int) -> int:
         return min(j, self.steady)
 
 
-def _run_filter(model: SharedRoadModel, C: np.ndarray, R: np.ndarray, n_samples: int,
-                rows: np.ndarray, *, log_det_only: bool = False) -> _Filtered:
+def _run_filter(model: SharedRoadModel, C: np.ndarray, R: np.ndarray, starts: np.ndarray,
+                n_samples: int, rows: np.ndarray, *, log_det_only: bool = False) -> _Filtered:
     """The covariance recursion of the filter for observation rows ``C`` and noise ``R``, from
-    ``P_1 = model.start``, until its gain is steady (:data:`STEADY_TOLERANCE`); ``rows``
-    (k, n): the maps ``P_j rowsᵀ`` kept for variances. ``log_det_only``: only ``log det F_j``
+    ``P_1 = model.start``, until its gain is steady (:data:`STEADY_TOLERANCE`) once every row
+    is observed (row ``i`` from sample ``starts[i]`` on: before it, its entries of ``F_j⁻¹``
+    and of the gains are 0, as for a missing observation); ``rows`` (k, n): the maps
+    ``P_j rowsᵀ`` kept for variances. ``log_det_only``: only ``log det F_j``
     is wanted (the relations' filter, whose gain converges slowly while ``log det F_j``
     settles): steady once its mean over :data:`LOG_DET_WINDOW` steps moves by less than
     :data:`STEADY_LOG_DET` from the previous window's."""
@@ -335,13 +347,20 @@ def _run_filter(model: SharedRoadModel, C: np.ndarray, R: np.ndarray, n_samples:
     gains, filtered, inverse, maps, log_det = [], [], [], [], []
     P = model.start.copy()
     quiet = 0
+    m = C.shape[0]
     for j in range(n_samples):
-        PC = P[:, support] @ C_s.T
-        F = C_s @ PC[support] + R
-        F_inv = np.linalg.inv(F)
-        F_inv = 0.5 * (F_inv + F_inv.T)
+        active = np.flatnonzero(starts <= j)
+        PC = np.zeros((P.shape[0], m))
+        F_inv = np.zeros((m, m))
+        sign, value = 1.0, 0.0
+        if active.size:
+            C_a = C_s[active]
+            PC[:, active] = P[:, support] @ C_a.T
+            F = C_a @ PC[support][:, active] + R[np.ix_(active, active)]
+            inverse_a = np.linalg.inv(F)
+            F_inv[np.ix_(active, active)] = 0.5 * (inverse_a + inverse_a.T)
+            sign, value = np.linalg.slogdet(F)
         gain_filtered = PC @ F_inv
-        sign, value = np.linalg.slogdet(F)
         if not (sign > 0.0 and math.isfinite(value)):
             raise SolverError(
                 f"the shared-road filter lost the positive definiteness of its innovation "
@@ -350,11 +369,11 @@ def _run_filter(model: SharedRoadModel, C: np.ndarray, R: np.ndarray, n_samples:
         log_det.append(value)
         if log_det_only:
             w = LOG_DET_WINDOW
-            steady = (j + 1 >= 2 * w and (j + 1) % w == 0 and abs(
+            steady = (active.size == m and j + 1 >= 2 * w and (j + 1) % w == 0 and abs(
                 np.mean(log_det[-w:]) - np.mean(log_det[-2 * w : -w])) <= STEADY_LOG_DET)
         else:
             K = model.predict(gain_filtered)
-            if gains:
+            if gains and active.size == m:
                 change = np.max(np.abs(K - gains[-1]))
                 quiet = quiet + 1 if change <= STEADY_TOLERANCE * np.max(np.abs(K)) else 0
             steady = quiet >= STEADY_STEPS
@@ -369,11 +388,12 @@ def _run_filter(model: SharedRoadModel, C: np.ndarray, R: np.ndarray, n_samples:
         P[driven_block] += Q_driven
         if j % SYMMETRISE_EVERY == 0:
             P = 0.5 * (P + P.T)
+    count = int(np.maximum(n_samples - starts, 0).sum())  # observations made
     if log_det_only:
         return _Filtered(np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0), np.array(log_det),
-                         len(log_det) - 1)
+                         len(log_det) - 1, count)
     return _Filtered(np.array(gains), np.array(filtered), np.array(inverse), np.array(maps),
-                     np.array(log_det), len(gains) - 1)
+                     np.array(log_det), len(gains) - 1, count)
 
 
 def _innovations(model: SharedRoadModel, run: _Filtered, C: np.ndarray,
@@ -458,7 +478,7 @@ def _log_likelihood(run: _Filtered, innovations: np.ndarray) -> float:
     quadratic = np.einsum("jm,jmn,jn->", innovations, run.innovation_inverse[index],
                           innovations)
     return float(-0.5 * (run.log_det[index].sum() + quadratic
-                         + innovations.size * math.log(2.0 * math.pi)))
+                         + run.count * math.log(2.0 * math.pi)))
 
 
 @dataclass(frozen=True)
@@ -509,11 +529,10 @@ def relations_log_likelihood(model: SharedRoadModel, n_samples: int) -> float:
     filter of the relations alone; all innovations are then 0 − its prediction, 0)."""
     n_sensors = model.base.observation.shape[0]
     C = model.observation[n_sensors:]
-    run = _run_filter(model, C, np.diag(model.noise[n_sensors:]), n_samples,
-                      np.zeros((0, model.process.shape[0])), log_det_only=True)
+    run = _run_filter(model, C, np.diag(model.noise[n_sensors:]), model.starts[n_sensors:],
+                      n_samples, np.zeros((0, model.process.shape[0])), log_det_only=True)
     index = np.minimum(np.arange(n_samples), run.steady)
-    return float(-0.5 * (run.log_det[index].sum() + n_samples * C.shape[0]
-                         * math.log(2.0 * math.pi)))
+    return float(-0.5 * (run.log_det[index].sum() + run.count * math.log(2.0 * math.pi)))
 
 
 def smooth(model: SharedRoadModel, data: np.ndarray) -> SharedRoadPosterior:
@@ -527,7 +546,7 @@ def smooth(model: SharedRoadModel, data: np.ndarray) -> SharedRoadPosterior:
     observed = _observed(model, data)
     C, R = model.observation, np.diag(model.noise)
     rows = _force_rows(model)
-    run = _run_filter(model, C, R, observed.shape[0], rows)
+    run = _run_filter(model, C, R, model.starts, observed.shape[0], rows)
     innovations = _innovations(model, run, C, observed)
     states = _smoothed_states(model, run, C, innovations, np.eye(model.n_x))
     value = (_log_likelihood(run, innovations)
@@ -542,7 +561,7 @@ def log_likelihood(model: SharedRoadModel, data: np.ndarray) -> float:
     """``log p(d | model)`` of :class:`SharedRoadPosterior` without the smoothing."""
     observed = _observed(model, data)
     C = model.observation
-    run = _run_filter(model, C, np.diag(model.noise), observed.shape[0],
+    run = _run_filter(model, C, np.diag(model.noise), model.starts, observed.shape[0],
                       np.zeros((0, C.shape[1])))
     return (_log_likelihood(run, _innovations(model, run, C, observed))
             - relations_log_likelihood(model, observed.shape[0]))
@@ -572,8 +591,8 @@ def posterior_draws(model: SharedRoadModel, data: np.ndarray, n_draws: int, seed
     observed = _observed(model, data)
     C = model.observation
     n_samples, (m, n) = observed.shape[0], C.shape
-    run = _run if _run is not None else _run_filter(model, C, np.diag(model.noise), n_samples,
-                                                    np.zeros((0, n)))
+    run = _run if _run is not None else _run_filter(model, C, np.diag(model.noise),
+                                                    model.starts, n_samples, np.zeros((0, n)))
     rng = np.random.default_rng(seed)
     block = int(max(1, min(DRAW_BLOCK, DRAW_MEMORY // (160 * n_samples))))
     start_root = road.covariance_square_root(model.start)
