@@ -40,11 +40,14 @@ prediction uses the structure of the transition (the delay line is a shift), ``O
 step, then the smoother of Durbin & Koopman (2012, §4.4: ``r_{j−1}``, the fast state smoother)
 for the means and the backward recursion of ``N_j`` for the variances of the forces.
 
-Hyperparameters. The corner frequency, λ and σ² are those of the independent Matérn prior
-(:func:`vbi.identification.latent.estimate_matern` at the same λ: its most likely corner and
-σ²): the conditioning halves the prior variance of what the wheels share, and the study of
-this prior (docs/uncertainty.md, session 12) measures the force error against λ; the
-discrepancy and start standard deviations are stated constants.
+Hyperparameters. At a λ, the corner frequency and σ² are those the independent Matérn method
+takes at that λ (:func:`vbi.identification.latent.most_likely_model`). λ is chosen by the
+likelihood of the accelerations under the conditioned prior, ``log p(d | λ) = log p(d, 0) −
+log p(0)`` (the relations' zeros under the unconditioned prior taken out by a filter of the
+relations alone), on ``λ_0 2^{−u}`` around the independent rule's ``λ_0`` (:func:`choose`):
+conditioning two independent force priors on one road halves the prior variance of what the
+wheels share, and the likelihood's maximum lies near ``u = 1`` (``studies/shared_road.py``).
+The bridge term, the interpolation and the start standard deviations are stated constants.
 
 Units SI: ``w`` [m], forces [N], accelerations [m/s²]. Force sign as in
 :mod:`vbi.identification.latent` (``F`` positive in extension, ``g = −F``).
@@ -95,9 +98,10 @@ INTERPOLATION_STD = 2e-6
 #: Standard deviations of the rigid-body positions [m or rad] and velocities [m/s or rad/s]
 #: of the vehicle at the first sample, on the motions
 #: the relations see (the straight-road motions are the reference: :func:`_rigid_start`):
-#: broad against what a road holds within a wheelbase, not diffuse. Measured (session 12):
-#: 5 cm on the positions and the road gave a class E record a log p 94 lower and an IRI 2.1 %
-#: high (0.5 m: 0.35 %); 1 m/s on the velocities let the covariance filter lose precision (on
+#: broad against what a road holds within a wheelbase, not diffuse. Measured (session 12, with
+#: the earlier starts of the docs' account): 5 cm on the positions and on the road between the
+#: wheels gave a class E record a log p 94 lower and an IRI 2.1 % high (0.5 m: 0.35 %); 1 m/s
+#: on the velocities let the covariance filter lose precision (on
 #: 6 of 10 span-15 class A records the likelihood grew as λ fell, and the rule took the end of
 #: its range), 5 m and 1 m/s broke it on a class C record.
 START_POSITION_STD = 0.5
