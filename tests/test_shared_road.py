@@ -54,7 +54,7 @@ def _simulate(model, n_samples, rng):
 def _dense(model, n_samples):
     """Covariance of the stacked states and the stacked observation matrix and noise."""
     T, Q, C = model.transition, model.process, model.observation
-    n, m = T.shape[0], C.shape[0]
+    n = T.shape[0]
     cov = np.zeros((n_samples * n, n_samples * n))
     cov[:n, :n] = model.start
     for j in range(1, n_samples):  # Cov(x_j, x_i) = T Cov(x_{j−1}, x_i) (i < j)

@@ -94,6 +94,45 @@ def zero_order_hold(
     return exponential[:n, :n], exponential[:n, n:]
 
 
+def white_noise_response(
+    state_matrix: np.ndarray, noise_covariance: np.ndarray, time_step: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Exact discrete model of the SDE ``dx = A x dt + dη``, ``E[dη dηᵀ] = W dt``.
+
+    ``x_{j+1} = Φ x_j + η_j``, ``η_j ~ N(0, Q_h)``, ``Φ = e^{A h}``,
+    ``Q_h = ∫_0^h e^{A s} W e^{Aᵀ s} ds``, both from one exponential (Van Loan 1978)::
+
+        expm([[−A, W], [0, Aᵀ]] h) = [[·, Φ⁻¹ Q_h], [0, Φᵀ]]
+
+    ``Q_h`` is returned symmetrised (rounding).
+
+    Parameters
+    ----------
+    state_matrix : ndarray, shape (n, n) [1/s]
+        ``A``.
+    noise_covariance : ndarray, shape (n, n) [state unit² / s]
+        ``W`` (``B Bᵀ`` for unit white noise through ``B``).
+    time_step : float [s]
+        ``h``.
+
+    Returns
+    -------
+    transition : ndarray, shape (n, n)
+        ``Φ``.
+    process : ndarray, shape (n, n) [state unit²]
+        ``Q_h``.
+    """
+    n = state_matrix.shape[0]
+    block = np.zeros((2 * n, 2 * n))
+    block[:n, :n] = -state_matrix
+    block[:n, n:] = noise_covariance
+    block[n:, n:] = state_matrix.T
+    exponential = scipy.linalg.expm(block * time_step)
+    transition = exponential[n:, n:].T
+    process = transition @ exponential[:n, n:]
+    return transition, 0.5 * (process + process.T)
+
+
 def first_order_recursion(
     multiplier: np.ndarray, forcing: np.ndarray, start: np.ndarray, axis: int = 0
 ) -> np.ndarray:

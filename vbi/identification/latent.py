@@ -95,7 +95,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from vbi import _checks
+from vbi import _checks, _lti
 from vbi.errors import ParameterError
 from vbi.identification import road
 from vbi.identification.identifiability import indeterminate_forces
@@ -278,15 +278,7 @@ def _build(vehicle: Vehicle, sensor_matrix: np.ndarray, h: float, corner_frequen
     generator[rate, rate] = -np.eye(n_a) / tau  # ds = −s/τ dt + √q dW
     noise_input = np.zeros((size, n_a))
     noise_input[rate] = np.eye(n_a)
-    # Van Loan (1978): expm([[−A, B Bᵀ], [0, Aᵀ]] h) = [[·, Φ⁻¹ Q_h], [0, Φᵀ]]
-    block = np.zeros((2 * size, 2 * size))
-    block[:size, :size] = -generator
-    block[:size, size:] = noise_input @ noise_input.T
-    block[size:, size:] = generator.T
-    exponential = scipy.linalg.expm(block * h)
-    transition = exponential[size:, size:].T
-    process = transition @ exponential[:size, size:]
-    process = 0.5 * (process + process.T)
+    transition, process = _lti.white_noise_response(generator, noise_input @ noise_input.T, h)
     observation = sensor_matrix @ generator[n : 2 * n]  # d = S ÿ
     force_rows = np.zeros((n_a, size))
     force_rows[:, g] = -c_g * np.eye(n_a)  # F = −(c_g g + c_s s)

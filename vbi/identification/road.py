@@ -208,15 +208,7 @@ def _build(vehicle: Vehicle, sensor_matrix: np.ndarray, h: float, speed: float) 
     generator[n : 2 * n, 2 * n :] = mass_inverse @ L * k  # M⁻¹ L K_t w
     noise_input = np.zeros((size, n_a))
     noise_input[2 * n :] = np.eye(n_a)  # dw = √(q v) dW
-    # Van Loan (1978): expm([[−A, B Bᵀ], [0, Aᵀ]] h) = [[·, Φ⁻¹ Q_h], [0, Φᵀ]]
-    block = np.zeros((2 * size, 2 * size))
-    block[:size, :size] = -generator
-    block[:size, size:] = noise_input @ noise_input.T
-    block[size:, size:] = generator.T
-    exponential = scipy.linalg.expm(block * h)
-    transition = exponential[size:, size:].T  # Φ = e^{A h}
-    process = transition @ exponential[:size, size:]  # Q_h = Φ (Φ⁻¹ Q_h)
-    process = 0.5 * (process + process.T)
+    transition, process = _lti.white_noise_response(generator, noise_input @ noise_input.T, h)
     observation = sensor_matrix @ generator[n : 2 * n]  # d = S ÿ
     force_rows = np.zeros((n_a, size))
     force_rows[:, :n] = k[:, None] * L.T  # Eq. (3): F = K_t (Lᵀ y − w)

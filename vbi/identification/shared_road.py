@@ -61,7 +61,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg
 
-from vbi import _checks
+from vbi import _checks, _lti
 from vbi.errors import ParameterError, SolverError
 from vbi.identification import latent, road
 from vbi.identification.registry import Estimate, LamChoice, Problem
@@ -177,19 +177,13 @@ class SharedRoadModel:
 
 
 def _matern_pair(std: float, corner: float, h: float) -> tuple[np.ndarray, np.ndarray]:
-    """Exact discretisation of a Matérn-3/2 process of standard deviation ``std`` and corner
-    ``corner`` [Hz]: ``(T, Q)`` of the state ``{Δ, Δ̇}``."""
+    """Exact discretisation over ``h`` [s] of a Matérn-3/2 process of standard deviation
+    ``std`` [m] and corner ``corner`` [Hz]: ``(T, Q)`` of the state ``{Δ [m], Δ̇ [m/s]}``
+    (``Δ̈ = −ω² Δ − 2ω Δ̇ + √(4 ω³ std²) ξ``, ``ω = 2π corner``)."""
     omega = 2.0 * math.pi * corner
     generator = np.array([[0.0, 1.0], [-omega**2, -2.0 * omega]])
     spread = np.array([[0.0, 0.0], [0.0, 4.0 * omega**3 * std**2]])
-    block = np.zeros((4, 4))
-    block[:2, :2] = -generator
-    block[:2, 2:] = spread
-    block[2:, 2:] = generator.T
-    exponential = scipy.linalg.expm(block * h)
-    transition = exponential[2:, 2:].T
-    process = transition @ exponential[:2, 2:]
-    return transition, 0.5 * (process + process.T)
+    return _lti.white_noise_response(generator, spread, h)
 
 
 def _rigid_start(U: np.ndarray, w_rows: np.ndarray, n_dof: int, behind: np.ndarray,
