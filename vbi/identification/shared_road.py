@@ -56,7 +56,9 @@ Units SI: ``w`` [m], forces [N], accelerations [m/s²]. Force sign as in
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 import scipy.linalg
@@ -129,12 +131,6 @@ class SharedRoadModel:
         ``τ_k / h`` of each axle behind the leading one (0 for it).
     leading : int
         Index of the leading axle.
-    n_x, n_delay : int
-        Length of ``x`` and of the delay line (``D + 1``).
-    starts : ndarray of int, shape (m,)
-        First sample at which each observation row is made: 0 for the sensors,
-        ``⌊τ_k / h⌋ + 1`` for the relation of axle ``k`` (before it the wheel runs on road the
-        leading wheel crossed before the record began).
     """
 
     base: latent.LatentForceModel
@@ -146,9 +142,25 @@ class SharedRoadModel:
     delays: np.ndarray
     leading: int
 
-    n_x: int
-    n_delay: int
-    starts: np.ndarray
+    @cached_property
+    def n_x(self) -> int:
+        """Length of the Matérn model's state ``x``."""
+        return self.base.n_state
+
+    @cached_property
+    def n_delay(self) -> int:
+        """Length of the delay line, ``D + 1``."""
+        return int(math.floor(self.delays.max())) + 1
+
+    @cached_property
+    def starts(self) -> np.ndarray:
+        """First sample at which each observation row is made, shape (m,): 0 for the sensors,
+        ``⌊τ_k / h⌋ + 1`` for the relation of axle ``k``, the first sample at which its wheel
+        runs on road the leading wheel crossed within the record (both delay-line entries the
+        relation reads are of the record)."""
+        following = [k for k in range(self.delays.size) if k != self.leading]
+        return np.concatenate([np.zeros(self.base.observation.shape[0], dtype=int),
+                               [int(math.floor(self.delays[k])) + 1 for k in following]])
 
     def predict(self, matrix: np.ndarray) -> np.ndarray:
         """``T @ matrix`` (rows are states), the delay line applied as a shift."""
@@ -282,13 +294,8 @@ def shared_road_model(base: latent.LatentForceModel, axle_offsets: np.ndarray, s
         row[pair.start] = -1.0
     noise = np.concatenate([np.full(n_sensors, float(noise_variance)),
                             np.full(len(following), INTERPOLATION_STD**2)])
-    # a relation holds from the first sample at which its wheel is on road the leading wheel
-    # crossed within the record (both delay-line entries it reads are of the record)
-    starts = np.concatenate([np.zeros(n_sensors, dtype=int),
-                             [int(math.floor(delays[axle])) + 1 for axle in following]])
     return SharedRoadModel(base=base, transition=T, process=Q, observation=C, noise=noise,
-                           start=start, delays=delays, leading=leading, n_x=n_x,
-                           n_delay=n_delay, starts=starts)
+                           start=start, delays=delays, leading=leading)
 
 
 #: The filter's gain counts as converged, and is held from then on, once its largest change in
@@ -533,6 +540,34 @@ def relations_log_likelihood(model: SharedRoadModel, n_samples: int) -> float:
     return float(-0.5 * (run.log_det[index].sum() + run.count * math.log(2.0 * math.pi)))
 
 
+@dataclass(frozen=True)
+class _Evaluation:
+    """The filter run of a model on a record (with the maps of the force rows), its
+    innovations and ``log p(d | model)``."""
+
+    run: _Filtered
+    innovations: np.ndarray
+    log_likelihood: float
+
+
+def _evaluate(model: SharedRoadModel, data: np.ndarray) -> _Evaluation:
+    """The filter and the likelihood of ``model`` on ``data``; the ones a λ rule computed for
+    a model of its search (:class:`_Search`) are taken from it."""
+    found = _SEARCH.evaluation(model, data) if _SEARCH is not None else None
+    if found is not None:
+        return found
+    observed = _observed(model, data)
+    C = model.observation
+    run = _run_filter(model, C, np.diag(model.noise), model.starts, observed.shape[0],
+                      _force_rows(model))
+    innovations = _innovations(model, run, C, observed)
+    evaluation = _Evaluation(run, innovations, _log_likelihood(run, innovations)
+                             - relations_log_likelihood(model, observed.shape[0]))
+    if _SEARCH is not None:
+        _SEARCH.keep(model, data, evaluation)
+    return evaluation
+
+
 def smooth(model: SharedRoadModel, data: np.ndarray) -> SharedRoadPosterior:
     """The filter and the smoothers of the module docstring.
 
@@ -541,28 +576,20 @@ def smooth(model: SharedRoadModel, data: np.ndarray) -> SharedRoadPosterior:
     model : SharedRoadModel
     data : ndarray, shape (n_samples, n_sensors) [m/s²]
     """
-    observed = _observed(model, data)
-    C, R = model.observation, np.diag(model.noise)
-    rows = _force_rows(model)
-    run = _run_filter(model, C, R, model.starts, observed.shape[0], rows)
-    innovations = _innovations(model, run, C, observed)
-    states = _smoothed_states(model, run, C, innovations, np.eye(model.n_x))
-    value = (_log_likelihood(run, innovations)
-             - relations_log_likelihood(model, observed.shape[0]))
+    evaluation = _evaluate(model, data)
+    run, C = evaluation.run, model.observation
+    states = _smoothed_states(model, run, C, evaluation.innovations, np.eye(model.n_x))
     return SharedRoadPosterior(states=states,
-                               force_variances=_force_variances(model, run, C, rows,
-                                                                observed.shape[0]),
-                               log_likelihood=value, steady=run.steady, run=run)
+                               force_variances=_force_variances(model, run, C,
+                                                                _force_rows(model),
+                                                                states.shape[0]),
+                               log_likelihood=evaluation.log_likelihood, steady=run.steady,
+                               run=run)
 
 
 def log_likelihood(model: SharedRoadModel, data: np.ndarray) -> float:
     """``log p(d | model)`` of :class:`SharedRoadPosterior` without the smoothing."""
-    observed = _observed(model, data)
-    C = model.observation
-    run = _run_filter(model, C, np.diag(model.noise), model.starts, observed.shape[0],
-                      np.zeros((0, C.shape[1])))
-    return (_log_likelihood(run, _innovations(model, run, C, observed))
-            - relations_log_likelihood(model, observed.shape[0]))
+    return _evaluate(model, data).log_likelihood
 
 
 def posterior_draws(model: SharedRoadModel, data: np.ndarray, n_draws: int, seed: int,
@@ -626,12 +653,57 @@ SEARCH_STEP = 0.5
 SEARCH_RANGE = (-1.0, 3.0)
 
 
+@dataclass
+class _Search:
+    """What the λ rule built and ran for one problem, kept for the method that follows it in
+    the same identification (:func:`vbi.identify` calls the rule, then the method, with one
+    :class:`~vbi.identification.registry.Problem`, as :mod:`vbi.identification.latent` does):
+    the model at each λ it evaluated and the evaluation of the λ it chose, so the method builds
+    no model and runs no filter again for that λ (the same numbers)."""
+
+    problem: weakref.ref  # the Problem (not kept alive by the search)
+    data: np.ndarray  # a copy of its data: a record changed in place is not matched
+    models: dict[float, SharedRoadModel]
+    evaluations: dict[int, tuple[SharedRoadModel, _Evaluation]]  # by id of the model
+
+    def matches(self, problem: Problem) -> bool:
+        return self.problem() is problem and np.array_equal(self.data, problem.data)
+
+    def evaluation(self, model: SharedRoadModel, data: np.ndarray) -> _Evaluation | None:
+        kept = self.evaluations.get(id(model))
+        if kept is None or kept[0] is not model or not np.array_equal(self.data, data):
+            return None
+        return kept[1]
+
+    def keep(self, model: SharedRoadModel, data: np.ndarray, evaluation: _Evaluation) -> None:
+        if any(model is m for m in self.models.values()) and np.array_equal(self.data, data):
+            self.evaluations[id(model)] = (model, evaluation)
+
+    def only(self, lam: float) -> None:
+        """Drop the evaluations but that of the model at ``lam`` (their filter runs are tens
+        of MB each)."""
+        chosen = self.models.get(lam)
+        self.evaluations = {key: kept for key, kept in self.evaluations.items()
+                            if kept[0] is chosen}
+
+
+#: The latest rule's search (:class:`_Search`).
+_SEARCH: _Search | None = None
+
+
 def _model_at(problem: Problem, lam: float) -> SharedRoadModel:
+    """The model of :func:`estimate` at λ (the one the rule built, if it searched this problem
+    at λ)."""
     if problem.speed is None:
         raise ParameterError("the shared-road prior needs the vehicle speed (Problem.speed) "
                              "[m/s]")
+    if _SEARCH is not None and _SEARCH.matches(problem) and lam in _SEARCH.models:
+        return _SEARCH.models[lam]
     base, sigma2 = latent.most_likely_model(problem, lam, "matern")
-    return shared_road_model(base, problem.vehicle.axle_offsets, problem.speed, lam, sigma2)
+    model = shared_road_model(base, problem.vehicle.axle_offsets, problem.speed, lam, sigma2)
+    if _SEARCH is not None and _SEARCH.matches(problem):
+        _SEARCH.models[lam] = model
+    return model
 
 
 def choose(problem: Problem, lam_grid: np.ndarray) -> LamChoice:
@@ -643,7 +715,9 @@ def choose(problem: Problem, lam_grid: np.ndarray) -> LamChoice:
     of :func:`estimate` at each λ) at ``λ_0 2^{−u}`` (:data:`SEARCH_START`, ...); the λ
     returned is the most likely of those evaluated. No scores on the grid.
     """
+    global _SEARCH
     lam_0 = latent.choose_matern(problem, lam_grid).lam
+    _SEARCH = _Search(weakref.ref(problem), np.array(problem.data), {}, {})
     values: dict[float, float] = {}
 
     def value(u: float) -> float:
@@ -661,7 +735,9 @@ def choose(problem: Problem, lam_grid: np.ndarray) -> LamChoice:
         elif best == high and high + SEARCH_STEP <= SEARCH_RANGE[1]:
             value(high + SEARCH_STEP)
         else:
-            return LamChoice(lam=float(lam_0 * 2.0**-best))
+            lam = float(lam_0 * 2.0**-best)
+            _SEARCH.only(lam)
+            return LamChoice(lam=lam)
 
 
 def estimate(problem: Problem, lam: float) -> Estimate:
