@@ -20,7 +20,6 @@ import dataclasses
 
 import numpy as np
 
-from vbi.identification import latent, road, shared_road
 from vbi.metrics import force_rmse_percent
 from vbi.study.cases import crossing_of
 from vbi.study.uncertainty import CHECK_GROUPS, crossing_case
@@ -51,24 +50,15 @@ def main(argv: list[str] | None = None) -> int:
             identified = result.identification
             true_force = result.truth("tyre_force")
             independent_rmse.append(np.mean(force_rmse_percent(identified.forces, true_force)))
-            vehicle = result.crossing.scenario.vehicle
-            data = result.measurement.signals
-            lam_0 = identified.lam
             values = {}
             for u in FACTORS:
-                lam = lam_0 * 2.0**-u
-                problem = _problem(result, vehicle)
-                base, sigma2 = latent.most_likely_model(problem, lam, "matern")
-                model = shared_road.shared_road_model(base, vehicle.axle_offsets,
-                                                      result.measurement.speed, lam, sigma2)
-                posterior = shared_road.smooth(model, data)
-                forces = posterior.states @ base.force_rows.T
-                std = np.sqrt(np.maximum(posterior.force_variances, 0.0))
-                rmse[u].append(np.mean(force_rmse_percent(forces, true_force)))
-                coverage[u].append(np.mean((np.abs(forces - true_force) <= Z_BAND * std)[1:]))
-                values[u] = posterior.log_likelihood
-                if u == 0.0:
-                    independent = road._smooth(base, data, lam, sigma2).log_likelihood
+                shared = result.with_identification(lam=identified.lam * 2.0**-u,
+                                                    method="matern-shared").identification
+                rmse[u].append(np.mean(force_rmse_percent(shared.forces, true_force)))
+                coverage[u].append(np.mean(
+                    (np.abs(shared.forces - true_force) <= Z_BAND * shared.force_std)[1:]))
+                values[u] = shared.info["log_likelihood"]
+            independent = identified.info["log_likelihood"]  # the Matérn prior at λ_0
             for u in FACTORS:
                 relative[u].append(values[u] - values[1.0])
             best = max(values, key=values.get)
@@ -88,17 +78,6 @@ def main(argv: list[str] | None = None) -> int:
     print(f"log p of the shared-road prior at its most likely u minus the independent "
           f"prior's at λ_0: mean {np.mean(gain):+.1f}, min {np.min(gain):+.1f}")
     return 0
-
-
-def _problem(result, vehicle):
-    """The identification problem of a crossing's record (as :func:`vbi.identify` builds it)."""
-    from vbi.identification.registry import Problem
-    from vbi.identification.statespace import vehicle_state_space
-
-    measurement = result.measurement
-    system = vehicle_state_space(vehicle, measurement.sensors, measurement.fs)
-    return Problem(system=system, data=measurement.signals, vehicle=vehicle,
-                   initial_state=None, initial_force_known=False, speed=measurement.speed)
 
 
 if __name__ == "__main__":
