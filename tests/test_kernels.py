@@ -375,6 +375,17 @@ def test_small_work_takes_the_numpy_path_unless_numba_is_loaded(monkeypatch):
         assert _kernels.enabled()
 
 
+def test_the_shared_road_prior_counts_as_work_that_pays_for_the_kernels():
+    # measured: its compiled kernels save ~8 s of a default record's 10.5 s (numba's import
+    # and cache load: ~1.1 s), so one default-size `vbi run --lam matern-shared-ml` takes them
+    from vbi.cli.common import identification_work
+
+    assert identification_work(5682, "matern-shared-ml", None) >= _kernels.BREAK_EVEN_WORK
+    assert identification_work(5682, 1e-8, "matern-shared") >= _kernels.BREAK_EVEN_WORK
+    assert identification_work(500, "matern-shared-ml", None) < _kernels.BREAK_EVEN_WORK
+    assert identification_work(5682, None, None) < _kernels.BREAK_EVEN_WORK
+
+
 @needs_numba
 def test_one_default_size_vbi_run_does_not_load_numba(tmp_path):
     # 20 m of road at 1000 Hz and 22 m/s: about 900 samples × 41 λ of the default Matérn prior

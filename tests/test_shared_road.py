@@ -10,13 +10,14 @@ record of 60 samples is 2160 stacked states.
 from __future__ import annotations
 
 import dataclasses
+import importlib.util
 import math
 
 import numpy as np
 import pytest
 
 import vbi
-from vbi.errors import ParameterError
+from vbi.errors import ParameterError, SolverError
 from vbi.identification import latent, road, shared_road
 
 FS = 100.0
@@ -24,6 +25,18 @@ SPEED = 22.0
 CORNER = 8.0  # Hz
 LAM = 4e-8  # (m/s²)²/N²
 SIGMA2 = 3e-3  # (m/s²)²
+
+
+needs_numba = pytest.mark.skipif(importlib.util.find_spec("numba") is None,
+                                 reason="numba (the fast extra) is not installed")
+
+
+@pytest.fixture(params=["numpy", pytest.param("compiled", marks=needs_numba)])
+def path(request, monkeypatch):
+    """Each test that takes it runs on the numpy path and on the compiled kernels
+    (:mod:`vbi.identification._shared_road_kernels`)."""
+    monkeypatch.setenv("VBI_NUMBA", "0" if request.param == "numpy" else "1")
+    return request.param
 
 
 @pytest.fixture(scope="module")
@@ -83,7 +96,7 @@ def _gaussian_log_density(values, covariance):
                    + values @ np.linalg.solve(covariance, values))
 
 
-def test_smoother_equals_dense_conditioning(model):
+def test_smoother_equals_dense_conditioning(model, path):
     """Means and force variances of the filter/smoother, and ``log p(d | model) =
     log p(d, 0) − log p(0)``, against the dense conditional Gaussian: means to 1e-7 of each
     state's scale and force variances to 1e-7 (measured up to 4e-8 and 3e-8: the dense
@@ -117,7 +130,7 @@ def test_smoother_equals_dense_conditioning(model):
     assert shared_road.log_likelihood(model, data) == pytest.approx(dense_ll, abs=1e-5)
 
 
-def test_posterior_draws_have_the_smoother_mean_and_covariance(model):
+def test_posterior_draws_have_the_smoother_mean_and_covariance(model, path):
     """4000 draws of ``w_v`` against the dense posterior: sample means within 4 standard
     errors, sample variances within 12 % (the standard error of a variance from 4000 draws is
     2.2 %), at every sample of a 40-sample record."""
@@ -140,7 +153,7 @@ def test_posterior_draws_have_the_smoother_mean_and_covariance(model):
     np.testing.assert_allclose(draws.var(axis=0, ddof=1), variance, rtol=0.12)
 
 
-def test_held_gain_matches_the_full_recursion(model, monkeypatch):
+def test_held_gain_matches_the_full_recursion(model, path, monkeypatch):
     """On a record long enough for the filter to settle, holding its gain changes the forces
     and the displacements under the wheels by less than 1e-5 of their scale (measured 7e-7
     and 2e-7; the body pitch, which only the relation between the wheels sees, 1.3e-5 of its
@@ -160,6 +173,40 @@ def test_held_gain_matches_the_full_recursion(model, monkeypatch):
     assert np.all(np.abs(held.states - full.states) <= 1e-4 * scale)
     np.testing.assert_allclose(held.force_variances, full.force_variances, rtol=1e-5)
     assert abs(held.log_likelihood - full.log_likelihood) < 0.5
+
+
+@needs_numba
+def test_compiled_kernels_equal_the_numpy_path(model, monkeypatch):
+    """The compiled filter, smoothers, force variances and draws against the numpy path on a
+    record long enough for the gain to be held (1500 samples): the covariance recursion is
+    the same but for rounding (``T P Tᵀ`` with its changed columns mirrored, the order of the
+    sums), which the start's condition number amplifies: measured 2.4e-9 of the states'
+    scale, 4.5e-9 on the force variances, 1.2e-7 on ``log p`` (of 2 620) and 2.6e-8 of the
+    draws' spread; asserted at 1e-7, 1e-7, 1e-6 absolute and 1e-6."""
+    data = _simulate(model, 1500, np.random.default_rng(5))
+    rows = model.base.displacement_rows
+    results = {}
+    for setting in ("0", "1"):
+        monkeypatch.setenv("VBI_NUMBA", setting)
+        posterior = shared_road.smooth(model, data)
+        draws = shared_road.posterior_draws(model, data, 30, 11, rows)
+        results[setting] = posterior, draws
+    (expected, expected_draws), (compiled, compiled_draws) = results["0"], results["1"]
+    assert compiled.steady == expected.steady < 1000
+    scale = np.abs(expected.states).max(axis=0)
+    assert np.all(np.abs(compiled.states - expected.states) <= 1e-7 * scale)
+    np.testing.assert_allclose(compiled.force_variances, expected.force_variances, rtol=1e-7)
+    assert compiled.log_likelihood == pytest.approx(expected.log_likelihood, abs=1e-6)
+    spread = expected_draws.std(axis=0, ddof=1)
+    assert np.all(np.abs(compiled_draws - expected_draws) <= 1e-6 * spread)
+
+
+def test_lost_positive_definiteness_is_a_solver_error(model, path):
+    """An innovation covariance that is not positive definite (here: negative noise) stops
+    either path at its first sample with a :class:`SolverError` naming it."""
+    broken = dataclasses.replace(model, noise=-model.noise)
+    with pytest.raises(SolverError, match="at sample 0"):
+        shared_road.smooth(broken, np.zeros((20, model.base.observation.shape[0])))
 
 
 def test_relations_tie_the_wheels_to_one_road(vehicle):

@@ -218,6 +218,16 @@ def segments_json(segments) -> list[dict[str, float]] | None:
 #: fresh processes alternating, numpy path / compiled: 2.28–2.77 / 2.78–2.89 s at 5 682
 #: samples, 4.88–5.63 / 3.43–3.51 s at 14 773).
 LATENT_WORK_FACTOR = 1.5
+#: Work per sample of each shared-road model (``matern-shared``: one at a given λ, its rule
+#: about :data:`SHARED_ROAD_MODELS`), in the same units: its compiled kernels save about 8 s
+#: of the 10.5 s its numpy path takes for the rule and method on the default record
+#: (``vbi run --lam matern-shared-ml --no-plots``, idle development machine, session 13:
+#: 13.6 s with ``VBI_NUMBA=0`` against 5.0 s compiled, numba's import and cache load
+#: included), so they pay from about 700 samples: 400 000 / (700 × 4) ≈ 140.
+SHARED_ROAD_WORK_FACTOR = 140.0
+#: Shared-road models' work in a rule and its method (three λ; the method's smoothers about
+#: one more), for the work above.
+SHARED_ROAD_MODELS = 4
 
 
 def identification_work(n_samples: int, lam: str | float | None, method: str | None) -> int:
@@ -225,11 +235,14 @@ def identification_work(n_samples: int, lam: str | float | None, method: str | N
     :data:`vbi.identification._kernels.BREAK_EVEN_WORK` (samples × λ values of the random-walk
     rules), for :func:`vbi.identification._kernels.numpy_unless_it_pays`: a rule runs the
     default grid (41 λ), a given λ one; the latent-force priors count
-    :data:`LATENT_WORK_FACTOR` per λ-sample. ``lam`` None is the default rule on the default
-    grid, ``method`` None the rule's own method."""
+    :data:`LATENT_WORK_FACTOR` per λ-sample, and the shared-road prior
+    :data:`SHARED_ROAD_WORK_FACTOR` per sample of each model it runs. ``lam`` None is the
+    default rule on the default grid, ``method`` None the rule's own method."""
     from vbi.identification.orchestrator import GRID_POINTS, method_for
 
-    n_lam = 1 if isinstance(lam, (int, float)) else GRID_POINTS
-    latent = method_for(lam, method) in ("latent", "matern", "matern-tail")
-    factor = LATENT_WORK_FACTOR if latent else 1.0
-    return int(n_samples * n_lam * factor)
+    given = isinstance(lam, (int, float))
+    chosen = method_for(lam, method)
+    if chosen == "matern-shared":
+        return int(n_samples * (1 if given else SHARED_ROAD_MODELS) * SHARED_ROAD_WORK_FACTOR)
+    factor = LATENT_WORK_FACTOR if chosen in ("latent", "matern", "matern-tail") else 1.0
+    return int(n_samples * (1 if given else GRID_POINTS) * factor)

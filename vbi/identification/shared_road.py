@@ -65,7 +65,7 @@ import scipy.linalg
 
 from vbi import _checks, _lti
 from vbi.errors import ParameterError, SolverError
-from vbi.identification import latent, road
+from vbi.identification import _kernels, _shared_road_kernels, latent, road
 from vbi.identification.registry import Estimate, LamChoice, Problem
 from vbi.seeds import derived_seed
 
@@ -161,6 +161,16 @@ class SharedRoadModel:
         following = [k for k in range(self.delays.size) if k != self.leading]
         return np.concatenate([np.zeros(self.base.observation.shape[0], dtype=int),
                                [int(math.floor(self.delays[k])) + 1 for k in following]])
+
+    @cached_property
+    def blocks(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+        """The transition as the compiled kernels take it: ``T[:n_x, :n_x]``, the row
+        ``T[n_x, :n_x]`` (``ζ_1 = w_1``), the bridge terms' block and ``L = D + 1``
+        (:mod:`vbi.identification._shared_road_kernels`)."""
+        n_x, rest = self.n_x, self.n_x + self.n_delay
+        T = self.transition
+        return (np.ascontiguousarray(T[:n_x, :n_x]), np.ascontiguousarray(T[n_x, :n_x]),
+                np.ascontiguousarray(T[rest:, rest:]), self.n_delay)
 
     def predict(self, matrix: np.ndarray) -> np.ndarray:
         """``T @ matrix`` (rows are states), the delay line applied as a shift."""
@@ -334,6 +344,13 @@ class _Filtered:
         return min(j, self.steady)
 
 
+def _lost_definiteness(j: int) -> SolverError:
+    return SolverError(
+        f"the shared-road filter lost the positive definiteness of its innovation covariance at "
+        f"sample {j} (its covariance recursion is not accurate for this record and these "
+        f"hyperparameters); use method='matern'")
+
+
 def _run_filter(model: SharedRoadModel, C: np.ndarray, R: np.ndarray, starts: np.ndarray,
                 n_samples: int, rows: np.ndarray, *, log_det_only: bool = False) -> _Filtered:
     """The covariance recursion of the filter for observation rows ``C`` and noise ``R``, from
@@ -343,7 +360,19 @@ def _run_filter(model: SharedRoadModel, C: np.ndarray, R: np.ndarray, starts: np
     ``P_j rowsᵀ`` kept for variances. ``log_det_only``: only ``log det F_j``
     is wanted (the relations' filter, whose gain converges slowly while ``log det F_j``
     settles): steady once its mean over :data:`LOG_DET_WINDOW` steps moves by less than
-    :data:`STEADY_LOG_DET` from the previous window's."""
+    :data:`STEADY_LOG_DET` from the previous window's. Compiled when
+    :func:`vbi.identification._kernels.enabled`
+    (:func:`vbi.identification._shared_road_kernels.covariance_filter`)."""
+    count = int(np.maximum(n_samples - starts, 0).sum())  # observations made
+    if _kernels.enabled():
+        *arrays, failed = _shared_road_kernels.kernel("covariance_filter")(
+            *model.blocks, np.ascontiguousarray(C), np.ascontiguousarray(R),
+            np.asarray(starts, dtype=np.int64), model.process, model.start,
+            np.ascontiguousarray(rows), n_samples, log_det_only, STEADY_TOLERANCE,
+            STEADY_STEPS, STEADY_LOG_DET, LOG_DET_WINDOW, SYMMETRISE_EVERY)
+        if failed >= 0:
+            raise _lost_definiteness(failed)
+        return _Filtered(*arrays, arrays[-1].size - 1, count)
     support = np.flatnonzero(np.any(C != 0.0, axis=0))
     C_s = C[:, support]
     driven = np.flatnonzero(np.any(model.process != 0.0, axis=0))
@@ -357,20 +386,20 @@ def _run_filter(model: SharedRoadModel, C: np.ndarray, R: np.ndarray, starts: np
         active = np.flatnonzero(starts <= j)
         PC = np.zeros((P.shape[0], m))
         F_inv = np.zeros((m, m))
-        sign, value = 1.0, 0.0
+        value = 0.0
         if active.size:
             C_a = C_s[active]
             PC[:, active] = P[:, support] @ C_a.T
             F = C_a @ PC[support][:, active] + R[np.ix_(active, active)]
-            inverse_a = np.linalg.inv(F)
-            F_inv[np.ix_(active, active)] = 0.5 * (inverse_a + inverse_a.T)
-            sign, value = np.linalg.slogdet(F)
+            try:  # positive definite, or the recursion lost precision
+                root_inverse = np.linalg.inv(np.linalg.cholesky(0.5 * (F + F.T)))
+            except np.linalg.LinAlgError:
+                raise _lost_definiteness(j) from None
+            F_inv[np.ix_(active, active)] = root_inverse.T @ root_inverse
+            value = -2.0 * float(np.sum(np.log(np.diag(root_inverse))))  # log det F
+            if not math.isfinite(value):
+                raise _lost_definiteness(j)
         gain_filtered = PC @ F_inv
-        if not (sign > 0.0 and math.isfinite(value)):
-            raise SolverError(
-                f"the shared-road filter lost the positive definiteness of its innovation "
-                f"covariance at sample {j} (its covariance recursion is not accurate for this "
-                f"record and these hyperparameters); use method='matern'")
         log_det.append(value)
         if log_det_only:
             w = LOG_DET_WINDOW
@@ -393,7 +422,6 @@ def _run_filter(model: SharedRoadModel, C: np.ndarray, R: np.ndarray, starts: np
         P[driven_block] += Q_driven
         if j % SYMMETRISE_EVERY == 0:
             P = 0.5 * (P + P.T)
-    count = int(np.maximum(n_samples - starts, 0).sum())  # observations made
     if log_det_only:
         return _Filtered(np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0), np.array(log_det),
                          len(log_det) - 1, count)
@@ -404,7 +432,13 @@ def _run_filter(model: SharedRoadModel, C: np.ndarray, R: np.ndarray, starts: np
 def _innovations(model: SharedRoadModel, run: _Filtered, C: np.ndarray,
                  observed: np.ndarray) -> np.ndarray:
     """Innovations ``v_j = o_j − C a_j`` of ``observed`` (n_samples, m[, k]), from
-    ``a_1 = 0``."""
+    ``a_1 = 0`` (compiled: :func:`vbi.identification._shared_road_kernels.innovations`)."""
+    if _kernels.enabled():
+        batch = observed if observed.ndim == 3 else observed[:, :, None]
+        out = _shared_road_kernels.kernel("innovations")(
+            *model.blocks, np.ascontiguousarray(C), run.filtered, run.steady,
+            np.ascontiguousarray(batch, dtype=float))
+        return out if observed.ndim == 3 else out[:, :, 0]
     a = np.zeros((model.process.shape[0], *observed.shape[2:]))
     innovations = np.empty_like(observed)
     for j in range(observed.shape[0]):
@@ -421,8 +455,18 @@ def _smoothed_states(model: SharedRoadModel, run: _Filtered, C: np.ndarray,
 
     Backward ``r_{j−1} = Cᵀ F_j⁻¹ v_j + L_jᵀ r_j`` from ``r_N = 0`` (``L_j = T − K_j C``),
     keeping ``r_j`` only on the states that ``Q`` touches; then the fast state smoother
-    (D&K 2012, §4.6.2) ``x̂_1 = P_1 r_0``, ``x̂_{j+1} = T x̂_j + Q r_j``.
+    (D&K 2012, §4.6.2) ``x̂_1 = P_1 r_0``, ``x̂_{j+1} = T x̂_j + Q r_j`` (compiled:
+    :func:`vbi.identification._shared_road_kernels.smoothed`).
     """
+    if _kernels.enabled():
+        n_x = model.n_x
+        batch = innovations if innovations.ndim == 3 else innovations[:, :, None]
+        out = _shared_road_kernels.kernel("smoothed")(
+            *model.blocks, np.ascontiguousarray(C), run.gains, run.innovation_inverse,
+            run.steady, np.ascontiguousarray(batch), np.ascontiguousarray(
+                model.process[:n_x, :n_x]), np.ascontiguousarray(model.start[:n_x, :n_x]),
+            np.ascontiguousarray(rows, dtype=float))
+        return out if innovations.ndim == 3 else out[:, :, 0]
     n = model.process.shape[0]
     n_samples = innovations.shape[0]
     keep = np.flatnonzero(np.any(model.process != 0.0, axis=0))
@@ -447,7 +491,12 @@ def _force_variances(model: SharedRoadModel, run: _Filtered, C: np.ndarray, rows
                      n_samples: int) -> np.ndarray:
     """``Var A x_j = A P_j Aᵀ − (P_j Aᵀ)ᵀ N_{j−1} (P_j Aᵀ)``, with
     ``N_{j−1} = Cᵀ F_j⁻¹ C + L_jᵀ N_j L_j`` from ``N_N = 0`` (held once steady while the
-    filter is); shape (N, k)."""
+    filter is); shape (N, k) (compiled:
+    :func:`vbi.identification._shared_road_kernels.force_variances`)."""
+    if _kernels.enabled():
+        return _shared_road_kernels.kernel("force_variances")(
+            *model.blocks, np.ascontiguousarray(C), run.gains, run.innovation_inverse, run.maps,
+            run.steady, np.ascontiguousarray(rows), n_samples, STEADY_TOLERANCE, STEADY_STEPS)
     n = model.process.shape[0]
     support = np.flatnonzero(np.any(C != 0.0, axis=0))
     C_s = C[:, support]
@@ -625,16 +674,29 @@ def posterior_draws(model: SharedRoadModel, data: np.ndarray, n_draws: int, seed
     process_root = road.covariance_square_root(model.process[np.ix_(driven, driven)])
     noise_std = np.sqrt(model.noise)[:, None]
     draws = np.empty((n_draws, n_samples, rows.shape[0]))
+    compiled = _kernels.enabled()
     for first in range(0, n_draws, block):
         k = min(block, n_draws - first)
         x = start_root @ rng.standard_normal((n, k))
         residual = np.empty((n_samples, m, k))
         plus = np.empty((n_samples, rows.shape[0], k))
-        for j in range(n_samples):
-            residual[j] = observed[j][:, None] - (C @ x + noise_std * rng.standard_normal((m, k)))
-            plus[j] = rows @ x[: model.n_x]
-            x = model.predict(x)
-            x[driven] += process_root @ rng.standard_normal((driven.size, k))
+        if compiled:  # the same normals, drawn a chunk of samples at a time
+            head = 0
+            for j in range(0, n_samples, SIMULATION_CHUNK):
+                part = slice(j, min(j + SIMULATION_CHUNK, n_samples))
+                normals = rng.standard_normal((part.stop - j, m + driven.size, k))
+                head = _shared_road_kernels.kernel("simulate")(
+                    *model.blocks, np.ascontiguousarray(C), noise_std[:, 0],
+                    np.ascontiguousarray(rows, dtype=float), driven,
+                    np.ascontiguousarray(process_root),
+                    observed[part], normals, x, head, residual[part], plus[part])
+        else:
+            for j in range(n_samples):
+                residual[j] = observed[j][:, None] - (C @ x + noise_std
+                                                      * rng.standard_normal((m, k)))
+                plus[j] = rows @ x[: model.n_x]
+                x = model.predict(x)
+                x[driven] += process_root @ rng.standard_normal((driven.size, k))
         smoothed = _smoothed_states(model, run, C, _innovations(model, run, C, residual), rows)
         draws[first : first + k] = np.moveaxis(plus + smoothed, 2, 0)
     return draws
@@ -643,6 +705,8 @@ def posterior_draws(model: SharedRoadModel, data: np.ndarray, n_draws: int, seed
 #: Posterior draws simulated together, at most, and the memory a block may take [bytes].
 DRAW_BLOCK = 200
 DRAW_MEMORY = 256 * 2**20
+#: Samples whose standard normals the compiled simulation of the draws takes at a time.
+SIMULATION_CHUNK = 256
 #: The λ searched by :func:`choose`, as ``λ_0 2^{−u}`` from the independent Matérn rule's
 #: ``λ_0``: ``u`` from :data:`SEARCH_START` in steps of :data:`SEARCH_STEP`, extended while
 #: the most likely is at an end, within :data:`SEARCH_RANGE`. The start brackets ``u = 1``:
