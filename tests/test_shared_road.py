@@ -180,9 +180,9 @@ def test_compiled_kernels_equal_the_numpy_path(model, monkeypatch):
     """The compiled filter, smoothers, force variances and draws against the numpy path on a
     record long enough for the gain to be held (1500 samples): the covariance recursion is
     the same but for rounding (``T P Tᵀ`` with its changed columns mirrored, the order of the
-    sums), which the start's condition number amplifies: measured 2.4e-9 of the states'
-    scale, 4.5e-9 on the force variances, 1.2e-7 on ``log p`` (of 2 620) and 2.6e-8 of the
-    draws' spread; asserted at 1e-7, 1e-7, 1e-6 absolute and 1e-6."""
+    sums), which the start's condition number amplifies: measured up to 2.5e-9 of the
+    states' scale, 6e-9 on the force variances, 2.2e-7 on ``log p`` (of 2 620) and 2.6e-8 of
+    the draws' spread; asserted at 1e-7, 1e-7, 1e-6 absolute and 1e-6."""
     data = _simulate(model, 1500, np.random.default_rng(5))
     rows = model.base.displacement_rows
     results = {}
@@ -199,6 +199,22 @@ def test_compiled_kernels_equal_the_numpy_path(model, monkeypatch):
     assert compiled.log_likelihood == pytest.approx(expected.log_likelihood, abs=1e-6)
     spread = expected_draws.std(axis=0, ddof=1)
     assert np.all(np.abs(compiled_draws - expected_draws) <= 1e-6 * spread)
+
+
+def test_held_information_is_the_sum_of_its_steps():
+    """``Σ_{l < count} (Lᵀ)^l H L^l`` by doubling against the plain sum, for counts with every
+    binary pattern up to 9 and a larger one (1e-12 relative)."""
+    rng = np.random.default_rng(6)
+    L = 0.3 * rng.standard_normal((7, 7))
+    root = rng.standard_normal((7, 7))
+    H = root @ root.T
+    for count in (*range(1, 10), 37):
+        expected, power = np.zeros((7, 7)), np.eye(7)
+        for _ in range(count):
+            expected += power.T @ H @ power
+            power = power @ L
+        got = shared_road._geometric_information(L, H, count)
+        np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12 * np.abs(expected).max())
 
 
 def test_lost_positive_definiteness_is_a_solver_error(model, path):

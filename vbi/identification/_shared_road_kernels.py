@@ -17,7 +17,7 @@ covariance or of every draw's state), so the rule and the method of one identifi
   ``shared_road._smoothed_states`` (ring buffer backward; the forward pass on the Matérn
   model's states only: nothing of the delay line or the bridge term reaches them);
 * :func:`force_variances`: the backward ``N_j`` recursion of ``shared_road._force_variances``
-  (held, as there, once steady while the filter is);
+  over the filter's time-varying samples (those of the held filter are summed at once there);
 * :func:`simulate`: the unconditioned draws of the simulation smoother and their observations
   (``shared_road.posterior_draws``), from the same standard normals in the same order.
 
@@ -58,7 +58,7 @@ __all__ = ["covariance_filter", "force_variances", "innovations", "kernel", "sim
 
 _KERNELS = ("covariance_filter", "innovations", "smoothed", "force_variances", "simulate")
 _HELPERS = ("_support", "_slot", "_slots", "_changed", "_symmetrise_block", "_predict_rows",
-            "_ring_predict", "_ring_predict_t", "_largest", "_symmetrise", "_cholesky_inverse",
+            "_ring_predict", "_ring_predict_t", "_symmetrise", "_cholesky_inverse",
             "_grown")
 _compiled: dict[str, Callable[..., Any]] = {}
 
@@ -339,21 +339,6 @@ def _slots(n: int, n_x: int, n_delay: int, head: int, out: np.ndarray) -> None:
         out[a] = _slot(a, n_x, n_delay, head)
 
 
-def _largest(matrix: np.ndarray) -> float:
-    """``max |A|`` (four running maxima: the comparisons of one do not wait on the last)."""
-    n_rows, n_cols = matrix.shape
-    lanes = np.zeros(4)
-    for a in range(n_rows):
-        b = 0
-        while b + 4 <= n_cols:
-            for lane in range(4):
-                lanes[lane] = max(lanes[lane], abs(matrix[a, b + lane]))
-            b += 4
-        for c in range(b, n_cols):
-            lanes[0] = max(lanes[0], abs(matrix[a, c]))
-    return max(max(lanes[0], lanes[1]), max(lanes[2], lanes[3]))
-
-
 def _symmetrise(matrix: np.ndarray) -> None:
     """``A ← (A + Aᵀ) / 2`` in place, by tiles (the transposed reads stay in the cache)."""
     n = matrix.shape[0]
@@ -425,6 +410,7 @@ def covariance_filter(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_del
     slots = np.empty(n, dtype=np.int64)
     support_slots = np.empty(support.size, dtype=np.int64)
     PCt = np.empty((m, n))  # (P Cᵀ)ᵀ of the active rows in storage order, 0 on the others
+    mapped = np.empty((k, n))
     G = np.empty((n, m))  # P Cᵀ F⁻¹ in the state's order
     K = np.empty((n, m))
     K_previous = np.empty((n, m))
@@ -452,15 +438,16 @@ def covariance_filter(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_del
             if starts[i] <= j:
                 active[n_active] = i
                 n_active += 1
-        for i in range(m):
+        for i in range(m):  # C P (P symmetric): rows of P, independent sums innermost
             for a in range(n):
                 PCt[i, a] = 0.0
-        for a in range(n):  # independent sums innermost
-            for e in range(support.size):
-                value = P[a, support_slots[e]]
-                for i in range(m):
-                    if starts[i] <= j:
-                        PCt[i, a] += value * C[i, support[e]]
+            if starts[i] <= j:
+                for e in range(support.size):
+                    value = C[i, support[e]]
+                    if value != 0.0:
+                        slot = support_slots[e]
+                        for a in range(n):
+                            PCt[i, a] += value * P[slot, a]
         for a in range(m):
             for b in range(m):
                 F_inverse[a, b] = 0.0
@@ -517,6 +504,14 @@ def covariance_filter(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_del
                 filtered = _grown(filtered[:n_steps], capacity)
                 inverse = _grown(inverse[:n_steps], capacity)
                 maps = _grown(maps[:n_steps], capacity)
+            for q in range(k):  # rows P (P symmetric), in storage order
+                for a in range(n):
+                    mapped[q, a] = 0.0
+                for c in row_support:
+                    value = rows[q, c]
+                    slot = slots[c]
+                    for a in range(n):
+                        mapped[q, a] += value * P[slot, a]
             for a in range(n):
                 slot = slots[a]
                 for i in range(m):
@@ -524,10 +519,7 @@ def covariance_filter(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_del
                     filtered[n_steps, a, i] = G[a, i]
                     K_previous[a, i] = K[a, i]
                 for q in range(k):
-                    total = 0.0
-                    for c in row_support:
-                        total += P[slot, slots[c]] * rows[q, c]
-                    maps[n_steps, a, q] = total
+                    maps[n_steps, a, q] = mapped[q, slot]
             for a in range(m):
                 for b in range(m):
                     inverse[n_steps, a, b] = F_inverse[a, b]
@@ -743,12 +735,11 @@ def smoothed(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int, 
 
 def force_variances(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int,
                     C: np.ndarray, gains: np.ndarray, inverse: np.ndarray, maps: np.ndarray,
-                    steady: int, rows: np.ndarray, n_samples: int, steady_tolerance: float,
-                    steady_steps: int) -> np.ndarray:
-    """``Var A x_j = A P_j Aᵀ − (P_j Aᵀ)ᵀ N_{j−1} (P_j Aᵀ)`` of ``shared_road._force_variances``
-    (``N_{j−1} = Cᵀ F_j⁻¹ C + L_jᵀ N_j L_j`` from ``N_N = 0``, held once steady while the
-    filter is; the same test), shape (n_samples, k); ``N`` held with its delay line in a ring
-    buffer (:func:`_ring_predict_t`)."""
+                    steady: int, rows: np.ndarray, N_start: np.ndarray) -> np.ndarray:
+    """``Var A x_j = A P_j Aᵀ − (P_j Aᵀ)ᵀ N_{j−1} (P_j Aᵀ)`` of the time-varying samples
+    ``j < steady`` of ``shared_road._force_variances``: ``N_{j−1} = Cᵀ F_j⁻¹ C + L_jᵀ N_j L_j``
+    back from ``N_start = N_{steady−1}`` (the held samples' recursion summed), shape
+    (steady, k); ``N`` held with its delay line in a ring buffer (:func:`_ring_predict_t`)."""
     n = gains.shape[1]
     m = C.shape[0]
     k = rows.shape[0]
@@ -758,9 +749,10 @@ def force_variances(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay
     n_s = support.size
     support_slots = np.empty(n_s, dtype=np.int64)
     slots = np.empty(n, dtype=np.int64)
-    previous_slots = np.empty(n, dtype=np.int64)
-    N = np.zeros((n, n))
-    new = np.empty((n, n))
+    N = np.empty((n, n))
+    for a in range(n):
+        for b in range(n):
+            N[a, b] = N_start[a, b]
     work_rows = np.empty((n_x + n_r, n))
     Kt = np.empty((m, n))  # K_jᵀ in storage order
     NK = np.empty((n, m))
@@ -769,85 +761,59 @@ def force_variances(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay
     inner = np.empty((m, m))
     mapped = np.empty((k, n))
     NM = np.empty((k, n))
-    out = np.empty((n_samples, k))
-    held = False
-    quiet = 0
+    out = np.empty((steady, k))
     head = 0
-    for j in range(n_samples - 1, -1, -1):
-        i = min(j, steady)
-        if not (held and i == steady):
-            _slots(n, n_x, n_delay, head, previous_slots)
+    for j in range(steady - 1, -1, -1):
+        _slots(n, n_x, n_delay, head, slots)
+        for a in range(n):
+            for p in range(m):
+                Kt[p, slots[a]] = gains[j, a, p]
+        for p in range(m):  # (N K)ᵀ = Kᵀ N (N symmetric): one pass over N's rows
             for a in range(n):
-                for p in range(m):
-                    Kt[p, previous_slots[a]] = gains[i, a, p]
-            for p in range(m):  # (N K)ᵀ = Kᵀ N (N symmetric): one pass over N's rows
-                for a in range(n):
-                    NKt[p, a] = 0.0
-            for c in range(n):
-                for p in range(m):
-                    value = Kt[p, c]
-                    if value != 0.0:
-                        for a in range(n):
-                            NKt[p, a] += value * N[c, a]
-            for a in range(n):
-                for p in range(m):
-                    NK[a, p] = NKt[p, a]
-            for p in range(m):  # F⁻¹ + Kᵀ N K
-                for q in range(m):
-                    total = inverse[i, p, q]
+                NKt[p, a] = 0.0
+        for c in range(n):
+            for p in range(m):
+                value = Kt[p, c]
+                if value != 0.0:
                     for a in range(n):
-                        total += Kt[p, a] * NK[a, q]
-                    inner[p, q] = total
-            stepped = N  # in place, but on a copy while the held N is tested
-            if i == steady:
+                        NKt[p, a] += value * N[c, a]
+        for a in range(n):
+            for p in range(m):
+                NK[a, p] = NKt[p, a]
+        for p in range(m):  # F⁻¹ + Kᵀ N K
+            for q in range(m):
+                total = inverse[j, p, q]
                 for a in range(n):
-                    for b in range(n):
-                        new[a, b] = N[a, b]
-                stepped = new
-            _ring_predict_t(T_x, t_row, T_r, n_delay, NK, head, work_rows, False)
-            head = _ring_predict_t(T_x, t_row, T_r, n_delay, stepped, head, work_rows, True)
+                    total += Kt[p, a] * NK[a, q]
+                inner[p, q] = total
+        _ring_predict_t(T_x, t_row, T_r, n_delay, NK, head, work_rows, False)
+        head = _ring_predict_t(T_x, t_row, T_r, n_delay, N, head, work_rows, True)
+        for e in range(n_s):
+            support_slots[e] = _slot(support[e], n_x, n_delay, head)
+        for a in range(n):  # W = Tᵀ N K C on the support's columns
             for e in range(n_s):
-                support_slots[e] = _slot(support[e], n_x, n_delay, head)
-            for a in range(n):  # W = Tᵀ N K C on the support's columns
-                for e in range(n_s):
-                    total = 0.0
-                    for p in range(m):
-                        total += NK[a, p] * C[p, support[e]]
-                    W[a, e] = total
-            for a in range(n):
-                for e in range(n_s):
-                    stepped[a, support_slots[e]] -= W[a, e]
-                    stepped[support_slots[e], a] -= W[a, e]
+                total = 0.0
+                for p in range(m):
+                    total += NK[a, p] * C[p, support[e]]
+                W[a, e] = total
+        for a in range(n):
             for e in range(n_s):
-                for f in range(n_s):
-                    total = 0.0
-                    for p in range(m):
-                        for q in range(m):
-                            total += C[p, support[e]] * inner[p, q] * C[q, support[f]]
-                    stepped[support_slots[e], support_slots[f]] += total
-            # symmetric but for rounding on the support's block (the two subtractions of W
-            # in either order, Kᵀ N K): averaged there
-            _symmetrise_block(stepped, support_slots)
-            if i == steady:
-                _slots(n, n_x, n_delay, head, slots)
-                bound = steady_tolerance * _largest(new)
-                changed = False
-                for a in range(n):
-                    row_new = slots[a]
-                    row_old = previous_slots[a]
-                    for b in range(n):
-                        if abs(new[row_new, slots[b]] - N[row_old, previous_slots[b]]) > bound:
-                            changed = True
-                            break
-                    if changed:
-                        break
-                quiet = 0 if changed else quiet + 1
-                held = quiet >= steady_steps
-                N, new = new, N
-            _slots(n, n_x, n_delay, head, slots)
+                N[a, support_slots[e]] -= W[a, e]
+                N[support_slots[e], a] -= W[a, e]
+        for e in range(n_s):
+            for f in range(n_s):
+                total = 0.0
+                for p in range(m):
+                    for q in range(m):
+                        total += C[p, support[e]] * inner[p, q] * C[q, support[f]]
+                N[support_slots[e], support_slots[f]] += total
+        # symmetric but for rounding on the support's block (the two subtractions of W in
+        # either order, Kᵀ N K): averaged there
+        _symmetrise_block(N, support_slots)
+        _slots(n, n_x, n_delay, head, slots)
         for q in range(k):
             for a in range(n):
-                mapped[q, slots[a]] = maps[i, a, q]
+                mapped[q, slots[a]] = maps[j, a, q]
         for q in range(k):  # (P Aᵀ)ᵀ N: one pass over N's rows
             for b in range(n):
                 NM[q, b] = 0.0
@@ -860,7 +826,7 @@ def force_variances(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay
         for q in range(k):
             total = 0.0
             for a in range(n):
-                total += maps[i, a, q] * rows[q, a]
+                total += maps[j, a, q] * rows[q, a]
             for a in range(n):
                 total -= mapped[q, a] * NM[q, a]
             out[j, q] = total

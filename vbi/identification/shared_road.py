@@ -487,41 +487,76 @@ def _smoothed_states(model: SharedRoadModel, run: _Filtered, C: np.ndarray,
     return states
 
 
+def _geometric_information(L: np.ndarray, H: np.ndarray, count: int) -> np.ndarray:
+    """``Σ_{l < count} (Lᵀ)^l H L^l`` by doubling (``S(a + b) = S(a) + (L^a)ᵀ S(b) L^a``):
+    ``O(n³ log count)``, the backward information recursion of a held filter over ``count``
+    steps at once."""
+    total = np.zeros_like(H)
+    offset = np.eye(L.shape[0])  # L^a of the steps summed so far
+    block, power = H, L  # S(b), L^b for b = 1, 2, 4, ...
+    while count:
+        if count & 1:
+            total = total + offset.T @ block @ offset
+            total = 0.5 * (total + total.T)
+            offset = offset @ power
+        count >>= 1
+        if count:
+            block = block + power.T @ block @ power
+            block = 0.5 * (block + block.T)
+            power = power @ power
+    return total
+
+
+def _held_variances(model: SharedRoadModel, run: _Filtered, C: np.ndarray, rows: np.ndarray,
+                    n_samples: int) -> tuple[np.ndarray, np.ndarray]:
+    """The samples of the held filter, ``j ≥ steady`` (``L = T − K C``, ``H = Cᵀ F⁻¹ C`` and
+    ``m = P Aᵀ`` of the held step): ``N_{j−1} = Σ_{l ≤ N−1−j} (Lᵀ)^l H L^l``, so
+    ``mᵀ N_{j−1} m = Σ_l |F^{−1/2} C L^l m|²``, a forward recursion of the ``k`` columns of
+    ``m`` (``O(n k)`` a step, where the matrix recursion is ``O(n² m)``); and
+    ``N_{steady−1}`` by :func:`_geometric_information`, where the time-varying steps start.
+    Returns the variances of those samples (n_samples − steady, k) and ``N_{steady−1}``."""
+    held = run.steady
+    count = n_samples - held
+    K, F_inv, maps = run.gains[held], run.innovation_inverse[held], run.maps[held]
+    u = maps.copy()
+    quadratic = np.empty((count, rows.shape[0]))
+    for step in range(count):
+        Cu = C @ u
+        quadratic[step] = np.einsum("mk,mp,pk->k", Cu, F_inv, Cu)
+        u = model.predict(u) - K @ Cu
+    prior = np.einsum("nk,kn->k", maps, rows)
+    variances = prior - np.cumsum(quadratic, axis=0)[::-1]  # j = steady … N − 1
+    N = _geometric_information(model.transition - K @ C, C.T @ F_inv @ C, count)
+    return variances, N
+
+
 def _force_variances(model: SharedRoadModel, run: _Filtered, C: np.ndarray, rows: np.ndarray,
                      n_samples: int) -> np.ndarray:
     """``Var A x_j = A P_j Aᵀ − (P_j Aᵀ)ᵀ N_{j−1} (P_j Aᵀ)``, with
-    ``N_{j−1} = Cᵀ F_j⁻¹ C + L_jᵀ N_j L_j`` from ``N_N = 0`` (held once steady while the
-    filter is); shape (N, k) (compiled:
-    :func:`vbi.identification._shared_road_kernels.force_variances`)."""
+    ``N_{j−1} = Cᵀ F_j⁻¹ C + L_jᵀ N_j L_j`` from ``N_N = 0``: over the held filter's samples
+    at once (:func:`_held_variances`), then step by step back from ``N_{steady−1}`` (compiled:
+    :func:`vbi.identification._shared_road_kernels.force_variances`); shape (N, k)."""
+    out = np.empty((n_samples, rows.shape[0]))
+    out[run.steady :], N = _held_variances(model, run, C, rows, n_samples)
     if _kernels.enabled():
-        return _shared_road_kernels.kernel("force_variances")(
+        out[: run.steady] = _shared_road_kernels.kernel("force_variances")(
             *model.blocks, np.ascontiguousarray(C), run.gains, run.innovation_inverse, run.maps,
-            run.steady, np.ascontiguousarray(rows), n_samples, STEADY_TOLERANCE, STEADY_STEPS)
-    n = model.process.shape[0]
+            run.steady, np.ascontiguousarray(rows), N)
+        return out
     support = np.flatnonzero(np.any(C != 0.0, axis=0))
     C_s = C[:, support]
     block = np.ix_(support, support)
-    N = np.zeros((n, n))
-    out = np.empty((n_samples, rows.shape[0]))
-    quiet, held = 0, False
-    for j in range(n_samples - 1, -1, -1):
-        i = run.at(j)
-        if not (held and i == run.steady):
-            K = run.gains[i]
-            NK = N @ K
-            W = model.predict_transposed(NK) @ C_s  # Tᵀ N K C on the support's columns
-            inner = run.innovation_inverse[i] + K.T @ NK  # F⁻¹ + Kᵀ N K
-            new = model.predict_transposed(model.predict_transposed(N).T)  # Tᵀ N T
-            new[:, support] -= W
-            new[support, :] -= W.T
-            new[block] += C_s.T @ inner @ C_s
-            new = 0.5 * (new + new.T)
-            if i == run.steady:
-                change = np.max(np.abs(new - N))
-                quiet = quiet + 1 if change <= STEADY_TOLERANCE * np.max(np.abs(new)) else 0
-                held = quiet >= STEADY_STEPS
-            N = new
-        maps = run.maps[i]
+    for j in range(run.steady - 1, -1, -1):
+        K = run.gains[j]
+        NK = N @ K
+        W = model.predict_transposed(NK) @ C_s  # Tᵀ N K C on the support's columns
+        inner = run.innovation_inverse[j] + K.T @ NK  # F⁻¹ + Kᵀ N K
+        N = model.predict_transposed(model.predict_transposed(N).T)  # Tᵀ N T
+        N[:, support] -= W
+        N[support, :] -= W.T
+        N[block] += C_s.T @ inner @ C_s
+        N = 0.5 * (N + N.T)
+        maps = run.maps[j]
         out[j] = np.einsum("nk,kn->k", maps, rows) - np.einsum("nk,nk->k", maps, N @ maps)
     return out
 
