@@ -644,7 +644,7 @@ def smoothed(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int, 
     head = 0
     for j in range(n_samples - 1, -1, -1):
         i = min(j, steady)
-        for p in range(m):  # u = F⁻¹ v_j − Kᵀ r_j
+        for p in range(m):  # u = F⁻¹ v_j − Kᵀ r_j (one pass over r's rows)
             for b in range(n_batch):
                 u[p, b] = 0.0
             for q in range(m):
@@ -652,10 +652,11 @@ def smoothed(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int, 
                 if value != 0.0:
                     for b in range(n_batch):
                         u[p, b] += value * innovations[j, q, b]
-            for row in range(n):
+        for row in range(n):
+            slot = _slot(row, n_x, n_delay, head)
+            for p in range(m):
                 g = gains[i, row, p]
                 if g != 0.0:
-                    slot = _slot(row, n_x, n_delay, head)
                     for b in range(n_batch):
                         u[p, b] -= g * r[slot, b]
         # Tᵀ r: x ← T_xᵀ r_x + t_row r_ζ1, the line shifted up (its last entry 0)
