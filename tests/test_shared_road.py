@@ -15,6 +15,7 @@ import math
 
 import numpy as np
 import pytest
+import scipy.linalg
 
 import vbi
 from vbi.errors import ParameterError, SolverError
@@ -66,7 +67,7 @@ def _simulate(model, n_samples, rng):
 
 def _dense(model, n_samples):
     """Covariance of the stacked states and the stacked observation matrix and noise."""
-    T, Q, C = model.transition, model.process, model.observation
+    T, Q = model.transition, model.process
     n = T.shape[0]
     cov = np.zeros((n_samples * n, n_samples * n))
     cov[:n, :n] = model.start
@@ -78,7 +79,7 @@ def _dense(model, n_samples):
         cov[: j * n, rows] = cov[rows, : j * n].T
     # a relation is observed from its start on (model.starts): the rows actually made
     made = (np.arange(n_samples)[:, None] >= model.starts[None, :]).ravel()
-    H = np.kron(np.eye(n_samples), C)[made]
+    H = scipy.linalg.block_diag(*[model.observation_at(j) for j in range(n_samples)])[made]
     noise = np.tile(model.noise, n_samples)[made]
     return cov, H, noise, made
 
@@ -225,6 +226,112 @@ def test_lost_positive_definiteness_is_a_solver_error(model, path):
         shared_road.smooth(broken, np.zeros((20, model.base.observation.shape[0])))
 
 
+def _braking_positions(vehicle, n_samples, fs, speed, deceleration):
+    """Axle positions [m] of a uniformly decelerated vehicle, and the exact delays [samples]
+    of each axle behind the front one (the time the front axle took to the axle's place)."""
+    t = np.arange(n_samples) / fs
+    front = speed * t - 0.5 * deceleration * t**2
+    behind = vehicle.axle_offsets.max() - vehicle.axle_offsets
+    positions = front[:, None] - behind[None, :]
+    # front(t') = front(t) − s: t' = (v − √(v² − 2 a (front(t) − s))) / a
+    reach = front[:, None] - behind[None, :]
+    with np.errstate(invalid="ignore"):
+        t_prime = (speed - np.sqrt(speed**2 - 2.0 * deceleration * reach)) / deceleration
+    delays = (t[:, None] - t_prime) * fs
+    delays[reach < 0.0] = np.nan
+    return positions, delays
+
+
+def test_delays_follow_the_axle_positions(vehicle, model):
+    """At a varying speed the delays come from the axle positions, sample by sample: against
+    the exact delays of a braking vehicle to 1e-3 of a sample (the front axle's travel is
+    taken linear between samples: at 3 m/s² and 100 Hz it is 4e-5 m off), NaN while the rear
+    axle is behind the front's first position; positions of the constant speed give the
+    constant model, and positions that stall are refused."""
+    base = model.base
+    positions, exact = _braking_positions(vehicle, 80, FS, SPEED, 3.0)
+    braking = shared_road.shared_road_model(base, vehicle.axle_offsets, SPEED, LAM, SIGMA2,
+                                            positions=positions)
+    assert not braking.constant and braking.delays.shape == (80, 2)
+    known = np.isfinite(exact[:, 1])
+    np.testing.assert_array_equal(np.isfinite(braking.delays[:, 1]), known)
+    np.testing.assert_allclose(braking.delays[known, 1], exact[known, 1], atol=1e-3)
+    assert braking.starts[-1] == np.flatnonzero(np.arange(80) >= np.floor(
+        np.where(known, exact[:, 1], np.inf)) + 1)[0]
+    assert braking.n_delay == int(np.floor(np.nanmax(exact[braking.starts[-1]:, 1]))) + 1
+    steady_positions = SPEED * np.arange(80)[:, None] / FS + (
+        vehicle.axle_offsets - vehicle.axle_offsets.max())[None, :]
+    steady = shared_road.shared_road_model(base, vehicle.axle_offsets, SPEED, LAM, SIGMA2,
+                                           positions=steady_positions)
+    assert steady.constant
+    np.testing.assert_array_equal(steady.transition, model.transition)
+    np.testing.assert_array_equal(steady.observation_at(30), model.observation_at(30))
+    stalled = positions.copy()
+    stalled[40:] = stalled[40]
+    with pytest.raises(ParameterError, match="advance at every sample"):
+        shared_road.shared_road_model(base, vehicle.axle_offsets, SPEED, LAM, SIGMA2,
+                                      positions=stalled)
+    with pytest.raises(ParameterError, match="samples"):
+        shared_road.smooth(braking, np.zeros((60, base.observation.shape[0])))
+
+
+def test_smoother_equals_dense_conditioning_at_a_varying_speed(vehicle, model, path):
+    """As :func:`test_smoother_equals_dense_conditioning` with the delays of a braking vehicle
+    (3 m/s²: from 21.6 to 23.3 samples over the record), the relation's rows changing at
+    every sample: means to 1e-7 of each state's scale, force variances to 1e-7, ``log p`` to
+    1e-5."""
+    n_samples = 60
+    positions, _ = _braking_positions(vehicle, n_samples, FS, SPEED, 3.0)
+    braking = shared_road.shared_road_model(model.base, vehicle.axle_offsets, SPEED, LAM,
+                                            SIGMA2, positions=positions)
+    data = _simulate(braking, n_samples, np.random.default_rng(8))
+    cov, H, noise, made = _dense(braking, n_samples)
+    o = _observations(braking, data, made)
+    S = H @ cov @ H.T + np.diag(noise)
+    gain = np.linalg.solve(S, H @ cov).T
+    mean = (gain @ o).reshape(n_samples, -1)
+    posterior = cov - gain @ H @ cov
+    n = braking.transition.shape[0]
+    f = np.zeros((braking.base.force_rows.shape[0], n))
+    f[:, : braking.n_x] = braking.base.force_rows
+    force_var = np.array([np.diag(f @ posterior[j * n : (j + 1) * n, j * n : (j + 1) * n] @ f.T)
+                          for j in range(n_samples)])
+    m = braking.observation.shape[0]
+    relations = np.flatnonzero(np.tile(np.arange(m) >= data.shape[1], n_samples)[made])
+    dense_ll = (_gaussian_log_density(o, S)
+                - _gaussian_log_density(o[relations], S[np.ix_(relations, relations)]))
+    result = shared_road.smooth(braking, data)
+    expected = mean[:, : braking.n_x]
+    assert np.all(np.abs(result.states - expected) <= 1e-7 * np.abs(expected).max(axis=0))
+    np.testing.assert_allclose(result.force_variances, force_var, rtol=1e-7)
+    assert result.log_likelihood == pytest.approx(dense_ll, abs=1e-5)
+
+
+def test_braking_vehicle_runs_its_wheels_on_one_road():
+    """A half-car braking at 2 m/s² from 22 m/s over 40 m of class C road (1 kHz, SNR 20):
+    with the delays of its axle positions the rear wheel's identified contact displacement is
+    the front's at the same road position to within the bridge term's standard deviation
+    (measured 0.08 mm rms; no bridge), and the forces are closer to the truth than the
+    independent Matérn prior's (measured 4.64 % against 5.21 % mean RMSE; on three seeds
+    all six axles' RMSE lower; with the constant speed's delays, as before session 13, the
+    front axle's RMSE was 18–29 % on such records, docs/uncertainty.md)."""
+    from vbi.metrics import force_rmse_percent
+
+    scenario = vbi.Scenario.from_names("halfcar", None, road_class="C", seed=0,
+                                       approach_length=40.0, acceleration=-2.0)
+    response = vbi.simulate(scenario)
+    m = response.measure(snr_db=20.0, seed=10)
+    shared = vbi.identify(m, scenario.vehicle, lam="matern-shared-ml")
+    independent = vbi.identify(m, scenario.vehicle, lam="matern-ml")
+    x = m.axle_positions
+    front = np.interp(x[:, 1], x[:, 0], shared.contact_displacement[:, 0], left=np.nan)
+    gap = shared.contact_displacement[:, 1] - front
+    assert np.sqrt(np.nanmean(gap**2)) < shared_road.DISCREPANCY_STD
+    truth = response.tyre_force
+    assert (np.mean(force_rmse_percent(shared.forces, truth))
+            < np.mean(force_rmse_percent(independent.forces, truth)))
+
+
 def test_relations_tie_the_wheels_to_one_road(vehicle):
     """The smoothed rear-wheel displacement is the front's one spacing earlier, up to the bridge
     term (standard deviation DISCREPANCY_STD): on a record of the unconditioned model, whose
@@ -237,7 +344,7 @@ def test_relations_tie_the_wheels_to_one_road(vehicle):
 
     def difference(states):
         w = states @ base.displacement_rows.T
-        return w[j, 1] - np.interp(j - model.delays[1], np.arange(200), w[:, 0])
+        return w[j, 1] - np.interp(j - model.delays[0, 1], np.arange(200), w[:, 0])
 
     shared = difference(shared_road.smooth(model, data).states)
     independent = difference(road._smooth(base, data, LAM, SIGMA2).states)

@@ -57,9 +57,9 @@ __all__ = ["covariance_filter", "force_variances", "innovations", "kernel", "sim
            "smoothed"]
 
 _KERNELS = ("covariance_filter", "innovations", "smoothed", "force_variances", "simulate")
-_HELPERS = ("_support", "_slot", "_slots", "_changed", "_symmetrise_block", "_predict_rows",
-            "_ring_predict", "_ring_predict_t", "_symmetrise", "_cholesky_inverse",
-            "_grown")
+_HELPERS = ("_support", "_fixed_support", "_step_support", "_slot", "_slots", "_changed",
+            "_symmetrise_block", "_predict_rows", "_ring_predict", "_ring_predict_t",
+            "_symmetrise", "_cholesky_inverse", "_grown")
 _compiled: dict[str, Callable[..., Any]] = {}
 
 
@@ -89,6 +89,47 @@ def _support(matrix: np.ndarray) -> np.ndarray:
             out[count] = b
             count += 1
     return out
+
+
+def _fixed_support(C: np.ndarray, n_relations: int) -> tuple[np.ndarray, np.ndarray]:
+    """Work arrays of :func:`_step_support`: the columns of the fixed part ``C`` with a nonzero
+    entry, then room for two delay-line columns per relation; and ``C`` on them."""
+    fixed = _support(C)
+    columns = np.empty(fixed.size + 2 * n_relations, dtype=np.int64)
+    values = np.zeros((C.shape[0], columns.size))
+    for e in range(fixed.size):
+        columns[e] = fixed[e]
+        for i in range(C.shape[0]):
+            values[i, e] = C[i, fixed[e]]
+    return columns, values
+
+
+def _step_support(n_fixed: int, relation_rows: np.ndarray, relation_columns: np.ndarray,
+                  alpha: np.ndarray, j: int, columns: np.ndarray, values: np.ndarray) -> int:
+    """The observation at sample ``j`` on its support: ``columns[:n_fixed]`` and
+    ``values[:, :n_fixed]`` hold the fixed part (:func:`_fixed_support`); each relation's
+    ``−(1 − α)`` on ``ζ_D`` and ``−α`` on ``ζ_{D+1}`` (``relation_columns``, ``alpha``: one
+    row, a constant delay, or one per sample) are added after them. Returns the support's
+    size."""
+    c = min(j, relation_columns.shape[0] - 1)
+    size = n_fixed
+    for e in range(n_fixed, columns.size):
+        for i in range(values.shape[0]):
+            values[i, e] = 0.0
+    for r in range(relation_rows.size):
+        for offset in range(2):
+            column = relation_columns[c, r] + offset
+            weight = -alpha[c, r] if offset == 1 else alpha[c, r] - 1.0
+            at = -1
+            for e in range(n_fixed, size):
+                if columns[e] == column:
+                    at = e
+            if at < 0:
+                at = size
+                columns[at] = column
+                size += 1
+            values[relation_rows[r], at] += weight
+    return size
 
 
 def _slot(index: int, n_x: int, n_delay: int, head: int) -> int:
@@ -353,10 +394,11 @@ def _symmetrise(matrix: np.ndarray) -> None:
 
 
 def covariance_filter(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int,
-                      C: np.ndarray, R: np.ndarray, starts: np.ndarray, Q: np.ndarray,
+                      C: np.ndarray, relation_rows: np.ndarray, relation_columns: np.ndarray,
+                      alpha: np.ndarray, R: np.ndarray, starts: np.ndarray, Q: np.ndarray,
                       start: np.ndarray, rows: np.ndarray, n_samples: int, log_det_only: bool,
-                      steady_tolerance: float, steady_steps: int, log_det_tolerance: float,
-                      window: int, symmetrise_every: int):
+                      may_hold: bool, steady_tolerance: float, steady_steps: int,
+                      log_det_tolerance: float, window: int, symmetrise_every: int):
     """The covariance recursion of ``shared_road._run_filter`` (see there; the same tests),
     ``P`` held with its delay line in a ring buffer (the gains and maps returned in the
     state's order).
@@ -368,16 +410,21 @@ def covariance_filter(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_del
         and the rest's block; the delay line is a shift.
     n_delay : int
         ``L``.
-    C, R : ndarray, shapes (m, n), (m, m)
-        Observation rows and noise covariance.
+    C : ndarray, shape (m, n)
+        Observation rows but for the relations' delay-line entries.
+    relation_rows, relation_columns, alpha : ndarray
+        The rows of ``C`` that are relations, and at each sample (one row: every sample) the
+        column of each one's ``ζ_D`` and its ``α`` (:func:`_step_support`).
+    R : ndarray, shape (m, m)
+        Noise covariance.
     starts : ndarray of int, shape (m,)
         First sample of each row.
     Q, start : ndarray, shape (n, n)
         Process and start covariances (``Q`` zero on the delay line).
     rows : ndarray, shape (k, n)
         Rows whose maps ``P_j rowsᵀ`` are kept (zero on the delay line).
-    n_samples, log_det_only, steady_tolerance, steady_steps, log_det_tolerance, window,
-    symmetrise_every
+    n_samples, log_det_only, may_hold, steady_tolerance, steady_steps, log_det_tolerance,
+    window, symmetrise_every
         As in ``shared_road._run_filter`` and its constants.
 
     Returns
@@ -395,7 +442,8 @@ def covariance_filter(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_del
     k = rows.shape[0]
     n_x = T_x.shape[0]
     n_r = T_r.shape[0]
-    support = _support(C)
+    support, support_values = _fixed_support(C, relation_rows.size)
+    n_fixed = support.size - 2 * relation_rows.size
     driven = _support(Q)
     row_support = _support(rows)
     P = np.empty((n, n))
@@ -431,7 +479,9 @@ def covariance_filter(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_del
     head = 0
     for j in range(n_samples):
         _slots(n, n_x, n_delay, head, slots)
-        for e in range(support.size):
+        n_s = _step_support(n_fixed, relation_rows, relation_columns, alpha, j, support,
+                            support_values)
+        for e in range(n_s):
             support_slots[e] = slots[support[e]]
         n_active = 0
         for i in range(m):
@@ -442,8 +492,8 @@ def covariance_filter(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_del
             for a in range(n):
                 PCt[i, a] = 0.0
             if starts[i] <= j:
-                for e in range(support.size):
-                    value = C[i, support[e]]
+                for e in range(n_s):
+                    value = support_values[i, e]
                     if value != 0.0:
                         slot = support_slots[e]
                         for a in range(n):
@@ -456,8 +506,8 @@ def covariance_filter(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_del
             for p in range(n_active):
                 for q in range(n_active):
                     total = 0.0
-                    for e in range(support.size):
-                        total += C[active[p], support[e]] * PCt[active[q], support_slots[e]]
+                    for e in range(n_s):
+                        total += support_values[active[p], e] * PCt[active[q], support_slots[e]]
                     F_small[p, q] = total + R[active[p], active[q]]
             for p in range(n_active):  # symmetric part (LAPACK reads one triangle)
                 for q in range(p):
@@ -479,7 +529,8 @@ def covariance_filter(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_del
         log_det[j] = value
         steady = False
         if log_det_only:
-            if n_active == m and j + 1 >= 2 * window and (j + 1) % window == 0:
+            if (may_hold and n_active == m and j + 1 >= 2 * window
+                    and (j + 1) % window == 0):
                 recent = 0.0
                 earlier = 0.0
                 for i in range(window):
@@ -489,7 +540,7 @@ def covariance_filter(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_del
             n_steps = j + 1
         else:
             _predict_rows(T_x, t_row, T_r, n_delay, G, K)
-            if n_steps > 0 and n_active == m:
+            if may_hold and n_steps > 0 and n_active == m:
                 change = 0.0
                 largest = 0.0
                 for a in range(n):
@@ -548,19 +599,23 @@ def covariance_filter(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_del
 
 
 def innovations(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int,
-                C: np.ndarray, filtered: np.ndarray, steady: int,
+                C: np.ndarray, relation_rows: np.ndarray, relation_columns: np.ndarray,
+                alpha: np.ndarray, filtered: np.ndarray, steady: int,
                 observed: np.ndarray) -> np.ndarray:
-    """``v_j = o_j − C a_j`` with ``a_{j+1} = T (a_j + P_j Cᵀ F_j⁻¹ v_j)`` from ``a_1 = 0`` for
-    each of a batch of records ``observed`` (n_samples, m, n_batch), the batch innermost.
+    """``v_j = o_j − C_j a_j`` with ``a_{j+1} = T (a_j + P_j C_jᵀ F_j⁻¹ v_j)`` from ``a_1 = 0``
+    for each of a batch of records ``observed`` (n_samples, m, n_batch), the batch innermost.
 
-    ``filtered`` (n_steps, n, m): ``P_j Cᵀ F_j⁻¹``, held from step ``steady`` on.
+    ``C``, ``relation_rows``, ``relation_columns``, ``alpha``: the observation as
+    :func:`covariance_filter` takes it; ``filtered`` (n_steps, n, m): ``P_j C_jᵀ F_j⁻¹``, held
+    from step ``steady`` on.
     """
     n_samples, m, n_batch = observed.shape
     n = filtered.shape[1]
     n_x = T_x.shape[0]
     rest = n_x + n_delay
     n_r = T_r.shape[0]
-    support = _support(C)
+    support, support_values = _fixed_support(C, relation_rows.size)
+    n_fixed = support.size - 2 * relation_rows.size
     a = np.zeros((n, n_batch))
     new = np.empty((max(n_x, n_r) + 1, n_batch))
     v = np.empty((m, n_batch))
@@ -568,13 +623,15 @@ def innovations(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: in
     head = 0
     for j in range(n_samples):
         i = min(j, steady)
+        n_s = _step_support(n_fixed, relation_rows, relation_columns, alpha, j, support,
+                            support_values)
         for r in range(m):
             for b in range(n_batch):
                 v[r, b] = observed[j, r, b]
-            for s in support:
-                value = C[r, s]
+            for e in range(n_s):
+                value = support_values[r, e]
                 if value != 0.0:
-                    slot = _slot(s, n_x, n_delay, head)
+                    slot = _slot(support[e], n_x, n_delay, head)
                     for b in range(n_batch):
                         v[r, b] -= value * a[slot, b]
             for b in range(n_batch):
@@ -621,10 +678,12 @@ def innovations(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: in
 
 
 def smoothed(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int, C: np.ndarray,
+             relation_rows: np.ndarray, relation_columns: np.ndarray, alpha: np.ndarray,
              gains: np.ndarray, inverse: np.ndarray, steady: int, innovations: np.ndarray,
              Q_x: np.ndarray, start_x: np.ndarray, rows: np.ndarray) -> np.ndarray:
     """Smoothed means of ``rows @ x`` (n_samples, k, n_batch) from the innovations
-    (n_samples, m, n_batch): backward ``r_{j−1} = Tᵀ r_j + Cᵀ (F_j⁻¹ v_j − K_jᵀ r_j)`` from
+    (n_samples, m, n_batch) (the observation as :func:`covariance_filter` takes it): backward
+    ``r_{j−1} = Tᵀ r_j + C_jᵀ (F_j⁻¹ v_j − K_jᵀ r_j)`` from
     ``r_N = 0`` (ring buffer), then ``x̂_1 = P_1 r_0``, ``x̂_{j+1} = T x̂_j + Q r_j`` on the
     Matérn model's states (``Q_x = Q[:n_x, :n_x]``, ``start_x = P_1[:n_x, :n_x]``; the start
     and process covariances are block diagonal, and nothing of the delay line or the rest
@@ -635,7 +694,8 @@ def smoothed(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int, 
     rest = n_x + n_delay
     n_r = T_r.shape[0]
     k = rows.shape[0]
-    support = _support(C)
+    support, support_values = _fixed_support(C, relation_rows.size)
+    n_fixed = support.size - 2 * relation_rows.size
     keep = _support(Q_x)
     r = np.zeros((n, n_batch))
     new = np.empty((max(n_x, n_r), n_batch))
@@ -688,10 +748,12 @@ def smoothed(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int, 
         for p in range(n_r):
             for b in range(n_batch):
                 r[rest + p, b] = new[p, b]
-        for s in support:  # + Cᵀ u
-            slot = _slot(s, n_x, n_delay, head)
+        n_s = _step_support(n_fixed, relation_rows, relation_columns, alpha, j, support,
+                            support_values)
+        for e in range(n_s):  # + C_jᵀ u
+            slot = _slot(support[e], n_x, n_delay, head)
             for p in range(m):
-                value = C[p, s]
+                value = support_values[p, e]
                 if value != 0.0:
                     for b in range(n_batch):
                         r[slot, b] += value * u[p, b]
@@ -735,18 +797,21 @@ def smoothed(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int, 
 
 
 def force_variances(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int,
-                    C: np.ndarray, gains: np.ndarray, inverse: np.ndarray, maps: np.ndarray,
+                    C: np.ndarray, relation_rows: np.ndarray, relation_columns: np.ndarray,
+                    alpha: np.ndarray, gains: np.ndarray, inverse: np.ndarray, maps: np.ndarray,
                     steady: int, rows: np.ndarray, N_start: np.ndarray) -> np.ndarray:
     """``Var A x_j = A P_j Aᵀ − (P_j Aᵀ)ᵀ N_{j−1} (P_j Aᵀ)`` of the time-varying samples
-    ``j < steady`` of ``shared_road._force_variances``: ``N_{j−1} = Cᵀ F_j⁻¹ C + L_jᵀ N_j L_j``
-    back from ``N_start = N_{steady−1}`` (the held samples' recursion summed), shape
-    (steady, k); ``N`` held with its delay line in a ring buffer (:func:`_ring_predict_t`)."""
+    ``j < steady`` of ``shared_road._force_variances``: ``N_{j−1} = C_jᵀ F_j⁻¹ C_j +
+    L_jᵀ N_j L_j`` back from ``N_start = N_{steady−1}`` (the held samples' recursion summed;
+    the observation as :func:`covariance_filter` takes it), shape (steady, k); ``N`` held with
+    its delay line in a ring buffer (:func:`_ring_predict_t`)."""
     n = gains.shape[1]
     m = C.shape[0]
     k = rows.shape[0]
     n_x = T_x.shape[0]
     n_r = T_r.shape[0]
-    support = _support(C)
+    support, support_values = _fixed_support(C, relation_rows.size)
+    n_fixed = support.size - 2 * relation_rows.size
     n_s = support.size
     support_slots = np.empty(n_s, dtype=np.int64)
     slots = np.empty(n, dtype=np.int64)
@@ -789,13 +854,15 @@ def force_variances(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay
                 inner[p, q] = total
         _ring_predict_t(T_x, t_row, T_r, n_delay, NK, head, work_rows, False)
         head = _ring_predict_t(T_x, t_row, T_r, n_delay, N, head, work_rows, True)
+        n_s = _step_support(n_fixed, relation_rows, relation_columns, alpha, j, support,
+                            support_values)
         for e in range(n_s):
             support_slots[e] = _slot(support[e], n_x, n_delay, head)
         for a in range(n):  # W = Tᵀ N K C on the support's columns
             for e in range(n_s):
                 total = 0.0
                 for p in range(m):
-                    total += NK[a, p] * C[p, support[e]]
+                    total += NK[a, p] * support_values[p, e]
                 W[a, e] = total
         for a in range(n):
             for e in range(n_s):
@@ -806,11 +873,11 @@ def force_variances(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay
                 total = 0.0
                 for p in range(m):
                     for q in range(m):
-                        total += C[p, support[e]] * inner[p, q] * C[q, support[f]]
+                        total += support_values[p, e] * inner[p, q] * support_values[q, f]
                 N[support_slots[e], support_slots[f]] += total
         # symmetric but for rounding on the support's block (the two subtractions of W in
         # either order, Kᵀ N K): averaged there
-        _symmetrise_block(N, support_slots)
+        _symmetrise_block(N, support_slots[:n_s])
         _slots(n, n_x, n_delay, head, slots)
         for q in range(k):
             for a in range(n):
@@ -835,30 +902,37 @@ def force_variances(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay
 
 
 def simulate(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int, C: np.ndarray,
+             relation_rows: np.ndarray, relation_columns: np.ndarray, alpha: np.ndarray,
              noise_std: np.ndarray, rows: np.ndarray, driven: np.ndarray,
              process_root: np.ndarray, observed: np.ndarray, normals: np.ndarray,
-             x: np.ndarray, head: int, residual: np.ndarray, plus: np.ndarray) -> int:
+             x: np.ndarray, head: int, residual: np.ndarray, plus: np.ndarray,
+             first: int) -> int:
     """Steps the unconditioned draws ``x`` (n, n_batch; delay line in a ring buffer with head
-    ``head``) over the samples of ``observed`` (c, m), writing ``o_j − o⁺_j`` into ``residual``
-    (c, m, n_batch) and ``rows @ x⁺_j`` into ``plus`` (c, k, n_batch); ``normals``
-    (c, m + n_driven, n_batch): the observation noise's and then the process noise's standard
-    normals of each sample (the order of the numpy path's calls). Returns the new head."""
+    ``head``) over the samples ``first, first + 1, …`` of the record whose observations are
+    ``observed`` (c, m), writing ``o_j − o⁺_j`` into ``residual`` (c, m, n_batch) and
+    ``rows @ x⁺_j`` into ``plus`` (c, k, n_batch); the observation as
+    :func:`covariance_filter` takes it; ``normals`` (c, m + n_driven, n_batch): the
+    observation noise's and then the process noise's standard normals of each sample (the
+    order of the numpy path's calls). Returns the new head."""
     n_samples, m = observed.shape
     n_batch = x.shape[1]
     n_x = T_x.shape[0]
     rest = n_x + n_delay
     n_r = T_r.shape[0]
     k = rows.shape[0]
-    support = _support(C)
+    support, support_values = _fixed_support(C, relation_rows.size)
+    n_fixed = support.size - 2 * relation_rows.size
     new = np.empty((max(n_x, n_r) + 1, n_batch))
     for j in range(n_samples):
+        n_s = _step_support(n_fixed, relation_rows, relation_columns, alpha, first + j,
+                            support, support_values)
         for p in range(m):
             for b in range(n_batch):
                 new[0, b] = 0.0
-            for s in support:
-                value = C[p, s]
+            for e in range(n_s):
+                value = support_values[p, e]
                 if value != 0.0:
-                    slot = _slot(s, n_x, n_delay, head)
+                    slot = _slot(support[e], n_x, n_delay, head)
                     for b in range(n_batch):
                         new[0, b] += value * x[slot, b]
             for b in range(n_batch):

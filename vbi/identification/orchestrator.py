@@ -209,7 +209,8 @@ def identify(
 
     problem = registry.Problem(system=system, data=data, vehicle=vehicle, initial_state=start,
                                initial_force_known=force_known, noise_variance=noise_variance,
-                               speed=measurement.speed, draws=n_draws)
+                               speed=measurement.speed, draws=n_draws,
+                               axle_positions=measurement.axle_positions)
     curve, scores = None, {}
     if rule != "given":  # a λ rule of the registry chooses λ on the grid
         choice = registry.get_lam_rule(rule)(problem, grid)

@@ -117,10 +117,15 @@ class Problem:
         Measurement noise variance σ² when the caller knows it, for the entries that use it
         (``uses_noise_variance``); None: they estimate it.
     speed : float or None [m/s]
-        Vehicle speed, for the priors that map the road from space to time (``"road"``).
+        Vehicle speed (at the first sample), for the priors that map the road from space to
+        time (``"road"``).
     draws : int
         Posterior draws of the contact displacement that a method with draws (``draws``
         of its :class:`Entry`) keeps; 0 (default): none, and no profile std.
+    axle_positions : ndarray, shape (n_samples, n_axles) [m], or None
+        Road coordinate of each axle at each sample (:attr:`vbi.Measurement.axle_positions`),
+        for the priors that tie the wheels to one road at a speed that varies
+        (``"matern-shared"``: its delays follow them).
     """
 
     system: AugmentedStateSpace
@@ -131,6 +136,7 @@ class Problem:
     noise_variance: float | None = None
     speed: float | None = None
     draws: int = 0
+    axle_positions: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

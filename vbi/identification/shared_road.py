@@ -20,7 +20,12 @@ states of a Matérn-3/2 process ``Δ_k`` (standard deviation :data:`DISCREPANCY_
 
 ``τ_k / h = D_k + α_k`` (the road linear between samples, ``h v`` = 22 mm apart at 22 m/s and
 1 kHz; ``ε_k`` of standard deviation :data:`INTERPOLATION_STD` takes up that interpolation).
-For the half-car at 22 m/s and 1 kHz that is 230 states (12 + 216 + 2).
+For the half-car at 22 m/s and 1 kHz that is 230 states (12 + 216 + 2). At a speed that
+varies (braking, a GPS-tracked record) the delay of each sample follows the axle positions of
+the record (:attr:`vbi.Measurement.axle_positions`): ``τ_k(t_j)`` is the time the leading axle
+took to the place where axle ``k`` is at ``t_j``, so ``D_k`` and ``α_k``, and the relation's
+row, change from sample to sample (:meth:`SharedRoadModel.observation_at`); the delay line
+is as long as the largest delay.
 
 Start. The record is a window of a longer drive: the Matérn model's observable part (forces
 and suspension states) starts as the independent prior starts it, from ``σ² P_∞`` of its
@@ -37,8 +42,11 @@ the record (from sample ``⌊τ_k / h⌋ + 1``): the road between the wheels at 
 no relation reads, needs no prior.
 The filter is therefore time-varying: a Kalman filter over the full state whose covariance
 prediction uses the structure of the transition (the delay line is a shift), ``O(n² m)`` a
-step, then the smoother of Durbin & Koopman (2012, §4.4: ``r_{j−1}``, the fast state smoother)
-for the means and the backward recursion of ``N_j`` for the variances of the forces.
+step, held once its gain has converged (at a constant speed only: a varying delay changes the
+observation at every sample), then the smoother of Durbin & Koopman (2012, §4.4: ``r_{j−1}``,
+the fast state smoother) for the means and the backward recursion of ``N_j`` for the
+variances of the forces (over the held filter's samples at once). The loops are compiled
+when numba is installed (:mod:`vbi.identification._shared_road_kernels`).
 
 Hyperparameters. At a λ, the corner frequency and σ² are those the independent Matérn method
 takes at that λ (:func:`vbi.identification.latent.most_likely_model`). λ is chosen by the
@@ -122,13 +130,17 @@ class SharedRoadModel:
         ``T`` and the process covariance [state units²] of the full state
         ``{x, ζ_1 … ζ_{D+1}, Δ}``.
     observation : ndarray, shape (m, n)
-        Sensors (rows ``0 … n_sensors − 1``) and the relation of each following axle.
+        Sensors (rows ``0 … n_sensors − 1``) and the relation of each following axle, but
+        for the relations' entries on the delay line, which depend on the delay: the rows of
+        sample ``j`` are :meth:`observation_at`.
     noise : ndarray, shape (m,)
         Variances of the observation noise: σ² [(m/s²)²] and ``ε²`` [m²].
     start : ndarray, shape (n, n)
         Covariance of the state at the first sample.
-    delays : ndarray, shape (n_axles,) [samples]
-        ``τ_k / h`` of each axle behind the leading one (0 for it).
+    delays : ndarray, shape (1, n_axles) or (n_samples, n_axles) [samples]
+        ``τ_k / h`` of each axle behind the leading one (0 for it): one row at a constant
+        speed, one per sample of the record at a varying one (NaN where the axle is behind
+        the leading axle's first position).
     leading : int
         Index of the leading axle.
     """
@@ -148,19 +160,60 @@ class SharedRoadModel:
         return self.base.n_state
 
     @cached_property
-    def n_delay(self) -> int:
-        """Length of the delay line, ``D + 1``."""
-        return int(math.floor(self.delays.max())) + 1
+    def following(self) -> list[int]:
+        """The axles behind the leading one, in the order of the relations."""
+        return [k for k in range(self.delays.shape[1]) if k != self.leading]
 
     @cached_property
     def starts(self) -> np.ndarray:
-        """First sample at which each observation row is made, shape (m,): 0 for the sensors,
-        ``⌊τ_k / h⌋ + 1`` for the relation of axle ``k``, the first sample at which its wheel
-        runs on road the leading wheel crossed within the record (both delay-line entries the
-        relation reads are of the record)."""
-        following = [k for k in range(self.delays.size) if k != self.leading]
-        return np.concatenate([np.zeros(self.base.observation.shape[0], dtype=int),
-                               [int(math.floor(self.delays[k])) + 1 for k in following]])
+        """First sample at which each observation row is made, shape (m,): 0 for the sensors;
+        for the relation of axle ``k`` the first sample ``j ≥ ⌊τ_k / h⌋ + 1``, at which its
+        wheel runs on road the leading wheel crossed within the record (both delay-line
+        entries the relation reads are of the record; so they stay as the vehicle moves on)."""
+        return _starts(self.delays, self.following, self.base.observation.shape[0])
+
+    @cached_property
+    def n_delay(self) -> int:
+        """Length of the delay line, ``D + 1`` of the largest delay it serves."""
+        return _line_length(self.delays, self.following,
+                            self.starts[self.base.observation.shape[0]:])
+
+    @property
+    def constant(self) -> bool:
+        """Whether the delays, and so the observation rows, are the same at every sample
+        (a constant speed): only then may a filter hold its gain."""
+        return self.delays.shape[0] == 1
+
+    @cached_property
+    def relation_columns(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per row of :attr:`delays` and relation: the column of ``ζ_D`` (``D = ⌊τ / h⌋``;
+        the relation reads it and ``ζ_{D+1}``, the next column) and ``α = τ / h − D``; shapes
+        (n_c, n_relations), int and float (at a sample before the relation's start: ``ζ_1``
+        and 0, never read)."""
+        delays = self.delays[:, self.following]
+        first = self.starts[self.base.observation.shape[0]:]
+        index = np.arange(delays.shape[0])[:, None]
+        made = (index >= first[None, :]) | (delays.shape[0] == 1)
+        whole = np.where(made, np.floor(np.where(made, delays, 1.0)), 1.0)
+        alpha = np.where(made, delays - whole, 0.0)
+        return self.n_x + whole.astype(np.int64) - 1, alpha
+
+    def observation_at(self, j: int) -> np.ndarray:
+        """The observation rows at sample ``j``, shape (m, n): :attr:`observation` with each
+        relation's delay-line entries, ``−(1 − α)`` on ``ζ_D`` and ``−α`` on ``ζ_{D+1}``."""
+        return self._constant_rows if self.constant else self._rows(j)
+
+    def _rows(self, c: int) -> np.ndarray:
+        columns, alpha = self.relation_columns
+        out = self.observation.copy()
+        rows = self.base.observation.shape[0] + np.arange(len(self.following))
+        out[rows, columns[c]] -= 1.0 - alpha[c]
+        out[rows, columns[c] + 1] -= alpha[c]
+        return out
+
+    @cached_property
+    def _constant_rows(self) -> np.ndarray:
+        return self._rows(0)
 
     @cached_property
     def blocks(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
@@ -237,8 +290,61 @@ def _rigid_start(U: np.ndarray, w_rows: np.ndarray, n_dof: int, behind: np.ndarr
     return keep @ scale @ scale @ keep
 
 
+def _per_sample_delays(positions: np.ndarray, leading: int, h: float) -> np.ndarray:
+    """Each axle's delay behind the leading one at every sample [samples]: ``j − t'/h`` with
+    ``t'`` the time at which the leading axle was where the axle is at sample ``j`` (its
+    travel interpolated linearly between samples); NaN while the axle is behind the leading
+    axle's first position."""
+    lead = positions[:, leading]
+    direction = 1.0 if lead[-1] >= lead[0] else -1.0
+    travel = direction * (positions - lead[0])
+    if np.any(np.diff(travel[:, leading]) <= 0.0):
+        raise ParameterError(
+            "the shared-road prior needs axle positions that advance at every sample (a vehicle "
+            "that moves on, never stopping or reversing); use method='matern'")
+    index = np.arange(positions.shape[0], dtype=float)
+    delays = np.zeros(positions.shape)
+    for k in range(positions.shape[1]):
+        if k != leading:
+            delays[:, k] = index - np.interp(travel[:, k], travel[:, leading], index,
+                                             left=np.nan, right=np.nan)
+    return delays
+
+
+def _starts(delays: np.ndarray, following: list[int], n_sensors: int) -> np.ndarray:
+    """:attr:`SharedRoadModel.starts` of ``delays`` (one row: constant; the record's length
+    for a relation never made within it)."""
+    starts = [0] * n_sensors
+    for k in following:
+        delay = delays[:, k]
+        if delay.size == 1:
+            starts.append(int(math.floor(delay[0])) + 1)
+            continue
+        whole = np.floor(np.where(np.isfinite(delay), delay, np.inf))
+        made = np.flatnonzero(np.arange(delay.size) >= whole + 1.0)
+        starts.append(int(made[0]) if made.size else delay.size)
+    return np.array(starts, dtype=np.int64)
+
+
+def _line_length(delays: np.ndarray, following: list[int], starts: np.ndarray) -> int:
+    """``D + 1`` of the largest delay a relation reads (``starts``: the relations' own)."""
+    largest = 1.0
+    for k, first in zip(following, starts, strict=True):
+        observed = delays[:, k] if delays.shape[0] == 1 else delays[first:, k]
+        if observed.size:
+            largest = max(largest, float(np.max(observed)))
+    return int(math.floor(largest)) + 1
+
+
+#: Largest difference [samples] between the delays of an axle's positions and those of the
+#: constant speed for which the record counts as at a constant speed (positions made from one
+#: speed differ from it by rounding, 1e-10 of a sample).
+CONSTANT_DELAY_TOLERANCE = 1e-6
+
+
 def shared_road_model(base: latent.LatentForceModel, axle_offsets: np.ndarray, speed: float,
-                      lam: float, noise_variance: float) -> SharedRoadModel:
+                      lam: float, noise_variance: float,
+                      positions: np.ndarray | None = None) -> SharedRoadModel:
     """The model of the module docstring around ``base`` at λ and σ².
 
     Parameters
@@ -249,8 +355,13 @@ def shared_road_model(base: latent.LatentForceModel, axle_offsets: np.ndarray, s
         Longitudinal position of each axle, positive forward (:attr:`vbi.vehicle.Vehicle.
         axle_offsets`).
     speed : float [m/s]
+        The speed at the first sample (constant without ``positions``).
     lam : float [(m/s²)² / N²]
     noise_variance : float [(m/s²)²]
+    positions : ndarray, shape (n_samples, n_axles) [m], optional
+        Road coordinate of each axle at each sample (:attr:`vbi.Measurement.axle_positions`):
+        at a speed that varies, the delays follow the motion, sample by sample (then no
+        filter holds its gain); positions of the constant ``speed`` give the constant delays.
     """
     if base.displacement_rows is None:
         raise ParameterError("the shared-road prior needs undamped contact elements (tyres): "
@@ -263,14 +374,24 @@ def shared_road_model(base: latent.LatentForceModel, axle_offsets: np.ndarray, s
         raise ParameterError(f"speed must be a positive number [m/s], got {speed!r}")
     h = base.time_step
     leading = int(np.argmax(offsets))
-    delays = (offsets[leading] - offsets) / (speed * h)
+    delays = ((offsets[leading] - offsets) / (speed * h))[None, :]
     following = [k for k in range(offsets.size) if k != leading]
-    if min(delays[following]) < 1.0:
+    if positions is not None:
+        positions = np.asarray(positions, dtype=float)
+        if (positions.ndim != 2 or positions.shape[1] != offsets.size
+                or not np.all(np.isfinite(positions))):
+            raise ParameterError(f"positions must be a finite (n_samples, {offsets.size}) "
+                                 f"array [m], got shape {positions.shape}")
+        varying = _per_sample_delays(positions, leading, h)
+        if np.nanmax(np.abs(varying - delays)) > CONSTANT_DELAY_TOLERANCE:
+            delays = varying
+    if np.nanmin(delays[:, following]) < 1.0:
         raise ParameterError(
             f"the shared-road prior needs every axle at least one sample behind the leading "
             f"one; axle offsets {offsets.tolist()} m at {speed} m/s and {1.0 / h:g} Hz")
     n_x = base.n_state
-    n_delay = int(math.floor(delays.max())) + 1
+    n_sensors = base.observation.shape[0]
+    n_delay = _line_length(delays, following, _starts(delays, following, n_sensors)[n_sensors:])
     n = n_x + n_delay + 2 * len(following)
     scale = float(base.process_scale(lam)) * noise_variance  # q [N²/s³]
     T = np.zeros((n, n))
@@ -287,7 +408,6 @@ def shared_road_model(base: latent.LatentForceModel, axle_offsets: np.ndarray, s
     prior = road.stationary_covariance(base, lam) * noise_variance
     rigid = _rigid_start(U, w_rows, base.n_dof, offsets[leading] - offsets, speed)
     start[:n_x, :n_x] = V @ prior @ V.T + U @ rigid @ U.T
-    n_sensors = base.observation.shape[0]
     C = np.zeros((n_sensors + len(following), n))
     C[:n_sensors, :n_x] = base.observation
     pair_T, pair_Q = _matern_pair(DISCREPANCY_STD, DISCREPANCY_CORNER, h)
@@ -295,12 +415,8 @@ def shared_road_model(base: latent.LatentForceModel, axle_offsets: np.ndarray, s
     for i, axle in enumerate(following):
         pair = slice(n_x + n_delay + 2 * i, n_x + n_delay + 2 * i + 2)
         T[pair, pair], Q[pair, pair], start[pair, pair] = pair_T, pair_Q, pair_start
-        whole = int(math.floor(delays[axle]))
-        alpha = delays[axle] - whole
-        row = C[n_sensors + i]
+        row = C[n_sensors + i]  # the delay-line entries: SharedRoadModel.observation_at
         row[:n_x] = w_rows[axle]
-        row[n_x + whole - 1] -= 1.0 - alpha  # ζ_D = w_1(j − D)
-        row[n_x + whole] -= alpha
         row[pair.start] = -1.0
     noise = np.concatenate([np.full(n_sensors, float(noise_variance)),
                             np.full(len(following), INTERPOLATION_STD**2)])
@@ -351,38 +467,85 @@ def _lost_definiteness(j: int) -> SolverError:
         f"hyperparameters); use method='matern'")
 
 
-def _run_filter(model: SharedRoadModel, C: np.ndarray, R: np.ndarray, starts: np.ndarray,
-                n_samples: int, rows: np.ndarray, *, log_det_only: bool = False) -> _Filtered:
-    """The covariance recursion of the filter for observation rows ``C`` and noise ``R``, from
+@dataclass(frozen=True)
+class _Rows:
+    """Rows ``which`` of a model's observation (all, or the relations alone): their matrix at
+    each sample, noise and starts, and the form the compiled kernels take them in."""
+
+    model: SharedRoadModel
+    which: np.ndarray
+
+    @cached_property
+    def _constant(self) -> np.ndarray | None:
+        return self.model.observation_at(0)[self.which] if self.model.constant else None
+
+    def at(self, j: int) -> np.ndarray:
+        """``C_j`` of these rows, shape (m, n)."""
+        rows = self._constant
+        return rows if rows is not None else self.model.observation_at(j)[self.which]
+
+    @cached_property
+    def noise(self) -> np.ndarray:
+        return np.diag(self.model.noise[self.which])
+
+    @cached_property
+    def starts(self) -> np.ndarray:
+        return self.model.starts[self.which]
+
+    @cached_property
+    def kernel_arguments(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``C`` without the relations' delay-line entries, the rows of the relations among
+        these, and their ``ζ_D`` columns and ``α`` at each row of the model's delays
+        (:attr:`SharedRoadModel.relation_columns`)."""
+        n_sensors = self.model.base.observation.shape[0]
+        local = np.flatnonzero(self.which >= n_sensors)
+        relation = self.which[local] - n_sensors
+        columns, alpha = self.model.relation_columns
+        return (np.ascontiguousarray(self.model.observation[self.which]), local.astype(np.int64),
+                np.ascontiguousarray(columns[:, relation]),
+                np.ascontiguousarray(alpha[:, relation]))
+
+
+def _all_rows(model: SharedRoadModel) -> _Rows:
+    return _Rows(model, np.arange(model.observation.shape[0]))
+
+
+def _run_filter(model: SharedRoadModel, C: _Rows, n_samples: int, rows: np.ndarray, *,
+                log_det_only: bool = False) -> _Filtered:
+    """The covariance recursion of the filter for observation rows ``C``, from
     ``P_1 = model.start``, until its gain is steady (:data:`STEADY_TOLERANCE`) once every row
     is observed (row ``i`` from sample ``starts[i]`` on: before it, its entries of ``F_j⁻¹``
-    and of the gains are 0, as for a missing observation); ``rows`` (k, n): the maps
-    ``P_j rowsᵀ`` kept for variances. ``log_det_only``: only ``log det F_j``
+    and of the gains are 0, as for a missing observation) and only at a constant speed (rows
+    the same at every sample); ``rows`` (k, n): the maps ``P_j rowsᵀ`` kept for variances.
+    ``log_det_only``: only ``log det F_j``
     is wanted (the relations' filter, whose gain converges slowly while ``log det F_j``
     settles): steady once its mean over :data:`LOG_DET_WINDOW` steps moves by less than
     :data:`STEADY_LOG_DET` from the previous window's. Compiled when
     :func:`vbi.identification._kernels.enabled`
     (:func:`vbi.identification._shared_road_kernels.covariance_filter`)."""
+    starts = C.starts
     count = int(np.maximum(n_samples - starts, 0).sum())  # observations made
+    may_hold = model.constant
     if _kernels.enabled():
         *arrays, failed = _shared_road_kernels.kernel("covariance_filter")(
-            *model.blocks, np.ascontiguousarray(C), np.ascontiguousarray(R),
-            np.asarray(starts, dtype=np.int64), model.process, model.start,
-            np.ascontiguousarray(rows), n_samples, log_det_only, STEADY_TOLERANCE,
+            *model.blocks, *C.kernel_arguments, C.noise, starts, model.process, model.start,
+            np.ascontiguousarray(rows), n_samples, log_det_only, may_hold, STEADY_TOLERANCE,
             STEADY_STEPS, STEADY_LOG_DET, LOG_DET_WINDOW, SYMMETRISE_EVERY)
         if failed >= 0:
             raise _lost_definiteness(failed)
         return _Filtered(*arrays, arrays[-1].size - 1, count)
-    support = np.flatnonzero(np.any(C != 0.0, axis=0))
-    C_s = C[:, support]
+    R = C.noise
     driven = np.flatnonzero(np.any(model.process != 0.0, axis=0))
     driven_block = np.ix_(driven, driven)
     Q_driven = model.process[driven_block]
     gains, filtered, inverse, maps, log_det = [], [], [], [], []
     P = model.start.copy()
     quiet = 0
-    m = C.shape[0]
+    m = starts.size
     for j in range(n_samples):
+        C_j = C.at(j)
+        support = np.flatnonzero(np.any(C_j != 0.0, axis=0))
+        C_s = C_j[:, support]
         active = np.flatnonzero(starts <= j)
         PC = np.zeros((P.shape[0], m))
         F_inv = np.zeros((m, m))
@@ -403,11 +566,12 @@ def _run_filter(model: SharedRoadModel, C: np.ndarray, R: np.ndarray, starts: np
         log_det.append(value)
         if log_det_only:
             w = LOG_DET_WINDOW
-            steady = (active.size == m and j + 1 >= 2 * w and (j + 1) % w == 0 and abs(
-                np.mean(log_det[-w:]) - np.mean(log_det[-2 * w : -w])) <= STEADY_LOG_DET)
+            steady = (may_hold and active.size == m and j + 1 >= 2 * w and (j + 1) % w == 0
+                      and abs(np.mean(log_det[-w:]) - np.mean(log_det[-2 * w : -w]))
+                      <= STEADY_LOG_DET)
         else:
             K = model.predict(gain_filtered)
-            if gains and active.size == m:
+            if may_hold and gains and active.size == m:
                 change = np.max(np.abs(K - gains[-1]))
                 quiet = quiet + 1 if change <= STEADY_TOLERANCE * np.max(np.abs(K)) else 0
             steady = quiet >= STEADY_STEPS
@@ -429,31 +593,31 @@ def _run_filter(model: SharedRoadModel, C: np.ndarray, R: np.ndarray, starts: np
                      np.array(log_det), len(gains) - 1, count)
 
 
-def _innovations(model: SharedRoadModel, run: _Filtered, C: np.ndarray,
+def _innovations(model: SharedRoadModel, run: _Filtered, C: _Rows,
                  observed: np.ndarray) -> np.ndarray:
-    """Innovations ``v_j = o_j − C a_j`` of ``observed`` (n_samples, m[, k]), from
+    """Innovations ``v_j = o_j − C_j a_j`` of ``observed`` (n_samples, m[, k]), from
     ``a_1 = 0`` (compiled: :func:`vbi.identification._shared_road_kernels.innovations`)."""
     if _kernels.enabled():
         batch = observed if observed.ndim == 3 else observed[:, :, None]
         out = _shared_road_kernels.kernel("innovations")(
-            *model.blocks, np.ascontiguousarray(C), run.filtered, run.steady,
+            *model.blocks, *C.kernel_arguments, run.filtered, run.steady,
             np.ascontiguousarray(batch, dtype=float))
         return out if observed.ndim == 3 else out[:, :, 0]
     a = np.zeros((model.process.shape[0], *observed.shape[2:]))
     innovations = np.empty_like(observed)
     for j in range(observed.shape[0]):
-        v = observed[j] - C @ a
+        v = observed[j] - C.at(j) @ a
         innovations[j] = v
         a = model.predict(a + run.filtered[run.at(j)] @ v)
     return innovations
 
 
-def _smoothed_states(model: SharedRoadModel, run: _Filtered, C: np.ndarray,
+def _smoothed_states(model: SharedRoadModel, run: _Filtered, C: _Rows,
                      innovations: np.ndarray, rows: np.ndarray) -> np.ndarray:
     """Smoothed means of ``rows @ x`` (``rows`` (k, n_x) on the Matérn model's states), shape
     (N, k[, n_draws]), from the innovations (N, m[, n_draws]) of a filter run from ``a_1 = 0``.
 
-    Backward ``r_{j−1} = Cᵀ F_j⁻¹ v_j + L_jᵀ r_j`` from ``r_N = 0`` (``L_j = T − K_j C``),
+    Backward ``r_{j−1} = C_jᵀ F_j⁻¹ v_j + L_jᵀ r_j`` from ``r_N = 0`` (``L_j = T − K_j C_j``),
     keeping ``r_j`` only on the states that ``Q`` touches; then the fast state smoother
     (D&K 2012, §4.6.2) ``x̂_1 = P_1 r_0``, ``x̂_{j+1} = T x̂_j + Q r_j`` (compiled:
     :func:`vbi.identification._shared_road_kernels.smoothed`).
@@ -462,7 +626,7 @@ def _smoothed_states(model: SharedRoadModel, run: _Filtered, C: np.ndarray,
         n_x = model.n_x
         batch = innovations if innovations.ndim == 3 else innovations[:, :, None]
         out = _shared_road_kernels.kernel("smoothed")(
-            *model.blocks, np.ascontiguousarray(C), run.gains, run.innovation_inverse,
+            *model.blocks, *C.kernel_arguments, run.gains, run.innovation_inverse,
             run.steady, np.ascontiguousarray(batch), np.ascontiguousarray(
                 model.process[:n_x, :n_x]), np.ascontiguousarray(model.start[:n_x, :n_x]),
             np.ascontiguousarray(rows, dtype=float))
@@ -475,8 +639,8 @@ def _smoothed_states(model: SharedRoadModel, run: _Filtered, C: np.ndarray,
     kept[n_samples] = 0.0
     for j in range(n_samples - 1, -1, -1):
         i = run.at(j)
-        r = model.predict_transposed(r) + C.T @ (run.innovation_inverse[i] @ innovations[j]
-                                                 - run.gains[i].T @ r)
+        r = model.predict_transposed(r) + C.at(j).T @ (
+            run.innovation_inverse[i] @ innovations[j] - run.gains[i].T @ r)
         kept[j] = r[keep]
     Q = model.process[:, keep]
     x = model.start @ r
@@ -507,16 +671,18 @@ def _geometric_information(L: np.ndarray, H: np.ndarray, count: int) -> np.ndarr
     return total
 
 
-def _held_variances(model: SharedRoadModel, run: _Filtered, C: np.ndarray, rows: np.ndarray,
-                    n_samples: int) -> tuple[np.ndarray, np.ndarray]:
+def _held_variances(model: SharedRoadModel, run: _Filtered, rows_of_C: _Rows,
+                    rows: np.ndarray, n_samples: int) -> tuple[np.ndarray, np.ndarray]:
     """The samples of the held filter, ``j ≥ steady`` (``L = T − K C``, ``H = Cᵀ F⁻¹ C`` and
     ``m = P Aᵀ`` of the held step): ``N_{j−1} = Σ_{l ≤ N−1−j} (Lᵀ)^l H L^l``, so
     ``mᵀ N_{j−1} m = Σ_l |F^{−1/2} C L^l m|²``, a forward recursion of the ``k`` columns of
     ``m`` (``O(n k)`` a step, where the matrix recursion is ``O(n² m)``); and
     ``N_{steady−1}`` by :func:`_geometric_information`, where the time-varying steps start.
-    Returns the variances of those samples (n_samples − steady, k) and ``N_{steady−1}``."""
+    Returns the variances of those samples (n_samples − steady, k) and ``N_{steady−1}``
+    (a filter holds only at a constant speed: the rows ``C`` are those of every sample)."""
     held = run.steady
     count = n_samples - held
+    C = rows_of_C.at(held)
     K, F_inv, maps = run.gains[held], run.innovation_inverse[held], run.maps[held]
     u = maps.copy()
     quadratic = np.empty((count, rows.shape[0]))
@@ -530,23 +696,24 @@ def _held_variances(model: SharedRoadModel, run: _Filtered, C: np.ndarray, rows:
     return variances, N
 
 
-def _force_variances(model: SharedRoadModel, run: _Filtered, C: np.ndarray, rows: np.ndarray,
+def _force_variances(model: SharedRoadModel, run: _Filtered, C: _Rows, rows: np.ndarray,
                      n_samples: int) -> np.ndarray:
     """``Var A x_j = A P_j Aᵀ − (P_j Aᵀ)ᵀ N_{j−1} (P_j Aᵀ)``, with
-    ``N_{j−1} = Cᵀ F_j⁻¹ C + L_jᵀ N_j L_j`` from ``N_N = 0``: over the held filter's samples
+    ``N_{j−1} = C_jᵀ F_j⁻¹ C_j + L_jᵀ N_j L_j`` from ``N_N = 0``: over the held filter's samples
     at once (:func:`_held_variances`), then step by step back from ``N_{steady−1}`` (compiled:
     :func:`vbi.identification._shared_road_kernels.force_variances`); shape (N, k)."""
     out = np.empty((n_samples, rows.shape[0]))
     out[run.steady :], N = _held_variances(model, run, C, rows, n_samples)
     if _kernels.enabled():
         out[: run.steady] = _shared_road_kernels.kernel("force_variances")(
-            *model.blocks, np.ascontiguousarray(C), run.gains, run.innovation_inverse, run.maps,
+            *model.blocks, *C.kernel_arguments, run.gains, run.innovation_inverse, run.maps,
             run.steady, np.ascontiguousarray(rows), N)
         return out
-    support = np.flatnonzero(np.any(C != 0.0, axis=0))
-    C_s = C[:, support]
-    block = np.ix_(support, support)
     for j in range(run.steady - 1, -1, -1):
+        C_j = C.at(j)
+        support = np.flatnonzero(np.any(C_j != 0.0, axis=0))
+        C_s = C_j[:, support]
+        block = np.ix_(support, support)
         K = run.gains[j]
         NK = N @ K
         W = model.predict_transposed(NK) @ C_s  # Tᵀ N K C on the support's columns
@@ -602,6 +769,9 @@ def _observed(model: SharedRoadModel, data: np.ndarray) -> np.ndarray:
     if data.ndim != 2 or data.shape[1] != n_sensors or not np.all(np.isfinite(data)):
         raise ParameterError(f"data must be a finite (n_samples, {n_sensors}) array, got "
                              f"shape {data.shape}")
+    if not model.constant and data.shape[0] != model.delays.shape[0]:
+        raise ParameterError(f"data has {data.shape[0]} samples but the model's delays (its "
+                             f"axle positions) {model.delays.shape[0]}")
     observed = np.zeros((data.shape[0], model.observation.shape[0]))
     observed[:, :n_sensors] = data
     return observed
@@ -617,9 +787,9 @@ def relations_log_likelihood(model: SharedRoadModel, n_samples: int) -> float:
     """``log p(0)``: the relations' zero observations under the unconditioned prior (the
     filter of the relations alone; all innovations are then 0 − its prediction, 0)."""
     n_sensors = model.base.observation.shape[0]
-    C = model.observation[n_sensors:]
-    run = _run_filter(model, C, np.diag(model.noise[n_sensors:]), model.starts[n_sensors:],
-                      n_samples, np.zeros((0, model.process.shape[0])), log_det_only=True)
+    relations = _Rows(model, np.arange(n_sensors, model.observation.shape[0]))
+    run = _run_filter(model, relations, n_samples, np.zeros((0, model.process.shape[0])),
+                      log_det_only=True)
     index = np.minimum(np.arange(n_samples), run.steady)
     return float(-0.5 * (run.log_det[index].sum() + run.count * math.log(2.0 * math.pi)))
 
@@ -641,9 +811,8 @@ def _evaluate(model: SharedRoadModel, data: np.ndarray) -> _Evaluation:
     if found is not None:
         return found
     observed = _observed(model, data)
-    C = model.observation
-    run = _run_filter(model, C, np.diag(model.noise), model.starts, observed.shape[0],
-                      _force_rows(model))
+    C = _all_rows(model)
+    run = _run_filter(model, C, observed.shape[0], _force_rows(model))
     innovations = _innovations(model, run, C, observed)
     evaluation = _Evaluation(run, innovations, _log_likelihood(run, innovations)
                              - relations_log_likelihood(model, observed.shape[0]))
@@ -661,7 +830,7 @@ def smooth(model: SharedRoadModel, data: np.ndarray) -> SharedRoadPosterior:
     data : ndarray, shape (n_samples, n_sensors) [m/s²]
     """
     evaluation = _evaluate(model, data)
-    run, C = evaluation.run, model.observation
+    run, C = evaluation.run, _all_rows(model)
     states = _smoothed_states(model, run, C, evaluation.innovations, np.eye(model.n_x))
     return SharedRoadPosterior(states=states,
                                force_variances=_force_variances(model, run, C,
@@ -698,10 +867,9 @@ def posterior_draws(model: SharedRoadModel, data: np.ndarray, n_draws: int, seed
         Combinations of the Matérn model's states to return (``displacement_rows``: ``w_v``).
     """
     observed = _observed(model, data)
-    C = model.observation
-    n_samples, (m, n) = observed.shape[0], C.shape
-    run = _run if _run is not None else _run_filter(model, C, np.diag(model.noise),
-                                                    model.starts, n_samples, np.zeros((0, n)))
+    C = _all_rows(model)
+    n_samples, (m, n) = observed.shape[0], model.observation.shape
+    run = _run if _run is not None else _run_filter(model, C, n_samples, np.zeros((0, n)))
     rng = np.random.default_rng(seed)
     block = int(max(1, min(DRAW_BLOCK, DRAW_MEMORY // (160 * n_samples))))
     start_root = road.covariance_square_root(model.start)
@@ -721,13 +889,13 @@ def posterior_draws(model: SharedRoadModel, data: np.ndarray, n_draws: int, seed
                 part = slice(j, min(j + SIMULATION_CHUNK, n_samples))
                 normals = rng.standard_normal((part.stop - j, m + driven.size, k))
                 head = _shared_road_kernels.kernel("simulate")(
-                    *model.blocks, np.ascontiguousarray(C), noise_std[:, 0],
+                    *model.blocks, *C.kernel_arguments, noise_std[:, 0],
                     np.ascontiguousarray(rows, dtype=float), driven,
                     np.ascontiguousarray(process_root),
-                    observed[part], normals, x, head, residual[part], plus[part])
+                    observed[part], normals, x, head, residual[part], plus[part], j)
         else:
             for j in range(n_samples):
-                residual[j] = observed[j][:, None] - (C @ x + noise_std
+                residual[j] = observed[j][:, None] - (C.at(j) @ x + noise_std
                                                       * rng.standard_normal((m, k)))
                 plus[j] = rows @ x[: model.n_x]
                 x = model.predict(x)
@@ -799,7 +967,8 @@ def _model_at(problem: Problem, lam: float) -> SharedRoadModel:
     if _SEARCH is not None and _SEARCH.matches(problem) and lam in _SEARCH.models:
         return _SEARCH.models[lam]
     base, sigma2 = latent.most_likely_model(problem, lam, "matern")
-    model = shared_road_model(base, problem.vehicle.axle_offsets, problem.speed, lam, sigma2)
+    model = shared_road_model(base, problem.vehicle.axle_offsets, problem.speed, lam, sigma2,
+                              positions=problem.axle_positions)
     if _SEARCH is not None and _SEARCH.matches(problem):
         _SEARCH.models[lam] = model
     return model
