@@ -17,7 +17,9 @@ samples, Wilson-θ data, SNR 20 dB). Timed, best of ``--repeats``:
   each λ, and 200 draws;
 * the Matérn-3/2 prior with the wheels on one road (``lam="matern-shared-ml"``): the Matérn
   rule, then the shared-road likelihood at three or more λ (time-varying filter of 230
-  states), bands and 200 draws; and at one given λ with its force bands (no draws).
+  states), bands and 200 draws; and at one given λ with its force bands (no draws); and on
+  the default crossing braking at 1 m/s² from 22 m/s (a varying speed: the delays follow the
+  axle positions, the filter never holds its gain), rule and method without draws.
 
 Each line prints the best wall time, the CPU time of that call (``time.process_time``: the
 machine may be shared), and the wall-time ratio to DP only; the load average, the path
@@ -47,6 +49,9 @@ def main(argv: list[str] | None = None) -> int:
     response = vbi.simulate(scenario, solver="wilson")
     measurement = response.measure(snr_db=20.0, seed=1)
     vehicle = scenario.vehicle
+    braking = vbi.Scenario.from_names("halfcar", "span25", road_class="A", seed=0,
+                                      acceleration=-1.0)
+    braked = vbi.simulate(braking, solver="wilson").measure(snr_db=20.0, seed=1)
     default = vbi.identify(measurement, vehicle)  # warm-up: imports, caches
     lam = vbi.identify(measurement, vehicle, lam="gcv").lam
     draws = DEFAULT_DRAWS
@@ -71,6 +76,8 @@ def main(argv: list[str] | None = None) -> int:
             lambda: vbi.identify(measurement, vehicle, lam="matern-shared-ml", draws=draws),
         f"shared road at a given λ = {default.lam:.3g} (matern-shared; bands, no draws)":
             lambda: vbi.identify(measurement, vehicle, lam=default.lam, method="matern-shared"),
+        f"shared road, braking 1 m/s² ({braked.n_samples} samples; bands, no draws)":
+            lambda: vbi.identify(braked, vehicle, lam="matern-shared-ml"),
     }
     print(f"vbi {vbi.__version__}; {platform.machine()}, {os.cpu_count()} CPUs, "
           f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}, "
