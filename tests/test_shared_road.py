@@ -97,15 +97,10 @@ def _gaussian_log_density(values, covariance):
                    + values @ np.linalg.solve(covariance, values))
 
 
-def test_smoother_equals_dense_conditioning(model, path):
-    """Means and force variances of the filter/smoother, and ``log p(d | model) =
-    log p(d, 0) − log p(0)``, against the dense conditional Gaussian: means to 1e-7 of each
-    state's scale and force variances to 1e-7 (measured up to 4e-8 and 3e-8: the dense
-    observation covariance has a condition number of 7e10, from the broad start against the
-    relations' micrometres), ``log p`` to 1e-5 (absolute: what the rule compares are
-    differences of ``log p``, of order 1–100 between its λ)."""
-    n_samples = 60
-    data = _simulate(model, n_samples, np.random.default_rng(1))
+def _dense_posterior(model, data):
+    """The dense conditioning's smoothed Matérn states (n_samples, n_x), force variances
+    (n_samples, n_axles) and ``log p(d, 0) − log p(0)``."""
+    n_samples = data.shape[0]
     cov, H, noise, made = _dense(model, n_samples)
     o = _observations(model, data, made)
     S = H @ cov @ H.T + np.diag(noise)
@@ -119,12 +114,23 @@ def test_smoother_equals_dense_conditioning(model, path):
                           for j in range(n_samples)])
     m = model.observation.shape[0]
     relations = np.flatnonzero(np.tile(np.arange(m) >= data.shape[1], n_samples)[made])
-    dense_ll = (_gaussian_log_density(o, S)
-                - _gaussian_log_density(o[relations], S[np.ix_(relations, relations)]))
+    log_p = (_gaussian_log_density(o, S)
+             - _gaussian_log_density(o[relations], S[np.ix_(relations, relations)]))
+    return mean[:, : model.n_x], force_var, log_p
 
+
+def test_smoother_equals_dense_conditioning(model, path):
+    """Means and force variances of the filter/smoother, and ``log p(d | model) =
+    log p(d, 0) − log p(0)``, against the dense conditional Gaussian: means to 1e-7 of each
+    state's scale and force variances to 1e-7 (measured up to 4e-8 and 3e-8: the dense
+    observation covariance has a condition number of 7e10, from the broad start against the
+    relations' micrometres), ``log p`` to 1e-5 (absolute: what the rule compares are
+    differences of ``log p``, of order 1–100 between its λ)."""
+    n_samples = 60
+    data = _simulate(model, n_samples, np.random.default_rng(1))
+    expected, force_var, dense_ll = _dense_posterior(model, data)
     result = shared_road.smooth(model, data)
     assert result.steady == n_samples - 1  # the record is shorter than the filter's settling
-    expected = mean[:, : model.n_x]
     assert np.all(np.abs(result.states - expected) <= 1e-7 * np.abs(expected).max(axis=0))
     np.testing.assert_allclose(result.force_variances, force_var, rtol=1e-7)
     assert result.log_likelihood == pytest.approx(dense_ll, abs=1e-5)
@@ -285,23 +291,8 @@ def test_smoother_equals_dense_conditioning_at_a_varying_speed(vehicle, model, p
     braking = shared_road.shared_road_model(model.base, vehicle.axle_offsets, SPEED, LAM,
                                             SIGMA2, positions=positions)
     data = _simulate(braking, n_samples, np.random.default_rng(8))
-    cov, H, noise, made = _dense(braking, n_samples)
-    o = _observations(braking, data, made)
-    S = H @ cov @ H.T + np.diag(noise)
-    gain = np.linalg.solve(S, H @ cov).T
-    mean = (gain @ o).reshape(n_samples, -1)
-    posterior = cov - gain @ H @ cov
-    n = braking.transition.shape[0]
-    f = np.zeros((braking.base.force_rows.shape[0], n))
-    f[:, : braking.n_x] = braking.base.force_rows
-    force_var = np.array([np.diag(f @ posterior[j * n : (j + 1) * n, j * n : (j + 1) * n] @ f.T)
-                          for j in range(n_samples)])
-    m = braking.observation.shape[0]
-    relations = np.flatnonzero(np.tile(np.arange(m) >= data.shape[1], n_samples)[made])
-    dense_ll = (_gaussian_log_density(o, S)
-                - _gaussian_log_density(o[relations], S[np.ix_(relations, relations)]))
+    expected, force_var, dense_ll = _dense_posterior(braking, data)
     result = shared_road.smooth(braking, data)
-    expected = mean[:, : braking.n_x]
     assert np.all(np.abs(result.states - expected) <= 1e-7 * np.abs(expected).max(axis=0))
     np.testing.assert_allclose(result.force_variances, force_var, rtol=1e-7)
     assert result.log_likelihood == pytest.approx(dense_ll, abs=1e-5)

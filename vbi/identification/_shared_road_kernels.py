@@ -59,6 +59,7 @@ __all__ = ["covariance_filter", "force_variances", "innovations", "kernel", "sim
 _KERNELS = ("covariance_filter", "innovations", "smoothed", "force_variances", "simulate")
 _HELPERS = ("_support", "_fixed_support", "_step_support", "_slot", "_slots", "_changed",
             "_symmetrise_block", "_predict_rows", "_ring_predict", "_ring_predict_t",
+            "_ring_predict_states",
             "_symmetrise", "_cholesky_inverse", "_grown")
 _compiled: dict[str, Callable[..., Any]] = {}
 
@@ -374,6 +375,49 @@ def _symmetrise_block(matrix: np.ndarray, indices: np.ndarray) -> None:
             matrix[b, a] = mean
 
 
+def _ring_predict_states(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int,
+                         states: np.ndarray, head: int, work: np.ndarray) -> int:
+    """``states ← T states`` in place for a batch of states (n, n_batch) with the delay line
+    in a ring buffer of head ``head``: ``ζ_1 ← w_1`` into the slot of the entry that leaves
+    the line, ``x ← T_x x``, the rest ``← T_r`` rest; returns the new head. ``work``
+    (max(n_x, n_r) + 1, n_batch)."""
+    n_batch = states.shape[1]
+    n_x = T_x.shape[0]
+    rest = n_x + n_delay
+    n_r = T_r.shape[0]
+    head = head - 1 if head > 0 else n_delay - 1
+    for b in range(n_batch):
+        work[0, b] = 0.0
+    for c in range(n_x):
+        for b in range(n_batch):
+            work[0, b] += t_row[c] * states[c, b]
+    for b in range(n_batch):
+        states[n_x + head, b] = work[0, b]
+    for p in range(n_x):
+        for b in range(n_batch):
+            work[1 + p, b] = 0.0
+        for c in range(n_x):
+            value = T_x[p, c]
+            if value != 0.0:
+                for b in range(n_batch):
+                    work[1 + p, b] += value * states[c, b]
+    for p in range(n_x):
+        for b in range(n_batch):
+            states[p, b] = work[1 + p, b]
+    for p in range(n_r):
+        for b in range(n_batch):
+            work[1 + p, b] = 0.0
+        for c in range(n_r):
+            value = T_r[p, c]
+            if value != 0.0:
+                for b in range(n_batch):
+                    work[1 + p, b] += value * states[rest + c, b]
+    for p in range(n_r):
+        for b in range(n_batch):
+            states[rest + p, b] = work[1 + p, b]
+    return head
+
+
 def _slots(n: int, n_x: int, n_delay: int, head: int, out: np.ndarray) -> None:
     """``out[a]``: the storage row of logical entry ``a`` (:func:`_slot`) for every ``a``."""
     for a in range(n):
@@ -612,7 +656,6 @@ def innovations(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: in
     n_samples, m, n_batch = observed.shape
     n = filtered.shape[1]
     n_x = T_x.shape[0]
-    rest = n_x + n_delay
     n_r = T_r.shape[0]
     support, support_values = _fixed_support(C, relation_rows.size)
     n_fixed = support.size - 2 * relation_rows.size
@@ -643,37 +686,7 @@ def innovations(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: in
                 if g != 0.0:
                     for b in range(n_batch):
                         a[slot, b] += g * v[r, b]
-        # predict: ζ_1 ← w_1 (into the slot of the entry that leaves the line), x ← T_x x
-        head = head - 1 if head > 0 else n_delay - 1
-        for b in range(n_batch):
-            new[0, b] = 0.0
-        for c in range(n_x):
-            for b in range(n_batch):
-                new[0, b] += t_row[c] * a[c, b]
-        for b in range(n_batch):
-            a[n_x + head, b] = new[0, b]
-        for p in range(n_x):
-            for b in range(n_batch):
-                new[1 + p, b] = 0.0
-            for c in range(n_x):
-                value = T_x[p, c]
-                if value != 0.0:
-                    for b in range(n_batch):
-                        new[1 + p, b] += value * a[c, b]
-        for p in range(n_x):
-            for b in range(n_batch):
-                a[p, b] = new[1 + p, b]
-        for p in range(n_r):
-            for b in range(n_batch):
-                new[1 + p, b] = 0.0
-            for c in range(n_r):
-                value = T_r[p, c]
-                if value != 0.0:
-                    for b in range(n_batch):
-                        new[1 + p, b] += value * a[rest + c, b]
-        for p in range(n_r):
-            for b in range(n_batch):
-                a[rest + p, b] = new[1 + p, b]
+        head = _ring_predict_states(T_x, t_row, T_r, n_delay, a, head, new)
     return out
 
 
@@ -917,7 +930,6 @@ def simulate(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int, 
     n_samples, m = observed.shape
     n_batch = x.shape[1]
     n_x = T_x.shape[0]
-    rest = n_x + n_delay
     n_r = T_r.shape[0]
     k = rows.shape[0]
     support, support_values = _fixed_support(C, relation_rows.size)
@@ -946,36 +958,7 @@ def simulate(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int, 
                 if value != 0.0:
                     for b in range(n_batch):
                         plus[j, q, b] += value * x[c, b]
-        head = head - 1 if head > 0 else n_delay - 1
-        for b in range(n_batch):
-            new[0, b] = 0.0
-        for c in range(n_x):
-            for b in range(n_batch):
-                new[0, b] += t_row[c] * x[c, b]
-        for b in range(n_batch):
-            x[n_x + head, b] = new[0, b]
-        for p in range(n_x):
-            for b in range(n_batch):
-                new[1 + p, b] = 0.0
-            for c in range(n_x):
-                value = T_x[p, c]
-                if value != 0.0:
-                    for b in range(n_batch):
-                        new[1 + p, b] += value * x[c, b]
-        for p in range(n_x):
-            for b in range(n_batch):
-                x[p, b] = new[1 + p, b]
-        for p in range(n_r):
-            for b in range(n_batch):
-                new[1 + p, b] = 0.0
-            for c in range(n_r):
-                value = T_r[p, c]
-                if value != 0.0:
-                    for b in range(n_batch):
-                        new[1 + p, b] += value * x[rest + c, b]
-        for p in range(n_r):
-            for b in range(n_batch):
-                x[rest + p, b] = new[1 + p, b]
+        head = _ring_predict_states(T_x, t_row, T_r, n_delay, x, head, new)
         for e in range(driven.size):
             for f in range(driven.size):
                 value = process_root[e, f]
