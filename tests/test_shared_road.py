@@ -252,8 +252,9 @@ def test_delays_follow_the_axle_positions(vehicle, model):
     """At a varying speed the delays come from the axle positions, sample by sample: against
     the exact delays of a braking vehicle to 1e-3 of a sample (the front axle's travel is
     taken linear between samples: at 3 m/s² and 100 Hz it is 4e-5 m off), NaN while the rear
-    axle is behind the front's first position; positions of the constant speed give the
-    constant model, and positions that stall are refused."""
+    axle is behind the front's first position, the same for a vehicle travelling in −x;
+    positions of the constant speed give the constant model, and positions that stall are
+    refused."""
     base = model.base
     positions, exact = _braking_positions(vehicle, 80, FS, SPEED, 3.0)
     braking = shared_road.shared_road_model(base, vehicle.axle_offsets, SPEED, LAM, SIGMA2,
@@ -272,6 +273,9 @@ def test_delays_follow_the_axle_positions(vehicle, model):
     assert steady.constant
     np.testing.assert_array_equal(steady.transition, model.transition)
     np.testing.assert_array_equal(steady.observation_at(30), model.observation_at(30))
+    westward = shared_road.shared_road_model(base, vehicle.axle_offsets, SPEED, LAM, SIGMA2,
+                                             positions=100.0 - positions)  # travelling in −x
+    np.testing.assert_allclose(westward.delays, braking.delays, atol=1e-9)
     stalled = positions.copy()
     stalled[40:] = stalled[40]
     with pytest.raises(ParameterError, match="advance at every sample"):

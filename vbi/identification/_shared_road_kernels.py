@@ -37,7 +37,10 @@ by the start's condition number).
 The state is ordered as in :class:`~vbi.identification.shared_road.SharedRoadModel`: the Matérn
 model's ``x`` (``n_x``), the delay line ``ζ_1 … ζ_L`` (``L = D + 1``), the rest (the bridge
 terms, transition ``T_r``). In a ring buffer the delay line's logical entry ``i`` (0-based)
-is held in slot ``(head + i) mod L``.
+is held in slot ``(head + i) mod L``. The observation is passed as its fixed part (sensors,
+and the relations on ``x`` and the bridge terms) and, per relation, the column of ``ζ_D`` and
+``α`` at each sample (one row at a constant speed; one per sample at a varying one):
+:func:`_step_support` forms each sample's rows on their support.
 
 Selection as for the identification's other kernels: :func:`vbi.identification._kernels.enabled`
 (the environment variable ``VBI_NUMBA``). numba is imported on the first call of
