@@ -355,7 +355,8 @@ def shared_road_model(base: latent.LatentForceModel, axle_offsets: np.ndarray, s
         Longitudinal position of each axle, positive forward (:attr:`vbi.vehicle.Vehicle.
         axle_offsets`).
     speed : float [m/s]
-        The speed at the first sample (constant without ``positions``).
+        The record's speed (:attr:`vbi.Measurement.speed`); with ``positions`` of a speed
+        that varies, the first step's speed of the leading axle is taken instead.
     lam : float [(m/s²)² / N²]
     noise_variance : float [(m/s²)²]
     positions : ndarray, shape (n_samples, n_axles) [m], optional
@@ -385,6 +386,8 @@ def shared_road_model(base: latent.LatentForceModel, axle_offsets: np.ndarray, s
         varying = _per_sample_delays(positions, leading, h)
         if np.nanmax(np.abs(varying - delays)) > CONSTANT_DELAY_TOLERANCE:
             delays = varying
+            if positions.shape[0] > 1:  # the straight-road motions of the start: its speed
+                speed = abs(positions[1, leading] - positions[0, leading]) / h
     if np.nanmin(delays[:, following]) < 1.0:
         raise ParameterError(
             f"the shared-road prior needs every axle at least one sample behind the leading "
