@@ -9,7 +9,9 @@ covariance or of every draw's state), so the rule and the method of one identifi
 
 * :func:`covariance_filter`: the covariance recursion of ``shared_road._run_filter`` (the gains,
   ``P_j Cᵀ F_j⁻¹``, ``F_j⁻¹``, the maps of the force rows and ``log det F_j``, with the same
-  convergence tests at the same steps), the shift applied by index;
+  convergence tests at the same steps), the covariance held with its delay line in a ring
+  buffer in both indices (the prediction changes only the rows and columns of ``x``, the new
+  ``ζ_1`` and the bridge terms);
 * :func:`innovations`: the mean filter of ``shared_road._innovations`` for a batch of records
   (the mean's or the draws' residuals), the delay line of the state held as a ring buffer (its
   shift moves the ring's head, not the entries);
@@ -30,8 +32,8 @@ two sides are formed apart (numpy: every entry, every step); ``F_j`` is factoris
 Cholesky in both, a factorisation that fails being the loss of positive definiteness.
 Dot products are avoided in the long loops: without reassociation a sum waits on its last
 term, so the loops run independent sums innermost (a row of ``N`` times each gain column at
-once, say). The tests compare both paths (``tests/test_shared_road.py``: measured 2.4e-9 of
-the states' scale on a record of 1 500 samples, the covariance recursion's rounding amplified
+once, say). The tests compare both paths (``tests/test_shared_road.py``: measured up to 2.5e-9
+of the states' scale on a record of 1 500 samples, the covariance recursion's rounding amplified
 by the start's condition number).
 
 The state is ordered as in :class:`~vbi.identification.shared_road.SharedRoadModel`: the Matérn
