@@ -3,7 +3,8 @@
 The latent-force priors take the noise of every accelerometer as one variance σ². The study's
 noise is 20 dB below each channel's own power, so the two body channels' noise variances differ
 about tenfold (0.15 and 1.5 (m/s²)² on the default crossing). This script identifies crossings
-of the uncertainty study (its cells and seeds, Matérn-3/2 prior, 200 draws) three ways: as the
+of the uncertainty study (its cells and seeds; ``--variant``: the Matérn-3/2 prior or the shared
+road, 200 draws) three ways: as the
 package does (one σ²); with each channel scaled by the inverse of its true noise standard
 deviation (the record's ``noise_std``) before the identification, the observation rows scaled
 alike, so that one σ² is right (``oracle``); and with each channel's noise standard deviation
@@ -12,7 +13,7 @@ It prints per way the mean force RMSE, IRI error, band coverages and the IRI int
 calibration (z of the truth in the 90 % interval's own σ), and in how many crossings each
 weighting lowers the force RMSE.
 
-    python studies/channel_weights.py [--seeds 3] [--cells A:15 C:15 ...]
+    python studies/channel_weights.py [--variant matern] [--seeds 3] [--cells A:15 C:15 ...]
 """
 
 from __future__ import annotations
@@ -61,6 +62,7 @@ def _weighted(identify, build, way: str):
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--variant", default="matern", choices=("matern", "matern-shared"))
     parser.add_argument("--seeds", type=int, default=3, help="crossings per cell (default 3)")
     parser.add_argument("--cells", nargs="+", default=list(CELLS), help="CLASS:SPAN cells")
     args = parser.parse_args(argv)
@@ -77,10 +79,11 @@ def main(argv: list[str] | None = None) -> int:
             for cell in args.cells:
                 road_class, span = cell.split(":")
                 for index in range(args.seeds):
-                    case = crossing_case(road_class, int(span), index, variants=("matern",))
+                    case = crossing_case(road_class, int(span), index,
+                                         variants=(args.variant,))
                     rows.append(cases._uncertainty(case).metrics)
         results[way] = rows
-        value = {key: np.array([row[f"matern_{key}"] for row in rows])
+        value = {key: np.array([row[f"{args.variant}_{key}"] for row in rows])
                  for key in ("force_rmse", "iri_error", "coverage_force", "coverage_profile",
                              "iri_covered", "iri_lower", "iri_upper")}
         truth = np.array([row["iri_true"] for row in rows])
@@ -93,9 +96,10 @@ def main(argv: list[str] | None = None) -> int:
               f"{100 * value['coverage_profile'].mean():.1f} %, IRI intervals "
               f"{100 * value['iri_covered'].mean():.0f} % (z {z.mean():+.2f}, sd {z.std():.2f})",
               flush=True)
-    one = np.array([row["matern_force_rmse"] for row in results["one variance"]])
+    rmse = f"{args.variant}_force_rmse"
+    one = np.array([row[rmse] for row in results["one variance"]])
     for way in ("oracle", "estimated"):
-        other = np.array([row["matern_force_rmse"] for row in results[way]])
+        other = np.array([row[rmse] for row in results[way]])
         print(f"{way}: force RMSE lower than with one variance in {(other < one).sum()} of "
               f"{one.size} crossings (mean change {np.mean(other - one):+.3f} points)")
     return 0

@@ -9,15 +9,21 @@ per band of wavelength, the ratio of the draws' power about the mean (100 draws)
 of the mean's error (truth − mean), both Hann-windowed periodograms summed over the band: 1 is
 calibrated, above 1 the draws spread more than the error (geometric mean over the crossings,
 and each crossing's); then the IRI of the truth, of the mean and the mean IRI of the draws.
+``--channel-weights oracle`` identifies with each channel weighted by its true noise
+(``studies/channel_weights.py``).
 
     python studies/profile_spectrum_calibration.py [--variant matern-shared] [--speed 30]
-        [--road-class A] [--seeds 4]
+        [--road-class A] [--seeds 4] [--channel-weights oracle]
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
+import sys
+from pathlib import Path
+from unittest import mock
 
 import numpy as np
 
@@ -45,9 +51,31 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--speed", type=float, default=30.0, help="[m/s] (default 30)")
     parser.add_argument("--road-class", default="A", help="ISO 8608 class (default A)")
     parser.add_argument("--seeds", type=int, default=4, help="crossings (default 4)")
+    parser.add_argument("--channel-weights", default="none", choices=("none", "oracle"),
+                        help="one noise variance (none) or each channel's true one")
     args = parser.parse_args(argv)
     if args.seeds < 1:
         parser.error(f"--seeds must be >= 1, got {args.seeds}")
+    with _weighting(args.channel_weights):
+        return _run(args)
+
+
+def _weighting(way: str):
+    """The identification as the package runs it, or with the channels weighted
+    (``studies/channel_weights.py``)."""
+    if way == "none":
+        return contextlib.nullcontext()
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import channel_weights
+
+    import vbi.identification
+    from vbi.identification import orchestrator
+
+    return mock.patch.object(vbi.identification, "identify", channel_weights._weighted(
+        vbi.identification.identify, orchestrator.vehicle_state_space, way))
+
+
+def _run(args: argparse.Namespace) -> int:
     lam, method = UNCERTAINTY_VARIANTS[args.variant]
     edges = np.asarray(EDGES)
     ratios = []
@@ -79,8 +107,9 @@ def main(argv: list[str] | None = None) -> int:
               f"{iri(Profile(x[on], mean[on])):.4f}, of the draws (mean) "
               f"{np.mean([iri(Profile(x[on], w[on])) for w in draws]):.4f} m/km", flush=True)
     ratios = np.array(ratios)
-    print(f"{args.variant}, span 25, class {args.road_class}, {args.speed:g} m/s: wavelength band "
-          "[m], draws' power about the mean / the mean's error power")
+    print(f"{args.variant}, span 25, class {args.road_class}, {args.speed:g} m/s, channel weights "
+          f"{args.channel_weights}: wavelength band [m], draws' power about the mean / the "
+          "mean's error power")
     for (short, long), column in zip(zip(edges[:-1], edges[1:], strict=True), ratios.T,
                                      strict=True):
         print(f"{short:5.2f}–{long:5.1f}  {np.exp(np.mean(np.log(column))):6.2f}   "

@@ -10,6 +10,11 @@ shared-road prior (:mod:`vbi.identification.shared_road`) at ``λ_0 2^{−u}`` f
 each ``u`` is the most likely; then the independent Matérn prior's ``log p`` at λ_0 (same σ²)
 against the shared-road prior's at its most likely ``u``.
 
+Since session 13 the shared road weights each channel by its own noise
+(:func:`vbi.identification.shared_road.channel_noise_std`), and its rule starts from the Matérn
+rule's λ on the weighted channels; ``λ_0`` here is the Matérn rule's on the record as it is
+(the session-12 reading of docs/uncertainty.md), so the ``u`` are relative to that.
+
     python studies/shared_road.py [--seeds 5]
 """
 

@@ -327,6 +327,30 @@ def test_braking_vehicle_runs_its_wheels_on_one_road():
             < np.mean(force_rmse_percent(independent.forces, truth)))
 
 
+def test_channel_noise_comes_from_second_differences(default_crossing):
+    """Each channel's noise from its second differences: on white noise of two levels over a
+    smooth signal (5 Hz at 1 kHz) within 3 % of the true standard deviations (the standard
+    error from 5 000 samples is 1–2 %); on the default crossing's record the weights' ratio is
+    the true noise's within 2 %, and the shared road reports each channel's noise; a channel
+    without noise is refused."""
+    rng = np.random.default_rng(9)
+    t = np.arange(5000) / 1000.0
+    noise = np.array([0.02, 0.2])
+    data = np.sin(2 * np.pi * 5 * t)[:, None] * [1.0, 3.0] + noise * rng.standard_normal((5000, 2))
+    np.testing.assert_allclose(shared_road.channel_noise_std(data), noise, rtol=0.03)
+    scenario, response = default_crossing
+    m = response.measure(snr_db=20.0, seed=1)
+    std = shared_road.channel_noise_std(m.signals)
+    assert std[1] / std[0] == pytest.approx(m.noise_std[1] / m.noise_std[0], rel=0.02)
+    n = 1500
+    short = vbi.Measurement(m.signals[:n], m.fs, m.speed, m.sensors, m.axle_positions[:n])
+    result = vbi.identify(short, scenario.vehicle, lam=3e-9, method="matern-shared")
+    reported = result.info["channel_noise_std"]
+    assert reported[1] / reported[0] == pytest.approx(m.noise_std[1] / m.noise_std[0], rel=0.05)
+    with pytest.raises(ParameterError, match="carry noise"):
+        shared_road.channel_noise_std(np.ones((10, 2)))
+
+
 def test_relations_tie_the_wheels_to_one_road(vehicle):
     """The smoothed rear-wheel displacement is the front's one spacing earlier, up to the bridge
     term (standard deviation DISCREPANCY_STD): on a record of the unconditioned model, whose
@@ -382,8 +406,16 @@ def test_identify_with_the_rule_takes_its_most_likely_lambda(default_crossing, m
         values.append(log_likelihood(model, data))
         return values[-1]
 
+    starts, choose_matern = [], latent.choose_matern
+
+    def start_spy(problem, grid):
+        choice = choose_matern(problem, grid)
+        starts.append(choice.lam)
+        return choice
+
     monkeypatch.setattr(shared_road, "_model_at", model_spy)
     monkeypatch.setattr(shared_road, "log_likelihood", value_spy)
+    monkeypatch.setattr(latent, "choose_matern", start_spy)
     result = vbi.identify(measurement, scenario.vehicle, lam="matern-shared-ml", draws=20)
     searched = lams[: len(values)]
     assert len(values) >= 3
@@ -392,7 +424,7 @@ def test_identify_with_the_rule_takes_its_most_likely_lambda(default_crossing, m
     assert result.forces.shape == (n, 2) and result.force_std.shape == (n, 2)
     assert np.all(result.force_std[1:] > 0.0)
     assert result.info["contact_displacement_draws"].shape == (20, n, 2)
-    lam_0 = vbi.identify(measurement, scenario.vehicle, lam="matern-ml").lam
+    lam_0 = starts[0]  # the Matérn rule's λ on the weighted channels
     for lam in searched:
         u = -math.log2(lam / lam_0)
         assert shared_road.SEARCH_RANGE[0] <= u <= shared_road.SEARCH_RANGE[1]

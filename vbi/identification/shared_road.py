@@ -63,6 +63,7 @@ Units SI: ``w`` [m], forces [N], accelerations [m/s²]. Force sign as in
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import weakref
 from dataclasses import dataclass, field
@@ -78,6 +79,7 @@ from vbi.identification.registry import Estimate, LamChoice, Problem
 from vbi.seeds import derived_seed
 
 __all__ = [
+    "CONSTANT_DELAY_TOLERANCE",
     "DISCREPANCY_CORNER",
     "DISCREPANCY_STD",
     "INTERPOLATION_STD",
@@ -85,6 +87,7 @@ __all__ = [
     "START_VELOCITY_STD",
     "SharedRoadModel",
     "SharedRoadPosterior",
+    "channel_noise_std",
     "choose",
     "estimate",
     "log_likelihood",
@@ -961,6 +964,75 @@ class _Search:
 _SEARCH: _Search | None = None
 
 
+def channel_noise_std(data: np.ndarray) -> np.ndarray:
+    """Each channel's noise standard deviation [m/s²] from its second differences,
+    ``Var(Δ²e) = 6 σ²`` for white noise ``e``; shape (n_sensors,).
+
+    The signal adds ``(2 sin(π f / f_s))⁴`` of its power at frequency ``f`` (2.5e-4 at 20 Hz
+    and 1 kHz), negligible for a vehicle's accelerations sampled well above their content;
+    on the uncertainty study's records it gives the weights of the true noise to three digits
+    (``studies/channel_weights.py``: the same identifications).
+
+    Raises
+    ------
+    ParameterError
+        For fewer than three samples or a channel without noise.
+    """
+    data = np.asarray(data, dtype=float)
+    if data.ndim != 2 or data.shape[0] < 3:
+        raise ParameterError(f"data must be (n_samples >= 3, n_sensors), got shape {data.shape}")
+    std = np.sqrt(np.var(np.diff(data, 2, axis=0), axis=0) / 6.0)
+    if not np.all(std > 0.0):
+        raise ParameterError(f"every channel must carry noise for its weight, got second-"
+                             f"difference standard deviations {std.tolist()} m/s²")
+    return std
+
+
+def _channel_weights(problem: Problem) -> np.ndarray:
+    """The scale of each channel: the inverse of its noise (:func:`channel_noise_std`), with a
+    geometric mean of 1 (so σ² is the geometric mean of the channels' noise variances)."""
+    weights = 1.0 / channel_noise_std(problem.data)
+    return weights / math.exp(float(np.mean(np.log(weights))))
+
+
+@dataclass
+class _Weighted:
+    """The problem of the latest identification with its channels weighted (:func:`_weighted`),
+    kept so that the rule and the method that follows it take the same weighted problem (and
+    with it the rule's search)."""
+
+    problem: weakref.ref
+    data: np.ndarray
+    weighted: Problem
+    weights: np.ndarray
+
+
+_WEIGHTED: _Weighted | None = None
+
+
+def _weighted(problem: Problem) -> tuple[Problem, np.ndarray]:
+    """The problem with each channel and its observation row scaled by its weight
+    (:func:`_channel_weights`): the accelerometers' noise variances differ (a noise at a given
+    SNR is each channel's own), and one σ² for all would weigh them wrongly. Measured on 33
+    crossings of the uncertainty study (session 13, ``studies/channel_weights.py``): force
+    RMSE 3.71 % against 3.97 % with one σ² (lower in 32 of 33), 90 % IRI intervals holding
+    the truth in 94 % against 85 %. A noise variance the caller gives
+    (``Problem.noise_variance``) is one for all channels: then no weights. Returns the problem
+    and the weights (ones without weighting)."""
+    global _WEIGHTED
+    if problem.noise_variance is not None:
+        return problem, np.ones(problem.data.shape[1])
+    kept = _WEIGHTED
+    if kept is not None and kept.problem() is problem and np.array_equal(kept.data, problem.data):
+        return kept.weighted, kept.weights
+    weights = _channel_weights(problem)
+    system = dataclasses.replace(problem.system,
+                                 observation=problem.system.observation * weights[:, None])
+    weighted = dataclasses.replace(problem, system=system, data=problem.data * weights)
+    _WEIGHTED = _Weighted(weakref.ref(problem), np.array(problem.data), weighted, weights)
+    return weighted, weights
+
+
 def _model_at(problem: Problem, lam: float) -> SharedRoadModel:
     """The model of :func:`estimate` at λ (the one the rule built, if it searched this problem
     at λ)."""
@@ -987,6 +1059,7 @@ def choose(problem: Problem, lam_grid: np.ndarray) -> LamChoice:
     returned is the most likely of those evaluated. No scores on the grid.
     """
     global _SEARCH
+    problem, _ = _weighted(problem)
     lam_0 = latent.choose_matern(problem, lam_grid).lam
     _SEARCH = _Search(weakref.ref(problem), np.array(problem.data), {}, {})
     values: dict[float, float] = {}
@@ -1014,12 +1087,15 @@ def choose(problem: Problem, lam_grid: np.ndarray) -> LamChoice:
 def estimate(problem: Problem, lam: float) -> Estimate:
     """Method ``"matern-shared"`` of :data:`vbi.identification.registry.METHODS`.
 
-    At λ, the corner frequency and σ² that the independent Matérn-3/2 method takes at λ
-    (:func:`vbi.identification.latent.most_likely_model`), then the posterior with the wheels
-    on one road (module docstring): states ``X̂ = {y, ẏ, g}`` at the sample times, the force
-    standard deviations, and in ``info``: ``noise_variance``, ``corner_frequency`` [Hz],
-    ``log_likelihood`` (:class:`SharedRoadPosterior`), ``forces_at_samples``,
-    ``zero_frequency`` (``inf``), and with ``problem.draws > 0`` the
+    The channels weighted by their noise (:func:`_weighted`, unless the problem gives its
+    noise variance), at λ the corner frequency and σ² that the independent Matérn-3/2 method
+    takes at λ on them (:func:`vbi.identification.latent.most_likely_model`), then the
+    posterior with the wheels on one road (module docstring): states ``X̂ = {y, ẏ, g}`` at the
+    sample times, the force standard deviations, and in ``info``: ``noise_variance`` (σ² of
+    the weighted channels: the geometric mean of their noise variances) and
+    ``channel_noise_std`` [m/s²] (each channel's, ``σ / weight``), ``corner_frequency``
+    [Hz], ``log_likelihood`` (:class:`SharedRoadPosterior`, of the weighted record),
+    ``forces_at_samples``, ``zero_frequency`` (``inf``), and with ``problem.draws > 0`` the
     ``contact_displacement_draws`` (n_draws, n_samples, n_axles) [m]
     (:func:`posterior_draws`) with the std of ``w_v`` from them.
 
@@ -1029,13 +1105,15 @@ def estimate(problem: Problem, lam: float) -> Estimate:
         Without the speed (``Problem.speed``), for a single axle or axles less than a sample
         apart, damped contact elements, or a vehicle the latent-force priors refuse.
     """
+    problem, weights = _weighted(problem)
     model = _model_at(problem, _checks.positive("lam", lam))
     base, sigma2 = model.base, float(model.noise[0])
     posterior = smooth(model, problem.data)
     n = base.n_dof
     forces = posterior.states @ base.force_rows.T
     states = np.hstack([posterior.states[:, : 2 * n], -forces])
-    info = {"noise_variance": sigma2, "corner_frequency": base.corner_frequency,
+    info = {"noise_variance": sigma2, "channel_noise_std": math.sqrt(sigma2) / weights,
+            "corner_frequency": base.corner_frequency,
             "log_likelihood": posterior.log_likelihood, "forces_at_samples": True,
             "zero_frequency": math.inf}
     w_std = None
