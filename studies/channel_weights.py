@@ -2,7 +2,8 @@
 
 The latent-force priors take the noise of every accelerometer as one variance σ². The study's
 noise is 20 dB below each channel's own power, so the two body channels' noise variances differ
-about tenfold (0.15 and 1.5 (m/s²)² on the default crossing). This script identifies crossings
+(fourfold on the default crossing: noise standard deviations 0.024 and 0.048 m/s², its
+``Measurement.noise_std``; more on rougher roads). This script identifies crossings
 of the uncertainty study (its cells and seeds; ``--variant``: the Matérn-3/2 prior or the shared
 road, 200 draws) three ways: as the
 package does (one σ²); with each channel scaled by the inverse of its true noise standard
@@ -11,7 +12,9 @@ alike, so that one σ² is right (``oracle``); and with each channel's noise sta
 estimated from its second differences, ``Var(Δ²e) = 6 σ²`` for white noise (``estimated``).
 It prints per way the mean force RMSE, IRI error, band coverages and the IRI intervals'
 calibration (z of the truth in the 90 % interval's own σ), and in how many crossings each
-weighting lowers the force RMSE.
+weighting lowers the force RMSE. The shared road's own weighting (its default since session
+13, :data:`vbi.identification.shared_road.WEIGH_CHANNELS`) is switched off here, so that the
+three ways are the script's.
 
     python studies/channel_weights.py [--variant matern] [--seeds 3] [--cells A:15 C:15 ...]
 """
@@ -69,13 +72,15 @@ def main(argv: list[str] | None = None) -> int:
     if args.seeds < 1:
         parser.error(f"--seeds must be >= 1, got {args.seeds}")
     import vbi.identification
+    from vbi.identification import shared_road
 
     identify, build = vbi.identification.identify, orchestrator.vehicle_state_space
     results: dict[str, list[dict[str, float]]] = {}
     for way in ("one variance", "oracle", "estimated"):
         replacement = identify if way == "one variance" else _weighted(identify, build, way)
         rows = []
-        with mock.patch.object(vbi.identification, "identify", replacement):
+        with (mock.patch.object(vbi.identification, "identify", replacement),
+              mock.patch.object(shared_road, "WEIGH_CHANNELS", False)):
             for cell in args.cells:
                 road_class, span = cell.split(":")
                 for index in range(args.seeds):

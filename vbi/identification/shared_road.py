@@ -85,6 +85,7 @@ __all__ = [
     "INTERPOLATION_STD",
     "START_POSITION_STD",
     "START_VELOCITY_STD",
+    "WEIGH_CHANNELS",
     "SharedRoadModel",
     "SharedRoadPosterior",
     "channel_noise_std",
@@ -1008,6 +1009,9 @@ class _Weighted:
 
 
 _WEIGHTED: _Weighted | None = None
+#: Whether the channels are weighted by their noise (:func:`_weighted`); False gives one σ² for
+#: all, as until session 13 (``studies/channel_weights.py`` compares them).
+WEIGH_CHANNELS = True
 
 
 def _weighted(problem: Problem) -> tuple[Problem, np.ndarray]:
@@ -1020,7 +1024,7 @@ def _weighted(problem: Problem) -> tuple[Problem, np.ndarray]:
     (``Problem.noise_variance``) is one for all channels: then no weights. Returns the problem
     and the weights (ones without weighting)."""
     global _WEIGHTED
-    if problem.noise_variance is not None:
+    if problem.noise_variance is not None or not WEIGH_CHANNELS:
         return problem, np.ones(problem.data.shape[1])
     kept = _WEIGHTED
     if kept is not None and kept.problem() is problem and np.array_equal(kept.data, problem.data):
