@@ -9,11 +9,14 @@ per band of wavelength, the ratio of the draws' power about the mean (100 draws)
 of the mean's error (truth − mean), both Hann-windowed periodograms summed over the band: 1 is
 calibrated, above 1 the draws spread more than the error (geometric mean over the crossings,
 and each crossing's); then the IRI of the truth, of the mean and the mean IRI of the draws.
-``--channel-weights oracle`` identifies with each channel weighted by its true noise
-(``studies/channel_weights.py``).
+``--channels``: one noise variance for both channels (``one``, the Matérn default's noise
+model, and the shared road's until session 13), each channel weighted by its true noise
+(``true``) or by its noise from second differences (``estimated``: the shared road's own
+since session 13), by the weighting of ``studies/channel_weights.py`` (the shared road's own
+switched off).
 
     python studies/profile_spectrum_calibration.py [--variant matern-shared] [--speed 30]
-        [--road-class A] [--seeds 4] [--channel-weights oracle]
+        [--road-class A] [--seeds 4] [--channels one]
 """
 
 from __future__ import annotations
@@ -51,28 +54,33 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--speed", type=float, default=30.0, help="[m/s] (default 30)")
     parser.add_argument("--road-class", default="A", help="ISO 8608 class (default A)")
     parser.add_argument("--seeds", type=int, default=4, help="crossings (default 4)")
-    parser.add_argument("--channel-weights", default="none", choices=("none", "oracle"),
-                        help="one noise variance (none) or each channel's true one")
+    parser.add_argument("--channels", default="one", choices=("one", "true", "estimated"),
+                        help="the channels' noise model (default one variance)")
     args = parser.parse_args(argv)
     if args.seeds < 1:
         parser.error(f"--seeds must be >= 1, got {args.seeds}")
-    with _weighting(args.channel_weights):
+    with _channels(args.channels):
         return _run(args)
 
 
-def _weighting(way: str):
-    """The identification as the package runs it, or with the channels weighted
-    (``studies/channel_weights.py``)."""
-    if way == "none":
-        return contextlib.nullcontext()
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
-    import channel_weights
-
+@contextlib.contextmanager
+def _channels(way: str):
+    """The identification with one noise variance, or with the channels weighted by
+    ``studies/channel_weights.py`` (the shared road's own weighting off)."""
     import vbi.identification
-    from vbi.identification import orchestrator
+    from vbi.identification import orchestrator, shared_road
 
-    return mock.patch.object(vbi.identification, "identify", channel_weights._weighted(
-        vbi.identification.identify, orchestrator.vehicle_state_space, way))
+    with contextlib.ExitStack() as stack:
+        stack.enter_context(mock.patch.object(shared_road, "WEIGH_CHANNELS", False))
+        if way != "one":
+            sys.path.insert(0, str(Path(__file__).resolve().parent))
+            import channel_weights
+
+            stack.enter_context(mock.patch.object(
+                vbi.identification, "identify", channel_weights._weighted(
+                    vbi.identification.identify, orchestrator.vehicle_state_space,
+                    "oracle" if way == "true" else "estimated")))
+        yield
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -107,9 +115,9 @@ def _run(args: argparse.Namespace) -> int:
               f"{iri(Profile(x[on], mean[on])):.4f}, of the draws (mean) "
               f"{np.mean([iri(Profile(x[on], w[on])) for w in draws]):.4f} m/km", flush=True)
     ratios = np.array(ratios)
-    print(f"{args.variant}, span 25, class {args.road_class}, {args.speed:g} m/s, channel weights "
-          f"{args.channel_weights}: wavelength band [m], draws' power about the mean / the "
-          "mean's error power")
+    print(f"{args.variant}, span 25, class {args.road_class}, {args.speed:g} m/s, channels "
+          f"{args.channels}: wavelength band [m], draws' power about the mean / the mean's "
+          "error power")
     for (short, long), column in zip(zip(edges[:-1], edges[1:], strict=True), ratios.T,
                                      strict=True):
         print(f"{short:5.2f}–{long:5.1f}  {np.exp(np.mean(np.log(column))):6.2f}   "

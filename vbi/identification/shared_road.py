@@ -57,6 +57,12 @@ conditioning two independent force priors on one road halves the prior variance 
 wheels share, and the likelihood's maximum lies near ``u = 1`` (``studies/shared_road.py``).
 The bridge term, the interpolation and the start standard deviations are stated constants.
 
+Channels. Each accelerometer's noise is its own (a noise at a given SNR is a share of each
+channel's power): the record and the sensors' observation rows are scaled by the inverse of
+each channel's noise standard deviation, estimated from its second differences
+(:func:`channel_noise_std`), before the Matérn rule and this model see them, so that one σ²
+fits the scaled channels (:func:`_weighted`; not with a noise variance the caller states).
+
 Units SI: ``w`` [m], forces [N], accelerations [m/s²]. Force sign as in
 :mod:`vbi.identification.latent` (``F`` positive in extension, ``g = −F``).
 """
