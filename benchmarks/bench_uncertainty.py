@@ -17,7 +17,8 @@ samples, Wilson-θ data, SNR 20 dB). Timed, best of ``--repeats``:
   each λ, and 200 draws;
 * the Matérn-3/2 prior with the wheels on one road (``lam="matern-shared-ml"``): the Matérn
   rule, then the shared-road likelihood at three or more λ (time-varying filter of 230
-  states), bands and 200 draws; and at one given λ with its force bands (no draws); and on
+  states), bands and 200 draws; the same without draws; and at one given λ with its force
+  bands (no draws); and on
   the default crossing braking at 1 m/s² from 22 m/s (a varying speed: the delays follow the
   axle positions, the filter never holds its gain), rule and method without draws.
 
@@ -74,6 +75,8 @@ def main(argv: list[str] | None = None) -> int:
             lambda: vbi.identify(measurement, vehicle, lam="matern-tail-ml", draws=draws),
         f"shared road (matern-shared-ml, matern-shared; bands, {draws} draws)":
             lambda: vbi.identify(measurement, vehicle, lam="matern-shared-ml", draws=draws),
+        "shared road (matern-shared-ml, matern-shared; bands, no draws)":
+            lambda: vbi.identify(measurement, vehicle, lam="matern-shared-ml"),
         f"shared road at a given λ = {default.lam:.3g} (matern-shared; bands, no draws)":
             lambda: vbi.identify(measurement, vehicle, lam=default.lam, method="matern-shared"),
         f"shared road, braking 1 m/s² ({braked.n_samples} samples; bands, no draws)":
