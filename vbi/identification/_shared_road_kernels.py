@@ -709,14 +709,14 @@ def smoothed(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int, 
     n_samples, m, n_batch = innovations.shape
     n = gains.shape[1]
     n_x = T_x.shape[0]
-    rest = n_x + n_delay
     n_r = T_r.shape[0]
     k = rows.shape[0]
     support, support_values = _fixed_support(C, relation_rows.size)
     n_fixed = support.size - 2 * relation_rows.size
     keep = _support(Q_x)
     r = np.zeros((n, n_batch))
-    new = np.empty((max(n_x, n_r), n_batch))
+    new = np.empty((n_x, n_batch))
+    work = np.empty((n_x + n_r, n_batch))
     u = np.empty((m, n_batch))
     kept = np.zeros((n_samples + 1, keep.size, n_batch))
     head = 0
@@ -738,34 +738,7 @@ def smoothed(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int, 
                     for b in range(n_batch):
                         u[p, b] -= g * r[slot, b]
         # Tᵀ r: x ← T_xᵀ r_x + t_row r_ζ1, the line shifted up (its last entry 0)
-        for p in range(n_x):
-            value = t_row[p]
-            for b in range(n_batch):
-                new[p, b] = value * r[n_x + head, b]
-        for c in range(n_x):
-            for p in range(n_x):
-                value = T_x[c, p]
-                if value != 0.0:
-                    for b in range(n_batch):
-                        new[p, b] += value * r[c, b]
-        for p in range(n_x):
-            for b in range(n_batch):
-                r[p, b] = new[p, b]
-        for b in range(n_batch):
-            r[n_x + head, b] = 0.0
-        head = head + 1 if head < n_delay - 1 else 0
-        for p in range(n_r):
-            for b in range(n_batch):
-                new[p, b] = 0.0
-        for c in range(n_r):
-            for p in range(n_r):
-                value = T_r[c, p]
-                if value != 0.0:
-                    for b in range(n_batch):
-                        new[p, b] += value * r[rest + c, b]
-        for p in range(n_r):
-            for b in range(n_batch):
-                r[rest + p, b] = new[p, b]
+        head = _ring_predict_t(T_x, t_row, T_r, n_delay, r, head, work, False)
         n_s = _step_support(n_fixed, relation_rows, relation_columns, alpha, j, support,
                             support_values)
         for e in range(n_s):  # + C_jᵀ u
