@@ -307,9 +307,10 @@ def test_braking_vehicle_runs_its_wheels_on_one_road():
     with the delays of its axle positions the rear wheel's identified contact displacement is
     the front's at the same road position to within the bridge term's standard deviation
     (measured 0.08 mm rms; no bridge), and the forces are closer to the truth than the
-    independent Matérn prior's (measured 4.64 % against 5.21 % mean RMSE; on three seeds
-    all six axles' RMSE lower; with the constant speed's delays, as before session 13, the
-    front axle's RMSE was 18–29 % on such records, docs/uncertainty.md)."""
+    independent Matérn prior's (measured 4.43 % against 5.20 % mean RMSE, the channels
+    weighted; before the weighting 4.64 %, and on three seeds all six axles' RMSE lower; with
+    the record's one speed's delays, as before session 13, the front axle's RMSE was 13–29 %
+    on such records, docs/uncertainty.md)."""
     from vbi.metrics import force_rmse_percent
 
     scenario = vbi.Scenario.from_names("halfcar", None, road_class="C", seed=0,
