@@ -509,6 +509,7 @@ def covariance_filter(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_del
     PCt = np.empty((m, n))  # (P Cᵀ)ᵀ of the active rows in storage order, 0 on the others
     mapped = np.empty((k, n))
     G = np.empty((n, m))  # P Cᵀ F⁻¹ in the state's order
+    G_stored = np.empty((n, m))  # and in storage order
     K = np.empty((n, m))
     K_previous = np.empty((n, m))
     factor = np.empty((m, m))
@@ -568,13 +569,15 @@ def covariance_filter(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_del
             for p in range(n_active):
                 for q in range(n_active):
                     F_inverse[active[p], active[q]] = inverse_small[p, q]
-        for a in range(n):
-            slot = slots[a]
+        for a in range(n):  # P Cᵀ F⁻¹ in storage order, then in the state's
             for i in range(m):
                 total = 0.0
                 for q in range(m):
-                    total += PCt[q, slot] * F_inverse[q, i]
-                G[a, i] = total
+                    total += PCt[q, a] * F_inverse[q, i]
+                G_stored[a, i] = total
+        for a in range(n):
+            for i in range(m):
+                G[a, i] = G_stored[slots[a], i]
         log_det[j] = value
         steady = False
         if log_det_only:
@@ -629,9 +632,7 @@ def covariance_filter(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_del
         for a in range(n):  # P − (P Cᵀ F⁻¹)(P Cᵀ)ᵀ, in storage order
             for p in range(n_active):
                 i = active[p]
-                g = 0.0
-                for q in range(m):
-                    g += PCt[q, a] * F_inverse[q, i]
+                g = G_stored[a, i]
                 if g != 0.0:
                     for b in range(n):
                         P[a, b] -= g * PCt[i, b]

@@ -226,6 +226,14 @@ class SharedRoadModel:
         return self._rows(0)
 
     @cached_property
+    def _all(self) -> _Rows:
+        return _Rows(self, np.arange(self.observation.shape[0]))
+
+    @cached_property
+    def _relations(self) -> _Rows:
+        return _Rows(self, np.arange(self.base.observation.shape[0], self.observation.shape[0]))
+
+    @cached_property
     def blocks(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
         """The transition as the compiled kernels take it: ``T[:n_x, :n_x]``, the row
         ``T[n_x, :n_x]`` (``ζ_1 = w_1``), the bridge terms' block and ``L = D + 1``
@@ -498,6 +506,16 @@ class _Rows:
         return rows if rows is not None else self.model.observation_at(j)[self.which]
 
     @cached_property
+    def _constant_support(self) -> tuple[np.ndarray, np.ndarray] | None:
+        return _support_of(self._constant) if self._constant is not None else None
+
+    def support_at(self, j: int) -> tuple[np.ndarray, np.ndarray]:
+        """The columns of ``C_j`` with a nonzero entry and ``C_j`` on them (once at a constant
+        speed)."""
+        kept = self._constant_support
+        return kept if kept is not None else _support_of(self.at(j))
+
+    @cached_property
     def noise(self) -> np.ndarray:
         return np.diag(self.model.noise[self.which])
 
@@ -519,8 +537,13 @@ class _Rows:
                 np.ascontiguousarray(alpha[:, relation]))
 
 
+def _support_of(C: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    support = np.flatnonzero(np.any(C != 0.0, axis=0))
+    return support, C[:, support]
+
+
 def _all_rows(model: SharedRoadModel) -> _Rows:
-    return _Rows(model, np.arange(model.observation.shape[0]))
+    return model._all
 
 
 def _run_filter(model: SharedRoadModel, C: _Rows, n_samples: int, rows: np.ndarray, *,
@@ -556,9 +579,7 @@ def _run_filter(model: SharedRoadModel, C: _Rows, n_samples: int, rows: np.ndarr
     quiet = 0
     m = starts.size
     for j in range(n_samples):
-        C_j = C.at(j)
-        support = np.flatnonzero(np.any(C_j != 0.0, axis=0))
-        C_s = C_j[:, support]
+        support, C_s = C.support_at(j)
         active = np.flatnonzero(starts <= j)
         PC = np.zeros((P.shape[0], m))
         F_inv = np.zeros((m, m))
@@ -723,9 +744,7 @@ def _force_variances(model: SharedRoadModel, run: _Filtered, C: _Rows, rows: np.
             run.steady, np.ascontiguousarray(rows), N)
         return out
     for j in range(run.steady - 1, -1, -1):
-        C_j = C.at(j)
-        support = np.flatnonzero(np.any(C_j != 0.0, axis=0))
-        C_s = C_j[:, support]
+        support, C_s = C.support_at(j)
         block = np.ix_(support, support)
         K = run.gains[j]
         NK = N @ K
@@ -799,8 +818,7 @@ def _force_rows(model: SharedRoadModel) -> np.ndarray:
 def relations_log_likelihood(model: SharedRoadModel, n_samples: int) -> float:
     """``log p(0)``: the relations' zero observations under the unconditioned prior (the
     filter of the relations alone; all innovations are then 0 − its prediction, 0)."""
-    n_sensors = model.base.observation.shape[0]
-    relations = _Rows(model, np.arange(n_sensors, model.observation.shape[0]))
+    relations = model._relations
     run = _run_filter(model, relations, n_samples, np.zeros((0, model.process.shape[0])),
                       log_det_only=True)
     index = np.minimum(np.arange(n_samples), run.steady)
