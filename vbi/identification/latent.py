@@ -389,9 +389,13 @@ class _CornerSearch:
     values: np.ndarray  # log p(d | λ, f_c), (n_corners, n_lam)
     predicted: np.ndarray  # P_∞, (n_corners, n_lam, n_z, n_z)
 
+    def of(self, problem: Problem) -> bool:
+        """Whether this search is of ``problem`` (the same object, its data unchanged)."""
+        return self.problem() is problem and np.array_equal(self.data, problem.data)
+
     def at(self, problem: Problem, lam: float) -> int | None:
         """The index of λ in the grid if this search is of ``problem`` and λ a grid point."""
-        if self.problem() is not problem or not np.array_equal(self.data, problem.data):
+        if not self.of(problem):
             return None
         index = np.flatnonzero(self.lam == lam)
         return int(index[0]) if index.size else None
@@ -545,8 +549,11 @@ def _most_likely(problem: Problem, lam: float, family: str
     if index is not None:  # the rule's corner models and P_∞ at this λ
         models, values = search.models, search.values[:, index]
         predicted = search.predicted[:, index]
-    else:
-        models, values, predicted = _search(problem, np.array([lam]), family, refine=refine)
+    else:  # the grid's corner models of the rule's search of this problem, if any
+        corners = (search.models[:CORNER_POINTS] if search is not None and search.of(problem)
+                   else None)
+        models, values, predicted = _search(problem, np.array([lam]), family, refine=refine,
+                                            models=corners)
         values, predicted = values[:, 0], predicted[:, 0]
     best = int(np.argmax(values))
     return models[best], predicted[best]
