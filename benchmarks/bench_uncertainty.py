@@ -16,9 +16,9 @@ samples, Wilson-θ data, SNR 20 dB). Timed, best of ``--repeats``:
   6 more models with a zero (:data:`vbi.identification.latent.TAIL_RATIOS` on two corners) at
   each λ, and 200 draws;
 * the Matérn-3/2 prior with the wheels on one road (``lam="matern-shared-ml"``): the Matérn
-  rule, then the shared-road likelihood at three or more λ (time-varying filter of 230
-  states), bands and 200 draws; the same without draws; and at one given λ with its force
-  bands (no draws); and on
+  rule, then the shared-road likelihood at three or more λ (time-varying filter of 123 states,
+  nodes 2 samples apart; ``--node-spacing 0`` for a node a sample, 230 states), bands and 200
+  draws; the same without draws; and at one given λ with its force bands (no draws); and on
   the default crossing braking at 1 m/s² from 22 m/s (a varying speed: the delays follow the
   axle positions, the filter never holds its gain), rule and method without draws.
 
@@ -29,6 +29,7 @@ are printed first. Targets (issue 16): the default including its force bands <= 
 road and latent-force priors <= 1 s each, on an idle machine.
 
     OPENBLAS_NUM_THREADS=1 VBI_NUMBA=0 python benchmarks/bench_uncertainty.py [--repeats N]
+        [--node-spacing M]
 """
 
 from __future__ import annotations
@@ -39,13 +40,19 @@ import platform
 import time
 
 import vbi
+from vbi.identification import shared_road
 from vbi.identification.registry import DEFAULT_DRAWS
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3, help="timed repeats (best is shown)")
+    parser.add_argument("--node-spacing", type=float, default=None,
+                        help="the shared road's node spacing [m] (default the package's "
+                             "NODE_SPACING; 0: a node a sample)")
     args = parser.parse_args(argv)
+    if args.node_spacing is not None:
+        shared_road.NODE_SPACING = args.node_spacing
     scenario = vbi.Scenario.from_names("halfcar", "span25", road_class="A", seed=0)
     response = vbi.simulate(scenario, solver="wilson")
     measurement = response.measure(snr_db=20.0, seed=1)
@@ -86,7 +93,8 @@ def main(argv: list[str] | None = None) -> int:
           f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}, "
           f"{measurement.n_samples} samples; best of {args.repeats}; "
           f"VBI_NUMBA={os.environ.get('VBI_NUMBA', '(unset)')}, "
-          f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', '(unset)')}")
+          f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', '(unset)')}, "
+          f"shared road's node spacing {shared_road.NODE_SPACING} m")
     reference = None
     for label, function in cases.items():
         wall, cpu = _best(function, args.repeats)

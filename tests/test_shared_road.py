@@ -61,17 +61,18 @@ def _simulate(model, n_samples, rng):
     for j in range(n_samples):
         data[j] = (model.observation[:n_sensors] @ x
                    + math.sqrt(SIGMA2) * rng.standard_normal(n_sensors))
-        x = model.transition @ x + root @ rng.standard_normal(n)
+        x = model.transition_at(j) @ x + root @ rng.standard_normal(n)
     return data
 
 
 def _dense(model, n_samples):
     """Covariance of the stacked states and the stacked observation matrix and noise."""
-    T, Q = model.transition, model.process
-    n = T.shape[0]
+    Q = model.process
+    n = Q.shape[0]
     cov = np.zeros((n_samples * n, n_samples * n))
     cov[:n, :n] = model.start
-    for j in range(1, n_samples):  # Cov(x_j, x_i) = T Cov(x_{j−1}, x_i) (i < j)
+    for j in range(1, n_samples):  # Cov(x_j, x_i) = T_{j−1} Cov(x_{j−1}, x_i) (i < j)
+        T = model.transition_at(j - 1)
         rows = slice(j * n, (j + 1) * n)
         previous = slice((j - 1) * n, j * n)
         cov[rows, : j * n] = T @ cov[previous, : j * n]
@@ -137,10 +138,82 @@ def test_smoother_equals_dense_conditioning(model, path):
     assert shared_road.log_likelihood(model, data) == pytest.approx(dense_ll, abs=1e-5)
 
 
+@pytest.fixture(scope="module", params=[2, 3])
+def strided(vehicle, request):
+    """The model with a node every 2 or 3 samples (0.44 and 0.66 m at 100 Hz and 22 m/s)."""
+    base = latent.latent_force_model(vehicle, vehicle.default_sensors, FS, CORNER, CORNER)
+    spacing = (request.param + 0.5) * SPEED / FS
+    model = shared_road.shared_road_model(base, vehicle.axle_offsets, SPEED, LAM, SIGMA2,
+                                          node_spacing=spacing)
+    assert model.stride == request.param
+    return model
+
+
+def test_strided_smoother_equals_dense_conditioning(strided, path):
+    """With the delay line's nodes ``stride`` samples apart (the line holds between them and
+    the relations interpolate between nodes): the same checks as
+    :func:`test_smoother_equals_dense_conditioning`, against the dense Gaussian of the model's
+    own time-varying transitions and observation rows."""
+    n_samples = 60
+    data = _simulate(strided, n_samples, np.random.default_rng(1))
+    expected, force_var, dense_ll = _dense_posterior(strided, data)
+    result = shared_road.smooth(strided, data)
+    assert np.all(np.abs(result.states - expected) <= 1e-7 * np.abs(expected).max(axis=0))
+    np.testing.assert_allclose(result.force_variances, force_var, rtol=1e-7)
+    assert result.log_likelihood == pytest.approx(dense_ll, abs=1e-5)
+
+
+def test_strided_held_gain_and_paths_agree(strided, monkeypatch):
+    """With nodes a stride apart the converged filter holds a gain of that period: on a record
+    long enough for it to settle the held and the full recursion agree as in
+    :func:`test_held_gain_matches_the_full_recursion` (forces and displacements to 1e-5 of
+    their scale, force variances to 1e-5, ``log p`` to 0.5), and, with numba, the compiled
+    kernels agree with the numpy path as in :func:`test_compiled_kernels_equal_the_numpy_path`
+    (states 1e-7 of their scale, force variances 1e-7, ``log p`` 1e-6, draws 1e-6 of their
+    spread)."""
+    data = _simulate(strided, 1500, np.random.default_rng(3))
+    rows = strided.base.displacement_rows
+    monkeypatch.setenv("VBI_NUMBA", "0")
+    held = shared_road.smooth(strided, data)
+    draws = shared_road.posterior_draws(strided, data, 30, 11, rows)
+    assert held.run.period == strided.stride and held.steady < 1000
+    if importlib.util.find_spec("numba") is not None:
+        monkeypatch.setenv("VBI_NUMBA", "1")
+        compiled = shared_road.smooth(strided, data)
+        assert compiled.steady == held.steady
+        scale = np.abs(held.states).max(axis=0)
+        assert np.all(np.abs(compiled.states - held.states) <= 1e-7 * scale)
+        np.testing.assert_allclose(compiled.force_variances, held.force_variances, rtol=1e-7)
+        assert compiled.log_likelihood == pytest.approx(held.log_likelihood, abs=1e-6)
+        compiled_draws = shared_road.posterior_draws(strided, data, 30, 11, rows)
+        assert np.all(np.abs(compiled_draws - draws) <= 1e-6 * draws.std(axis=0, ddof=1))
+    monkeypatch.setenv("VBI_NUMBA", "0")
+    monkeypatch.setattr(shared_road, "STEADY_TOLERANCE", 0.0)
+    monkeypatch.setattr(shared_road, "STEADY_LOG_DET", -1.0)
+    full = shared_road.smooth(strided, data)
+    assert full.steady == data.shape[0] - 1
+    for rows in (strided.base.force_rows, strided.base.displacement_rows):
+        expected = full.states @ rows.T
+        error = np.abs(held.states @ rows.T - expected).max(axis=0)
+        assert np.all(error <= 1e-5 * np.abs(expected).max(axis=0))
+    np.testing.assert_allclose(held.force_variances, full.force_variances, rtol=1e-5)
+    assert abs(held.log_likelihood - full.log_likelihood) < 0.5
+
+
 def test_posterior_draws_have_the_smoother_mean_and_covariance(model, path):
     """4000 draws of ``w_v`` against the dense posterior: sample means within 4 standard
     errors, sample variances within 12 % (the standard error of a variance from 4000 draws is
     2.2 %), at every sample of a 40-sample record."""
+    _check_draws(model)
+
+
+def test_strided_posterior_draws_have_the_smoother_mean_and_covariance(strided, path):
+    """As :func:`test_posterior_draws_have_the_smoother_mean_and_covariance`, with nodes a
+    stride apart."""
+    _check_draws(strided)
+
+
+def _check_draws(model):
     n_samples, n_draws = 40, 4000
     data = _simulate(model, n_samples, np.random.default_rng(2))
     cov, H, noise, made = _dense(model, n_samples)

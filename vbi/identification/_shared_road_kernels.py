@@ -1,11 +1,12 @@
 """Compiled loops of the shared-road prior: its covariance filter, smoothers and draws.
 
-:mod:`vbi.identification.shared_road` runs a time-varying Kalman filter over a state of a few
-hundred entries (230 for the half-car at 22 m/s and 1 kHz: the Matérn model's 12, a delay line
-of 216, a bridge term of 2), most of which is a delay line whose transition is a shift. In
-numpy each step is a dozen calls on arrays of that size (the shift a copy of the whole
-covariance or of every draw's state), so the rule and the method of one identification cost
-9–13 s on the default record. The loops here step the same recursions:
+:mod:`vbi.identification.shared_road` runs a time-varying Kalman filter over a state of tens to
+hundreds of entries (123 for the half-car at 22 m/s and 1 kHz with nodes 2 samples apart: the
+Matérn model's 12, a delay line of 109, a bridge term of 2; 230 with a node a sample), most of
+which is a delay line whose transition is a shift. In numpy each step is a dozen calls on
+arrays of that size (the shift a copy of the whole covariance or of every draw's state): with
+a node a sample the rule and the method of one identification cost 9–13 s on the default
+record. The loops here step the same recursions:
 
 * :func:`covariance_filter`: the covariance recursion of ``shared_road._run_filter`` (the gains,
   ``P_j Cᵀ F_j⁻¹``, ``F_j⁻¹``, the maps of the force rows and ``log det F_j``, with the same
@@ -19,7 +20,8 @@ covariance or of every draw's state), so the rule and the method of one identifi
   ``shared_road._smoothed_states`` (ring buffer backward; the forward pass on the Matérn
   model's states only: nothing of the delay line or the bridge term reaches them);
 * :func:`force_variances`: the backward ``N_j`` recursion of ``shared_road._force_variances``
-  over the filter's time-varying samples (those of the held filter are summed at once there);
+  over the filter's time-varying samples (those of a held stationary filter are summed at once
+  there), or over the whole record for a gain held with a period of several samples;
 * :func:`simulate`: the unconditioned draws of the simulation smoother and their observations
   (``shared_road.posterior_draws``), from the same standard normals in the same order.
 
@@ -37,9 +39,13 @@ of the states' scale on a record of 1 500 samples, the covariance recursion's ro
 by the start's condition number).
 
 The state is ordered as in :class:`~vbi.identification.shared_road.SharedRoadModel`: the Matérn
-model's ``x`` (``n_x``), the delay line ``ζ_1 … ζ_L`` (``L = D + 1``), the rest (the bridge
+model's ``x`` (``n_x``), the delay line ``ζ_1 … ζ_L`` (its nodes), the rest (the bridge
 terms, transition ``T_r``). In a ring buffer the delay line's logical entry ``i`` (0-based)
-is held in slot ``(head + i) mod L``. The observation is passed as its fixed part (sensors,
+is held in slot ``(head + i) mod L``; the line shifts (the head moves) at the steps from the
+samples ``j ≡ 0 (mod stride)`` and holds at the others (``shift``). Each kernel that reads
+the filter's gains takes them at ``_held(j, steady, period)``: a converged filter holds a gain
+of the model's period (1 at a constant speed with a node a sample, ``stride`` with nodes a
+stride apart). The observation is passed as its fixed part (sensors,
 and the relations on ``x`` and the bridge terms) and, per relation, the column of ``ζ_D`` and
 ``α`` at each sample (one row at a constant speed; one per sample at a varying one):
 :func:`_step_support` forms each sample's rows on their support.
@@ -62,7 +68,8 @@ __all__ = ["covariance_filter", "force_variances", "innovations", "kernel", "sim
            "smoothed"]
 
 _KERNELS = ("covariance_filter", "innovations", "smoothed", "force_variances", "simulate")
-_HELPERS = ("_support", "_fixed_support", "_step_support", "_slot", "_slots", "_changed",
+_HELPERS = ("_support", "_fixed_support", "_step_support", "_held", "_slot", "_slots",
+            "_changed",
             "_symmetrise_block", "_predict_rows", "_ring_predict", "_ring_predict_t",
             "_ring_predict_states",
             "_symmetrise", "_cholesky_inverse", "_grown")
@@ -115,9 +122,9 @@ def _step_support(n_fixed: int, relation_rows: np.ndarray, relation_columns: np.
     """The observation at sample ``j`` on its support: ``columns[:n_fixed]`` and
     ``values[:, :n_fixed]`` hold the fixed part (:func:`_fixed_support`); each relation's
     ``−(1 − α)`` on ``ζ_D`` and ``−α`` on ``ζ_{D+1}`` (``relation_columns``, ``alpha``: one
-    row, a constant delay, or one per sample) are added after them. Returns the support's
-    size."""
-    c = min(j, relation_columns.shape[0] - 1)
+    row, a constant delay and a node a sample; a row per phase ``j mod stride``; or one per
+    sample: row ``j mod n_c``) are added after them. Returns the support's size."""
+    c = j % relation_columns.shape[0]
     size = n_fixed
     for e in range(n_fixed, columns.size):
         for i in range(values.shape[0]):
@@ -138,6 +145,12 @@ def _step_support(n_fixed: int, relation_rows: np.ndarray, relation_columns: np.
     return size
 
 
+def _held(j: int, steady: int, period: int) -> int:
+    """The index of sample ``j``'s gains in a filter run held with period ``period`` from
+    step ``steady`` on (``shared_road._Filtered.at``)."""
+    return j if j <= steady else steady - (steady - j) % period
+
+
 def _slot(index: int, n_x: int, n_delay: int, head: int) -> int:
     """Storage row of the logical state entry ``index`` with the delay line in a ring buffer
     whose head is ``head``."""
@@ -147,13 +160,14 @@ def _slot(index: int, n_x: int, n_delay: int, head: int) -> int:
 
 
 def _predict_rows(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int,
-                  source: np.ndarray, out: np.ndarray) -> None:
-    """``out = T source`` (rows are states), the delay line shifted by copying."""
+                  source: np.ndarray, out: np.ndarray, shift: bool) -> None:
+    """``out = T source`` (rows are states), the delay line shifted by copying (or, without
+    ``shift``, held)."""
     n_x = T_x.shape[0]
     n_cols = source.shape[1]
     rest = n_x + n_delay
     n_r = T_r.shape[0]
-    for a in range(n_x + 1):
+    for a in range(n_x + 1 if shift else n_x):
         for b in range(n_cols):
             out[a, b] = 0.0
         for c in range(n_x):
@@ -161,9 +175,14 @@ def _predict_rows(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: 
             if value != 0.0:
                 for b in range(n_cols):
                     out[a, b] += value * source[c, b]
-    for i in range(n_delay - 1):
-        for b in range(n_cols):
-            out[n_x + 1 + i, b] = source[n_x + i, b]
+    if shift:
+        for i in range(n_delay - 1):
+            for b in range(n_cols):
+                out[n_x + 1 + i, b] = source[n_x + i, b]
+    else:
+        for i in range(n_delay):
+            for b in range(n_cols):
+                out[n_x + i, b] = source[n_x + i, b]
     for a in range(n_r):
         for b in range(n_cols):
             out[rest + a, b] = 0.0
@@ -225,20 +244,25 @@ def _grown(array: np.ndarray, capacity: int) -> np.ndarray:
 
 
 def _ring_predict(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int,
-                  P: np.ndarray, head: int, rows: np.ndarray, T_xt: np.ndarray) -> int:
+                  P: np.ndarray, head: int, rows: np.ndarray, T_xt: np.ndarray,
+                  shift: bool) -> int:
     """``P ← T P Tᵀ`` in place for a symmetric ``P`` stored with the delay line in a ring
     buffer of head ``head``: only the rows and columns of ``x``, of the new ``ζ_1`` (the slot
-    of the entry that leaves the line) and of the rest change. Those rows are ``T P Tᵀ``'s,
-    the columns their mirror (the result symmetric); returns the new head. ``rows``
-    (n_x + 1 + n_r, n): work; ``T_xt``: ``T_xᵀ``, contiguous."""
+    of the entry that leaves the line; none without ``shift``, the line held) and of the rest
+    change. Those rows are ``T P Tᵀ``'s, the columns their mirror (the result symmetric);
+    returns the new head. ``rows`` (n_x + 1 + n_r, n): work; ``T_xt``: ``T_xᵀ``,
+    contiguous."""
     n = P.shape[0]
     n_x = T_x.shape[0]
     rest = n_x + n_delay
     n_r = T_r.shape[0]
-    head = head - 1 if head > 0 else n_delay - 1
+    if shift:
+        head = head - 1 if head > 0 else n_delay - 1
     target = n_x + head
     n_changed = n_x + 1 + n_r
     for a in range(n_x + 1):  # rows of T P: x ← T_x x, ζ_1 ← t x, rest ← T_r rest
+        if a == n_x and not shift:
+            continue
         for b in range(n):
             rows[a, b] = 0.0
         for c in range(n_x):
@@ -255,6 +279,8 @@ def _ring_predict(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: 
                 for b in range(n):
                     rows[n_x + 1 + a, b] += value * P[rest + c, b]
     for a in range(n_changed):  # times Tᵀ on their changed columns
+        if a == n_x and not shift:
+            continue
         x_part = np.zeros(n_x + 1)
         for c in range(n_x):
             value = rows[a, c]
@@ -268,41 +294,46 @@ def _ring_predict(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: 
                 r_part[b] += value * T_r[b, c]
         for b in range(n_x):
             rows[a, b] = x_part[b]
-        rows[a, target] = x_part[n_x]
+        if shift:
+            rows[a, target] = x_part[n_x]
         for b in range(n_r):
             rows[a, rest + b] = r_part[b]
     for a in range(n_x):
         for b in range(n):
             P[a, b] = rows[a, b]
-    for b in range(n):
-        P[target, b] = rows[n_x, b]
+    if shift:
+        for b in range(n):
+            P[target, b] = rows[n_x, b]
     for a in range(n_r):
         for b in range(n):
             P[rest + a, b] = rows[n_x + 1 + a, b]
     for a in range(n):  # the columns: the rows' mirror
         for b in range(n_x):
             P[a, b] = rows[b, a]
-        P[a, target] = rows[n_x, a]
+        if shift:
+            P[a, target] = rows[n_x, a]
         for b in range(n_r):
             P[a, rest + b] = rows[n_x + 1 + b, a]
-    _symmetrise_block(P, _changed(n_x, n_r, rest, target))
+    _symmetrise_block(P, _changed(n_x, n_r, rest, target, shift))
     return head
 
 
 def _ring_predict_t(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int,
-                    N: np.ndarray, head: int, rows: np.ndarray, square: bool) -> int:
+                    N: np.ndarray, head: int, rows: np.ndarray, square: bool,
+                    shift: bool) -> int:
     """``N ← Tᵀ N`` in place, or with ``square`` ``N ← Tᵀ N T`` for a symmetric ``N`` (its
     changed columns the mirror of its changed rows), in the ring storage of
     :func:`_ring_predict`: ``x ← T_xᵀ x + tᵀ ζ_1``, the line shifted up (the old ``ζ_1``'s
-    slot becomes the last entry, 0), ``rest ← T_rᵀ rest``; returns the new head. ``rows``
-    (n_x + n_r, n_cols): work."""
+    slot becomes the last entry, 0), ``rest ← T_rᵀ rest``; without ``shift`` (the line held)
+    ``x ← T_xᵀ x`` and the line unchanged. Returns the new head. ``rows`` (n_x + n_r,
+    n_cols): work."""
     n, n_cols = N.shape
     n_x = T_x.shape[0]
     rest = n_x + n_delay
     n_r = T_r.shape[0]
     leaving = n_x + head
     for a in range(n_x):
-        value = t_row[a]
+        value = t_row[a] if shift else 0.0
         for b in range(n_cols):
             rows[a, b] = value * N[leaving, b]
     for c in range(n_x):
@@ -322,7 +353,7 @@ def _ring_predict_t(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay
                     rows[n_x + a, b] += value * N[rest + c, b]
     if square:
         for a in range(n_x + n_r):  # times T on their changed columns
-            value = rows[a, leaving]
+            value = rows[a, leaving] if shift else 0.0
             x_part = np.empty(n_x)
             for b in range(n_x):
                 x_part[b] = value * t_row[b]
@@ -337,14 +368,16 @@ def _ring_predict_t(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay
                     r_part[b] += value * T_r[c, b]
             for b in range(n_x):
                 rows[a, b] = x_part[b]
-            rows[a, leaving] = 0.0
+            if shift:
+                rows[a, leaving] = 0.0
             for b in range(n_r):
                 rows[a, rest + b] = r_part[b]
     for a in range(n_x):
         for b in range(n_cols):
             N[a, b] = rows[a, b]
-    for b in range(n_cols):
-        N[leaving, b] = 0.0
+    if shift:
+        for b in range(n_cols):
+            N[leaving, b] = 0.0
     for a in range(n_r):
         for b in range(n_cols):
             N[rest + a, b] = rows[n_x + a, b]
@@ -352,21 +385,27 @@ def _ring_predict_t(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay
         for a in range(n):  # the columns: the rows' mirror
             for b in range(n_x):
                 N[a, b] = rows[b, a]
-            N[a, leaving] = 0.0
+            if shift:
+                N[a, leaving] = 0.0
             for b in range(n_r):
                 N[a, rest + b] = rows[n_x + b, a]
-        _symmetrise_block(N, _changed(n_x, n_r, rest, leaving))
+        _symmetrise_block(N, _changed(n_x, n_r, rest, leaving, shift))
+    if not shift:
+        return head
     return head + 1 if head < n_delay - 1 else 0
 
 
-def _changed(n_x: int, n_r: int, rest: int, slot: int) -> np.ndarray:
-    """The storage rows a prediction changes: ``x``, the delay-line slot ``slot``, the rest."""
-    out = np.empty(n_x + 1 + n_r, dtype=np.int64)
+def _changed(n_x: int, n_r: int, rest: int, slot: int, shift: bool) -> np.ndarray:
+    """The storage rows a prediction changes: ``x``, the delay-line slot ``slot`` (with
+    ``shift``), the rest."""
+    line = 1 if shift else 0
+    out = np.empty(n_x + line + n_r, dtype=np.int64)
     for a in range(n_x):
         out[a] = a
-    out[n_x] = slot
+    if shift:
+        out[n_x] = slot
     for a in range(n_r):
-        out[n_x + 1 + a] = rest + a
+        out[n_x + line + a] = rest + a
     return out
 
 
@@ -381,23 +420,24 @@ def _symmetrise_block(matrix: np.ndarray, indices: np.ndarray) -> None:
 
 
 def _ring_predict_states(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int,
-                         states: np.ndarray, head: int, work: np.ndarray) -> int:
+                         states: np.ndarray, head: int, work: np.ndarray, shift: bool) -> int:
     """``states ← T states`` in place for a batch of states (n, n_batch) with the delay line
     in a ring buffer of head ``head``: ``ζ_1 ← w_1`` into the slot of the entry that leaves
-    the line, ``x ← T_x x``, the rest ``← T_r`` rest; returns the new head. ``work``
-    (max(n_x, n_r) + 1, n_batch)."""
+    the line (with ``shift``; without, the line held), ``x ← T_x x``, the rest ``← T_r``
+    rest; returns the new head. ``work`` (max(n_x, n_r) + 1, n_batch)."""
     n_batch = states.shape[1]
     n_x = T_x.shape[0]
     rest = n_x + n_delay
     n_r = T_r.shape[0]
-    head = head - 1 if head > 0 else n_delay - 1
-    for b in range(n_batch):
-        work[0, b] = 0.0
-    for c in range(n_x):
+    if shift:
+        head = head - 1 if head > 0 else n_delay - 1
         for b in range(n_batch):
-            work[0, b] += t_row[c] * states[c, b]
-    for b in range(n_batch):
-        states[n_x + head, b] = work[0, b]
+            work[0, b] = 0.0
+        for c in range(n_x):
+            for b in range(n_batch):
+                work[0, b] += t_row[c] * states[c, b]
+        for b in range(n_batch):
+            states[n_x + head, b] = work[0, b]
     for p in range(n_x):
         for b in range(n_batch):
             work[1 + p, b] = 0.0
@@ -443,10 +483,11 @@ def _symmetrise(matrix: np.ndarray) -> None:
 
 
 def covariance_filter(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int,
+                      stride: int,
                       C: np.ndarray, relation_rows: np.ndarray, relation_columns: np.ndarray,
                       alpha: np.ndarray, R: np.ndarray, starts: np.ndarray, Q: np.ndarray,
                       start: np.ndarray, rows: np.ndarray, n_samples: int, log_det_only: bool,
-                      may_hold: bool, steady_tolerance: float, steady_steps: int,
+                      period: int, steady_tolerance: float, steady_steps: int,
                       log_det_tolerance: float, window: int, symmetrise_every: int):
     """The covariance recursion of ``shared_road._run_filter`` (see there; the same tests),
     ``P`` held with its delay line in a ring buffer (the gains and maps returned in the
@@ -456,9 +497,10 @@ def covariance_filter(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_del
     ----------
     T_x, t_row, T_r : ndarray
         The transition's blocks: ``T[:n_x, :n_x]``, the row ``T[n_x, :n_x]`` (``ζ_1 = w_1``)
-        and the rest's block; the delay line is a shift.
-    n_delay : int
-        ``L``.
+        and the rest's block; the delay line is a shift at the steps from the samples
+        ``j ≡ 0 (mod stride)``, held at the others.
+    n_delay, stride : int
+        ``L`` and the samples between the line's nodes.
     C : ndarray, shape (m, n)
         Observation rows but for the relations' delay-line entries.
     relation_rows, relation_columns, alpha : ndarray
@@ -472,9 +514,12 @@ def covariance_filter(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_del
         Process and start covariances (``Q`` zero on the delay line).
     rows : ndarray, shape (k, n)
         Rows whose maps ``P_j rowsᵀ`` are kept (zero on the delay line).
-    n_samples, log_det_only, may_hold, steady_tolerance, steady_steps, log_det_tolerance,
-    window, symmetrise_every
+    n_samples, log_det_only, steady_tolerance, steady_steps, log_det_tolerance, window,
+    symmetrise_every
         As in ``shared_road._run_filter`` and its constants.
+    period : int
+        The period of the gain a converged filter holds (``SharedRoadModel.period``; 0: the
+        filter never holds): the gain is compared with that of ``period`` steps before.
 
     Returns
     -------
@@ -511,7 +556,6 @@ def covariance_filter(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_del
     G = np.empty((n, m))  # P Cᵀ F⁻¹ in the state's order
     G_stored = np.empty((n, m))  # and in storage order
     K = np.empty((n, m))
-    K_previous = np.empty((n, m))
     factor = np.empty((m, m))
     F_small = np.empty((m, m))
     inverse_small = np.empty((m, m))
@@ -581,7 +625,7 @@ def covariance_filter(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_del
         log_det[j] = value
         steady = False
         if log_det_only:
-            if (may_hold and n_active == m and j + 1 >= 2 * window
+            if (period > 0 and n_active == m and j + 1 >= 2 * window
                     and (j + 1) % window == 0):
                 recent = 0.0
                 earlier = 0.0
@@ -591,13 +635,13 @@ def covariance_filter(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_del
                 steady = abs(recent / window - earlier / window) <= log_det_tolerance
             n_steps = j + 1
         else:
-            _predict_rows(T_x, t_row, T_r, n_delay, G, K)
-            if may_hold and n_steps > 0 and n_active == m:
+            _predict_rows(T_x, t_row, T_r, n_delay, G, K, j % stride == 0)
+            if period > 0 and n_steps >= period and n_active == m:
                 change = 0.0
                 largest = 0.0
                 for a in range(n):
                     for i in range(m):
-                        change = max(change, abs(K[a, i] - K_previous[a, i]))
+                        change = max(change, abs(K[a, i] - gains[n_steps - period, a, i]))
                         largest = max(largest, abs(K[a, i]))
                 quiet = quiet + 1 if change <= steady_tolerance * largest else 0
             steady = quiet >= steady_steps
@@ -620,7 +664,6 @@ def covariance_filter(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_del
                 for i in range(m):
                     gains[n_steps, a, i] = K[a, i]
                     filtered[n_steps, a, i] = G[a, i]
-                    K_previous[a, i] = K[a, i]
                 for q in range(k):
                     maps[n_steps, a, q] = mapped[q, slot]
             for a in range(m):
@@ -636,7 +679,8 @@ def covariance_filter(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_del
                 if g != 0.0:
                     for b in range(n):
                         P[a, b] -= g * PCt[i, b]
-        head = _ring_predict(T_x, t_row, T_r, n_delay, P, head, work_rows, T_xt)
+        head = _ring_predict(T_x, t_row, T_r, n_delay, P, head, work_rows, T_xt,
+                             j % stride == 0)
         for a in driven:
             for b in driven:
                 P[a, b] += Q[a, b]
@@ -649,15 +693,16 @@ def covariance_filter(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_del
 
 
 def innovations(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int,
+                stride: int,
                 C: np.ndarray, relation_rows: np.ndarray, relation_columns: np.ndarray,
-                alpha: np.ndarray, filtered: np.ndarray, steady: int,
+                alpha: np.ndarray, filtered: np.ndarray, steady: int, period: int,
                 observed: np.ndarray) -> np.ndarray:
     """``v_j = o_j − C_j a_j`` with ``a_{j+1} = T (a_j + P_j C_jᵀ F_j⁻¹ v_j)`` from ``a_1 = 0``
     for each of a batch of records ``observed`` (n_samples, m, n_batch), the batch innermost.
 
     ``C``, ``relation_rows``, ``relation_columns``, ``alpha``: the observation as
     :func:`covariance_filter` takes it; ``filtered`` (n_steps, n, m): ``P_j C_jᵀ F_j⁻¹``, held
-    from step ``steady`` on.
+    with period ``period`` from step ``steady`` on (:func:`_held`).
     """
     n_samples, m, n_batch = observed.shape
     n = filtered.shape[1]
@@ -671,7 +716,7 @@ def innovations(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: in
     out = np.empty((n_samples, m, n_batch))
     head = 0
     for j in range(n_samples):
-        i = min(j, steady)
+        i = _held(j, steady, period)
         n_s = _step_support(n_fixed, relation_rows, relation_columns, alpha, j, support,
                             support_values)
         for r in range(m):
@@ -692,13 +737,15 @@ def innovations(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: in
                 if g != 0.0:
                     for b in range(n_batch):
                         a[slot, b] += g * v[r, b]
-        head = _ring_predict_states(T_x, t_row, T_r, n_delay, a, head, new)
+        head = _ring_predict_states(T_x, t_row, T_r, n_delay, a, head, new, j % stride == 0)
     return out
 
 
-def smoothed(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int, C: np.ndarray,
+def smoothed(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int,
+             stride: int, C: np.ndarray,
              relation_rows: np.ndarray, relation_columns: np.ndarray, alpha: np.ndarray,
-             gains: np.ndarray, inverse: np.ndarray, steady: int, innovations: np.ndarray,
+             gains: np.ndarray, inverse: np.ndarray, steady: int, period: int,
+             innovations: np.ndarray,
              Q_x: np.ndarray, start_x: np.ndarray, rows: np.ndarray) -> np.ndarray:
     """Smoothed means of ``rows @ x`` (n_samples, k, n_batch) from the innovations
     (n_samples, m, n_batch) (the observation as :func:`covariance_filter` takes it): backward
@@ -722,7 +769,7 @@ def smoothed(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int, 
     kept = np.zeros((n_samples + 1, keep.size, n_batch))
     head = 0
     for j in range(n_samples - 1, -1, -1):
-        i = min(j, steady)
+        i = _held(j, steady, period)
         for p in range(m):  # u = F⁻¹ v_j − Kᵀ r_j (one pass over r's rows)
             for b in range(n_batch):
                 u[p, b] = 0.0
@@ -739,7 +786,8 @@ def smoothed(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int, 
                     for b in range(n_batch):
                         u[p, b] -= g * r[slot, b]
         # Tᵀ r: x ← T_xᵀ r_x + t_row r_ζ1, the line shifted up (its last entry 0)
-        head = _ring_predict_t(T_x, t_row, T_r, n_delay, r, head, work, False)
+        head = _ring_predict_t(T_x, t_row, T_r, n_delay, r, head, work, False,
+                               j % stride == 0)
         n_s = _step_support(n_fixed, relation_rows, relation_columns, alpha, j, support,
                             support_values)
         for e in range(n_s):  # + C_jᵀ u
@@ -789,14 +837,18 @@ def smoothed(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int, 
 
 
 def force_variances(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int,
+                    stride: int,
                     C: np.ndarray, relation_rows: np.ndarray, relation_columns: np.ndarray,
                     alpha: np.ndarray, gains: np.ndarray, inverse: np.ndarray, maps: np.ndarray,
-                    steady: int, rows: np.ndarray, N_start: np.ndarray) -> np.ndarray:
-    """``Var A x_j = A P_j Aᵀ − (P_j Aᵀ)ᵀ N_{j−1} (P_j Aᵀ)`` of the time-varying samples
-    ``j < steady`` of ``shared_road._force_variances``: ``N_{j−1} = C_jᵀ F_j⁻¹ C_j +
-    L_jᵀ N_j L_j`` back from ``N_start = N_{steady−1}`` (the held samples' recursion summed;
-    the observation as :func:`covariance_filter` takes it), shape (steady, k); ``N`` held with
-    its delay line in a ring buffer (:func:`_ring_predict_t`)."""
+                    steady: int, period: int, n_out: int, rows: np.ndarray,
+                    N_start: np.ndarray) -> np.ndarray:
+    """``Var A x_j = A P_j Aᵀ − (P_j Aᵀ)ᵀ N_{j−1} (P_j Aᵀ)`` of the samples ``j < n_out`` of
+    ``shared_road._force_variances``: ``N_{j−1} = C_jᵀ F_j⁻¹ C_j + L_jᵀ N_j L_j`` back from
+    ``N_start = N_{n_out−1}`` (a stationary filter: ``n_out = steady``, the held samples'
+    recursion summed; a gain of a longer period: ``n_out = N``, ``N_start = 0``; the gains held
+    with period ``period`` from step ``steady`` on, :func:`_held`; the observation as
+    :func:`covariance_filter` takes it), shape (n_out, k); ``N`` held with its delay line in a
+    ring buffer (:func:`_ring_predict_t`)."""
     n = gains.shape[1]
     m = C.shape[0]
     k = rows.shape[0]
@@ -819,13 +871,14 @@ def force_variances(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay
     inner = np.empty((m, m))
     mapped = np.empty((k, n))
     NM = np.empty((k, n))
-    out = np.empty((steady, k))
+    out = np.empty((n_out, k))
     head = 0
-    for j in range(steady - 1, -1, -1):
+    for j in range(n_out - 1, -1, -1):
+        i = _held(j, steady, period)
         _slots(n, n_x, n_delay, head, slots)
         for a in range(n):
             for p in range(m):
-                Kt[p, slots[a]] = gains[j, a, p]
+                Kt[p, slots[a]] = gains[i, a, p]
         for p in range(m):  # (N K)ᵀ = Kᵀ N (N symmetric): one pass over N's rows
             for a in range(n):
                 NKt[p, a] = 0.0
@@ -840,12 +893,13 @@ def force_variances(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay
                 NK[a, p] = NKt[p, a]
         for p in range(m):  # F⁻¹ + Kᵀ N K
             for q in range(m):
-                total = inverse[j, p, q]
+                total = inverse[i, p, q]
                 for a in range(n):
                     total += Kt[p, a] * NK[a, q]
                 inner[p, q] = total
-        _ring_predict_t(T_x, t_row, T_r, n_delay, NK, head, work_rows, False)
-        head = _ring_predict_t(T_x, t_row, T_r, n_delay, N, head, work_rows, True)
+        shift = j % stride == 0
+        _ring_predict_t(T_x, t_row, T_r, n_delay, NK, head, work_rows, False, shift)
+        head = _ring_predict_t(T_x, t_row, T_r, n_delay, N, head, work_rows, True, shift)
         n_s = _step_support(n_fixed, relation_rows, relation_columns, alpha, j, support,
                             support_values)
         for e in range(n_s):
@@ -873,7 +927,7 @@ def force_variances(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay
         _slots(n, n_x, n_delay, head, slots)
         for q in range(k):
             for a in range(n):
-                mapped[q, slots[a]] = maps[j, a, q]
+                mapped[q, slots[a]] = maps[i, a, q]
         for q in range(k):  # (P Aᵀ)ᵀ N: one pass over N's rows
             for b in range(n):
                 NM[q, b] = 0.0
@@ -886,14 +940,15 @@ def force_variances(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay
         for q in range(k):
             total = 0.0
             for a in range(n):
-                total += maps[j, a, q] * rows[q, a]
+                total += maps[i, a, q] * rows[q, a]
             for a in range(n):
                 total -= mapped[q, a] * NM[q, a]
             out[j, q] = total
     return out
 
 
-def simulate(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int, C: np.ndarray,
+def simulate(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int,
+             stride: int, C: np.ndarray,
              relation_rows: np.ndarray, relation_columns: np.ndarray, alpha: np.ndarray,
              noise_std: np.ndarray, rows: np.ndarray, driven: np.ndarray,
              process_root: np.ndarray, observed: np.ndarray, normals: np.ndarray,
@@ -937,7 +992,8 @@ def simulate(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int, 
                 if value != 0.0:
                     for b in range(n_batch):
                         plus[j, q, b] += value * x[c, b]
-        head = _ring_predict_states(T_x, t_row, T_r, n_delay, x, head, new)
+        head = _ring_predict_states(T_x, t_row, T_r, n_delay, x, head, new,
+                                    (first + j) % stride == 0)
         for e in range(driven.size):
             for f in range(driven.size):
                 value = process_root[e, f]

@@ -11,16 +11,25 @@ distance behind the leading axle):
 with ``Δ_k`` the difference of the bridge's deflection at the same point at the two times (zero
 off the bridge). This module conditions the Matérn-3/2 model of one corner frequency and λ on
 that relation. The state is the Matérn model's ``x = {y, ẏ, g, s}`` (``n_x = 2 n_dof + 2
-n_axles``), a delay line ``ζ_i = w_1(t_j − i h)``, ``i = 1 … D + 1`` with ``D = ⌊max τ_k / h⌋``
-(``ζ_1(j + 1) = w_1(j)``, ``ζ_{i+1}(j + 1) = ζ_i(j)``: no noise), and per following axle the two
-states of a Matérn-3/2 process ``Δ_k`` (standard deviation :data:`DISCREPANCY_STD`, corner
-:data:`DISCREPANCY_CORNER`); the relation is a further observation of zero,
+n_axles``), a delay line of the leading wheel's road ``w_1`` at nodes ``s`` samples apart
+(the stride, :data:`NODE_SPACING`: the most whole samples within 0.05 m of road, 2 at 22 m/s
+and 1 kHz; ``s = 1`` is a node a sample, ``ζ_i = w_1(t_j − i h)``), and per following axle the
+two states of a Matérn-3/2 process ``Δ_k`` (standard deviation :data:`DISCREPANCY_STD`,
+corner :data:`DISCREPANCY_CORNER`). The line takes ``w_1(j)`` and shifts at the steps from
+the samples ``j ≡ 0 (mod s)`` (``ζ_1(j + 1) = w_1(j)``, ``ζ_{i+1}(j + 1) = ζ_i(j)``: no noise)
+and holds at the others, so that its node ``i`` holds ``w_1`` of sample ``p_j − (i − 1) s``,
+``p_j = s ⌊(j − 1) / s⌋``. The relation is a further observation of zero,
 
-    0 = Lᵀ_k y − F_k / k_t − [(1 − α_k) ζ_{D_k} + α_k ζ_{D_k + 1}] − Δ_k + ε_k,
+    0 = Lᵀ_k y − F_k / k_t − [(1 − α) ζ_a + α ζ_{a+1}] − Δ_k + ε_k,
 
-``τ_k / h = D_k + α_k`` (the road linear between samples, ``h v`` = 22 mm apart at 22 m/s and
-1 kHz; ``ε_k`` of standard deviation :data:`INTERPOLATION_STD` takes up that interpolation).
-For the half-car at 22 m/s and 1 kHz that is 230 states (12 + 216 + 2). At a speed that
+with the leading wheel's time ``t_j − τ_k`` between nodes ``a`` and ``a + 1`` at ``α`` from
+the newer (:func:`_relation_table`; for ``s = 1``: ``a = D_k``, ``τ_k / h = D_k + α``), the
+road linear between nodes (``s h v`` = 44 mm apart at 22 m/s and 1 kHz) and ``ε_k`` of
+standard deviation :func:`_interpolation_std` taking up that interpolation (the model's own
+interpolation error for ``s > 1``, :data:`INTERPOLATION_STD` for a node a sample).
+For the half-car at 22 m/s and 1 kHz that is 123 states (12 + 109 + 2; 230 with a node a
+sample, whose filter steps, ``O(n²)``, cost 3.5 times as much; at 10 m/s 110 against 490).
+At a speed that
 varies (braking, a GPS-tracked record) the delay of each sample follows the axle positions of
 the record (:attr:`vbi.Measurement.axle_positions`): ``τ_k(t_j)`` is the time the leading axle
 took to the place where axle ``k`` is at ``t_j``, so ``D_k`` and ``α_k``, and the relation's
@@ -41,11 +50,13 @@ relation is observed only once its wheel runs on road that the leading wheel cro
 the record (from sample ``⌊τ_k / h⌋ + 1``): the road between the wheels at the start, which
 no relation reads, needs no prior.
 The filter is therefore time-varying: a Kalman filter over the full state whose covariance
-prediction uses the structure of the transition (the delay line is a shift), ``O(n² m)`` a
-step, held once its gain has converged (at a constant speed only: a varying delay changes the
-observation at every sample), then the smoother of Durbin & Koopman (2012, §4.4: ``r_{j−1}``,
-the fast state smoother) for the means and the backward recursion of ``N_j`` for the
-variances of the forces (over the held filter's samples at once). The loops are compiled
+prediction uses the structure of the transition (the delay line is a shift, or held),
+``O(n² m)`` a step, whose gain, once converged, is held with the model's period (``s``
+samples: the line's schedule and the relations' rows repeat; at a constant speed only: a
+varying delay changes the observation at every sample), then the smoother of Durbin &
+Koopman (2012, §4.4: ``r_{j−1}``, the fast state smoother) for the means and the backward
+recursion of ``N_j`` for the variances of the forces (over the samples of a held stationary
+filter, ``s = 1``, at once). The loops are compiled
 when numba is installed (:mod:`vbi.identification._shared_road_kernels`).
 
 Hyperparameters. At a λ, the corner frequency and σ² are those the independent Matérn method
@@ -153,6 +164,10 @@ class SharedRoadModel:
         the leading axle's first position).
     leading : int
         Index of the leading axle.
+    stride : int
+        Samples between the delay line's nodes (module docstring): the line takes ``w_1``
+        and shifts at the steps from the samples ``j ≡ 0 (mod stride)`` on, and holds at the
+        others; ``transition`` is the shifting step's (:meth:`transition_at`).
     """
 
     base: latent.LatentForceModel
@@ -163,6 +178,7 @@ class SharedRoadModel:
     start: np.ndarray
     delays: np.ndarray
     leading: int
+    stride: int = 1
 
     @cached_property
     def n_x(self) -> int:
@@ -175,43 +191,58 @@ class SharedRoadModel:
         return [k for k in range(self.delays.shape[1]) if k != self.leading]
 
     @cached_property
+    def _table(self) -> _RelationTable:
+        return _relation_table(self.delays, self.following, self.stride)
+
+    @cached_property
     def starts(self) -> np.ndarray:
         """First sample at which each observation row is made, shape (m,): 0 for the sensors;
-        for the relation of axle ``k`` the first sample ``j ≥ ⌊τ_k / h⌋ + 1``, at which its
-        wheel runs on road the leading wheel crossed within the record (both delay-line
-        entries the relation reads are of the record; so they stay as the vehicle moves on)."""
-        return _starts(self.delays, self.following, self.base.observation.shape[0])
+        for the relation of axle ``k`` the first sample at which both nodes it reads hold road
+        the leading wheel crossed within the record (for one node a sample, ``stride = 1``:
+        ``j ≥ ⌊τ_k / h⌋ + 1``; so they stay as the vehicle moves on)."""
+        n_sensors = self.base.observation.shape[0]
+        return np.concatenate([np.zeros(n_sensors, dtype=np.int64), self._table.starts])
 
     @cached_property
     def n_delay(self) -> int:
-        """Length of the delay line, ``D + 1`` of the largest delay it serves."""
-        return _line_length(self.delays, self.following,
-                            self.starts[self.base.observation.shape[0]:])
+        """Length of the delay line: the oldest node a relation reads."""
+        return self._table.n_delay
 
     @property
     def constant(self) -> bool:
-        """Whether the delays, and so the observation rows, are the same at every sample
-        (a constant speed): only then may a filter hold its gain."""
-        return self.delays.shape[0] == 1
+        """Whether the observation rows are the same at every sample (a constant speed and a
+        node a sample): only then may a filter hold its gain."""
+        return self._table.whole.shape[0] == 1
+
+    @property
+    def varying(self) -> bool:
+        """Whether the delays are the record's, sample by sample (a speed that varies)."""
+        return self.delays.shape[0] > 1
+
+    @property
+    def period(self) -> int:
+        """The period [samples] of the model's transitions and observation rows: 1 at a
+        constant speed with a node a sample, ``stride`` at a constant speed, 0 (none) at a
+        varying one. A filter may hold a gain of this period once it has converged."""
+        return 0 if self.varying else self.stride
 
     @cached_property
     def relation_columns(self) -> tuple[np.ndarray, np.ndarray]:
-        """Per row of :attr:`delays` and relation: the column of ``ζ_D`` (``D = ⌊τ / h⌋``;
-        the relation reads it and ``ζ_{D+1}``, the next column) and ``α = τ / h − D``; shapes
-        (n_c, n_relations), int and float (at a sample before the relation's start: ``ζ_1``
-        and 0, never read)."""
-        delays = self.delays[:, self.following]
-        first = self.starts[self.base.observation.shape[0]:]
-        index = np.arange(delays.shape[0])[:, None]
-        made = (index >= first[None, :]) | (delays.shape[0] == 1)
-        whole = np.where(made, np.floor(np.where(made, delays, 1.0)), 1.0)
-        alpha = np.where(made, delays - whole, 0.0)
-        return self.n_x + whole.astype(np.int64) - 1, alpha
+        """Per row of the relation table and relation: the column of the newer node a relation
+        reads (it reads that and the next, older one) and ``α``, its linear interpolation's
+        weight on the older one (:func:`_relation_table`); shapes (n_c, n_relations), int and
+        float. Sample ``j`` takes row ``j mod n_c``: one row at a constant speed with a node
+        a sample, ``stride`` rows (the phases of ``j``) at a constant speed, one per sample at
+        a varying one (before a relation's start: ``ζ_1`` and 0, never read)."""
+        table = self._table
+        return self.n_x + table.whole, table.alpha
 
     def observation_at(self, j: int) -> np.ndarray:
         """The observation rows at sample ``j``, shape (m, n): :attr:`observation` with each
-        relation's delay-line entries, ``−(1 − α)`` on ``ζ_D`` and ``−α`` on ``ζ_{D+1}``."""
-        return self._constant_rows if self.constant else self._rows(j)
+        relation's delay-line entries, ``−(1 − α)`` on the newer node and ``−α`` on the older
+        (for a node a sample, ``ζ_D`` and ``ζ_{D+1}``)."""
+        return self._constant_rows if self.constant else self._rows(
+            j % self._table.whole.shape[0])
 
     def _rows(self, c: int) -> np.ndarray:
         columns, alpha = self.relation_columns
@@ -234,36 +265,59 @@ class SharedRoadModel:
         return _Rows(self, np.arange(self.base.observation.shape[0], self.observation.shape[0]))
 
     @cached_property
-    def blocks(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    def blocks(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, int]:
         """The transition as the compiled kernels take it: ``T[:n_x, :n_x]``, the row
-        ``T[n_x, :n_x]`` (``ζ_1 = w_1``), the bridge terms' block and ``L = D + 1``
-        (:mod:`vbi.identification._shared_road_kernels`)."""
+        ``T[n_x, :n_x]`` (``ζ_1 = w_1``), the bridge terms' block, the line's length and the
+        stride (:mod:`vbi.identification._shared_road_kernels`)."""
         n_x, rest = self.n_x, self.n_x + self.n_delay
         T = self.transition
         return (np.ascontiguousarray(T[:n_x, :n_x]), np.ascontiguousarray(T[n_x, :n_x]),
-                np.ascontiguousarray(T[rest:, rest:]), self.n_delay)
+                np.ascontiguousarray(T[rest:, rest:]), self.n_delay, self.stride)
 
-    def predict(self, matrix: np.ndarray) -> np.ndarray:
-        """``T @ matrix`` (rows are states), the delay line applied as a shift."""
+    def shifts(self, j: int) -> bool:
+        """Whether the delay line takes ``w_1`` and shifts at the step from sample ``j``."""
+        return j % self.stride == 0
+
+    def transition_at(self, j: int) -> np.ndarray:
+        """``T_j``, the transition from sample ``j`` to ``j + 1``, shape (n, n): between the
+        nodes the delay line holds (identity)."""
+        if self.shifts(j):
+            return self.transition
+        n_x, n_delay = self.n_x, self.n_delay
+        T = self.transition.copy()
+        line = slice(n_x, n_x + n_delay)
+        T[line] = 0.0
+        T[line, line] = np.eye(n_delay)
+        return T
+
+    def predict(self, matrix: np.ndarray, j: int) -> np.ndarray:
+        """``T_j @ matrix`` (rows are states), the delay line applied as a shift or held."""
         n_x, n_delay = self.n_x, self.n_delay
         out = np.empty_like(matrix)
         T = self.transition
         out[:n_x] = T[:n_x, :n_x] @ matrix[:n_x]
-        out[n_x] = T[n_x, :n_x] @ matrix[:n_x]
-        out[n_x + 1 : n_x + n_delay] = matrix[n_x : n_x + n_delay - 1]
+        if self.shifts(j):
+            out[n_x] = T[n_x, :n_x] @ matrix[:n_x]
+            out[n_x + 1 : n_x + n_delay] = matrix[n_x : n_x + n_delay - 1]
+        else:
+            out[n_x : n_x + n_delay] = matrix[n_x : n_x + n_delay]
         rest = slice(n_x + n_delay, None)
         out[rest] = T[rest, rest] @ matrix[rest]
         return out
 
-    def predict_transposed(self, vector: np.ndarray) -> np.ndarray:
-        """``Tᵀ @ vector`` (rows are states)."""
+    def predict_transposed(self, vector: np.ndarray, j: int) -> np.ndarray:
+        """``T_jᵀ @ vector`` (rows are states)."""
         n_x, n_delay = self.n_x, self.n_delay
         T = self.transition
         out = np.empty_like(vector)
-        out[:n_x] = T[:n_x, :n_x].T @ vector[:n_x] + np.multiply.outer(
-            T[n_x, :n_x], vector[n_x])
-        out[n_x : n_x + n_delay - 1] = vector[n_x + 1 : n_x + n_delay]
-        out[n_x + n_delay - 1] = 0.0
+        if self.shifts(j):
+            out[:n_x] = T[:n_x, :n_x].T @ vector[:n_x] + np.multiply.outer(
+                T[n_x, :n_x], vector[n_x])
+            out[n_x : n_x + n_delay - 1] = vector[n_x + 1 : n_x + n_delay]
+            out[n_x + n_delay - 1] = 0.0
+        else:
+            out[:n_x] = T[:n_x, :n_x].T @ vector[:n_x]
+            out[n_x : n_x + n_delay] = vector[n_x : n_x + n_delay]
         rest = slice(n_x + n_delay, None)
         out[rest] = T[rest, rest].T @ vector[rest]
         return out
@@ -329,30 +383,103 @@ def _per_sample_delays(positions: np.ndarray, leading: int, h: float) -> np.ndar
     return delays
 
 
-def _starts(delays: np.ndarray, following: list[int], n_sensors: int) -> np.ndarray:
-    """:attr:`SharedRoadModel.starts` of ``delays`` (one row: constant; the record's length
-    for a relation never made within it)."""
-    starts = [0] * n_sensors
-    for k in following:
-        delay = delays[:, k]
-        if delay.size == 1:
-            starts.append(int(math.floor(delay[0])) + 1)
-            continue
-        whole = np.floor(np.where(np.isfinite(delay), delay, np.inf))
-        made = np.flatnonzero(np.arange(delay.size) >= whole + 1.0)
-        starts.append(int(made[0]) if made.size else delay.size)
-    return np.array(starts, dtype=np.int64)
+@dataclass(frozen=True)
+class _RelationTable:
+    """Where each relation reads the delay line, per row of the table (a sample, or a phase
+    of the samples): ``whole`` (n_c, n_relations), the newer node's 0-based index on the line,
+    ``alpha`` the interpolation's weight on the older one, ``starts`` (n_relations,) the
+    first sample each is made at, ``n_delay`` the line's length."""
+
+    whole: np.ndarray
+    alpha: np.ndarray
+    starts: np.ndarray
+    n_delay: int
 
 
-def _line_length(delays: np.ndarray, following: list[int], starts: np.ndarray) -> int:
-    """``D + 1`` of the largest delay a relation reads (``starts``: the relations' own)."""
-    largest = 1.0
-    for k, first in zip(following, starts, strict=True):
-        observed = delays[:, k] if delays.shape[0] == 1 else delays[first:, k]
-        if observed.size:
-            largest = max(largest, float(np.max(observed)))
-    return int(math.floor(largest)) + 1
+def _relation_table(delays: np.ndarray, following: list[int], stride: int) -> _RelationTable:
+    """The relations' reading of the delay line.
 
+    The line's nodes hold ``w_1`` at the samples ``0, s, 2s, …`` (``s = stride``): at sample
+    ``j ≥ 1`` its newest node is of sample ``p_j = s ⌊(j − 1) / s⌋`` and node ``i`` (1-based)
+    of ``p_j − (i − 1) s``. Axle ``k`` at sample ``j`` runs on the road of the leading wheel's
+    time ``j − δ`` (``δ = τ_k / h``), which lies ``u = (p_j − j + δ) / s`` node spacings
+    behind the newest node: between nodes ``⌊u⌋ + 1`` and ``⌊u⌋ + 2``, at ``α = u − ⌊u⌋``
+    from the newer (for ``s = 1``: ``ζ_D`` and ``ζ_{D+1}``, ``D = ⌊δ⌋``, ``α = δ − D``). The
+    relation is made once the older node is of the record, ``p_j − (⌊u⌋ + 1) s ≥ 0``, and stays
+    made (the road time ``j − δ`` grows). One table row at a constant speed with ``s = 1``;
+    ``s`` rows, the phases ``j mod s``, at a constant speed; one per sample at a varying one.
+    """
+    varying = delays.shape[0] > 1
+    n_rows = delays.shape[0] if varying else stride
+    j = np.arange(n_rows)[:, None]
+    delay = delays[:, following] if varying else np.repeat(delays[:, following], n_rows, 0)
+    lag = (j - 1) % stride + 1  # j − p_j
+    finite = np.isfinite(delay)
+    u = np.where(finite, (delay - lag) / stride, 0.0)
+    whole = np.floor(u)
+    if varying:
+        older = finite & (j - lag - (whole + 1.0) * stride >= 0.0)
+        starts = np.array([int(np.flatnonzero(older[:, r])[0]) if np.any(older[:, r])
+                           else n_rows for r in range(len(following))], dtype=np.int64)
+        made = finite & (j >= starts[None, :])
+    else:
+        starts = np.empty(len(following), dtype=np.int64)
+        for r in range(len(following)):
+            first = 1
+            while True:  # the first sample whose older node is of the record
+                c = first % n_rows
+                if first - lag[c, 0] - (whole[c, r] + 1.0) * stride >= 0.0:
+                    break
+                first += 1
+            starts[r] = first
+        made = np.ones_like(finite)
+    read = np.where(made, whole + 2.0, 1.0)
+    n_delay = int(max(2.0, float(read.max()))) if read.size else 2
+    whole = np.where(made, whole, 0.0).astype(np.int64)
+    alpha = np.where(made, u - np.floor(u), 0.0)
+    return _RelationTable(whole=whole, alpha=alpha, starts=starts, n_delay=n_delay)
+
+
+#: Largest road distance between the delay line's nodes [m] (:func:`shared_road_model`).
+#: Measured on 33 crossings of the uncertainty study (``studies/road_nodes.py``, session 14):
+#: at 0.045 m (2 samples at 22 m/s) force RMSE 3.715 % against 3.710 % with a node a sample,
+#: IRI error −0.26 % (−0.24 %), 90 % IRI intervals holding the truth in 91 % (94 %); at 0.1 m
+#: (4 samples) 3.717 %, −0.34 % and 88 %: the linear interpolation over 88 mm smooths the
+#: road the rear wheel is tied to (its half-metre waves by about 15 % midway between nodes).
+NODE_SPACING = 0.05
+
+
+def _interpolation_std(stride: int, h: float, force_std: float, omega: float,
+                       contact_stiffness: float) -> float:
+    """Standard deviation [m] of the relations' ``ε`` with nodes ``stride`` samples apart.
+
+    A node a sample: :data:`INTERPOLATION_STD`. Nodes ``Δ = stride h`` [s] apart: with it,
+    the model's own error of the linear interpolation of the leading wheel's road between
+    nodes, from its tyre force ``−F / k_t`` (the rougher part of ``w = Lᵀ y − F / k_t``), a
+    Matérn-3/2 process of standard deviation ``force_std`` [N] and ``ω = 2π f_c`` [rad/s],
+    ``k(t) = σ_F² (1 + ω|t|) e^{−ω|t|}``: at a fraction ``α`` between the nodes,
+
+        Var e_α = k(0) (1 + (1 − α)² + α²) − 2 (1 − α) k(αΔ) − 2 α k((1 − α) Δ)
+                  + 2 α (1 − α) k(Δ),
+
+    averaged over the midpoints of 16 equal parts of ``α ∈ [0, 1)`` (the phases of a record),
+    over ``k_t²``. It grows as ``Δ^{3/2}`` and with the force prior's scale (a rougher road, a
+    smaller λ). A stated ``ε`` of 0.4 mm instead, at 0.1 m, gave a force RMSE 0.02 points
+    higher (``studies/road_nodes.py``).
+    """
+    if stride == 1:
+        return INTERPOLATION_STD
+    delta = stride * h
+    alpha = (np.arange(16) + 0.5) / 16.0
+
+    def k(t: np.ndarray | float) -> np.ndarray:
+        t = np.abs(t)
+        return force_std**2 * (1.0 + omega * t) * np.exp(-omega * t)
+
+    variance = (k(0.0) * (1.0 + (1.0 - alpha) ** 2 + alpha**2) - 2.0 * (1.0 - alpha)
+                * k(alpha * delta) - 2.0 * alpha * k((1.0 - alpha) * delta)
+                + 2.0 * alpha * (1.0 - alpha) * k(delta))
+    return math.sqrt(INTERPOLATION_STD**2 + float(np.mean(variance)) / contact_stiffness**2)
 
 #: Largest difference [samples] between the delays of an axle's positions and those of the
 #: constant speed for which the record counts as at a constant speed (positions made from one
@@ -362,7 +489,8 @@ CONSTANT_DELAY_TOLERANCE = 1e-6
 
 def shared_road_model(base: latent.LatentForceModel, axle_offsets: np.ndarray, speed: float,
                       lam: float, noise_variance: float,
-                      positions: np.ndarray | None = None) -> SharedRoadModel:
+                      positions: np.ndarray | None = None,
+                      node_spacing: float | None = None) -> SharedRoadModel:
     """The model of the module docstring around ``base`` at λ and σ².
 
     Parameters
@@ -381,6 +509,11 @@ def shared_road_model(base: latent.LatentForceModel, axle_offsets: np.ndarray, s
         Road coordinate of each axle at each sample (:attr:`vbi.Measurement.axle_positions`):
         at a speed that varies, the delays follow the motion, sample by sample (then no
         filter holds its gain); positions of the constant ``speed`` give the constant delays.
+    node_spacing : float, optional [m]
+        Largest road distance between the delay line's nodes (default
+        :data:`NODE_SPACING`): the stride is the most whole samples the fastest step of the
+        leading axle covers within it (at least 1, at most the shortest delay), 0 for a node
+        at every sample.
     """
     if base.displacement_rows is None:
         raise ParameterError("the shared-road prior needs undamped contact elements (tyres): "
@@ -406,15 +539,24 @@ def shared_road_model(base: latent.LatentForceModel, axle_offsets: np.ndarray, s
             delays = varying
             if positions.shape[0] > 1:  # the straight-road motions of the start: its speed
                 speed = abs(positions[1, leading] - positions[0, leading]) / h
-    if np.nanmin(delays[:, following]) < 1.0:
+    fastest = speed
+    if delays.shape[0] > 1:
+        fastest = float(np.max(np.abs(np.diff(positions[:, leading])))) / h
+    shortest = float(np.nanmin(delays[:, following]))
+    if shortest < 1.0:
         raise ParameterError(
             f"the shared-road prior needs every axle at least one sample behind the leading "
             f"one; axle offsets {offsets.tolist()} m at {speed} m/s and {1.0 / h:g} Hz")
+    spacing = NODE_SPACING if node_spacing is None else _checks.non_negative(
+        "node_spacing", node_spacing)
+    stride = int(max(1, min(math.floor(spacing / (fastest * h)), math.floor(shortest))))
+    table = _relation_table(delays, following, stride)
     n_x = base.n_state
     n_sensors = base.observation.shape[0]
-    n_delay = _line_length(delays, following, _starts(delays, following, n_sensors)[n_sensors:])
+    n_delay = table.n_delay
     n = n_x + n_delay + 2 * len(following)
     scale = float(base.process_scale(lam)) * noise_variance  # q [N²/s³]
+    omega = 2.0 * math.pi * base.corner_frequency
     T = np.zeros((n, n))
     Q = np.zeros((n, n))
     start = np.zeros((n, n))
@@ -422,6 +564,10 @@ def shared_road_model(base: latent.LatentForceModel, axle_offsets: np.ndarray, s
     Q[:n_x, :n_x] = base.process * scale
     w_rows = base.displacement_rows
     T[n_x, :n_x] = w_rows[leading]  # ζ_1(j + 1) = w_1(j)
+    g = 2 * base.n_dof + leading  # F = −g, w ∋ −F / k_t: k_t from the model's rows
+    contact_stiffness = float(-base.force_rows[leading, g] / w_rows[leading, g])
+    eps = _interpolation_std(stride, h, math.sqrt(scale / (4.0 * omega**3)), omega,
+                             contact_stiffness)
     T[n_x + 1 : n_x + n_delay, n_x : n_x + n_delay - 1] = np.eye(n_delay - 1)
     # start: the observable part of x as the independent prior starts it (σ² P_∞ of its
     # stationary filter), the rigid modes unknown but for the straight-road motions
@@ -440,9 +586,9 @@ def shared_road_model(base: latent.LatentForceModel, axle_offsets: np.ndarray, s
         row[:n_x] = w_rows[axle]
         row[pair.start] = -1.0
     noise = np.concatenate([np.full(n_sensors, float(noise_variance)),
-                            np.full(len(following), INTERPOLATION_STD**2)])
+                            np.full(len(following), eps**2)])
     return SharedRoadModel(base=base, transition=T, process=Q, observation=C, noise=noise,
-                           start=start, delays=delays, leading=leading)
+                           start=start, delays=delays, leading=leading, stride=stride)
 
 
 #: The filter's gain counts as converged, and is held from then on, once its largest change in
@@ -462,11 +608,13 @@ SYMMETRISE_EVERY = 50
 
 @dataclass(frozen=True)
 class _Filtered:
-    """A time-varying filter run, held stationary from step ``steady`` on.
+    """A time-varying filter run, held periodic from step ``steady`` on.
 
-    ``gains[j]`` (``K_j = T P_j Cᵀ F_j⁻¹``), ``filtered[j]`` (``P_j Cᵀ F_j⁻¹``),
+    ``gains[j]`` (``K_j = T_j P_j C_jᵀ F_j⁻¹``), ``filtered[j]`` (``P_j C_jᵀ F_j⁻¹``),
     ``innovation_inverse[j]`` and ``maps[j]`` (``P_j Aᵀ`` of the rows ``A`` asked for) for
-    ``j < steady``, and at index ``steady`` the stationary values; ``log_det[j]`` likewise.
+    ``j ≤ steady``; a later sample takes those of the step ``period`` (or a multiple) before
+    it among the last ``period`` (:meth:`at`; ``period`` 1: the values at ``steady``, a
+    stationary filter). ``log_det[j]`` likewise.
     """
 
     gains: np.ndarray
@@ -476,9 +624,16 @@ class _Filtered:
     log_det: np.ndarray
     steady: int
     count: int  # observations made (rows times the samples at which they are observed)
+    period: int = 1
 
     def at(self, j: int) -> int:
-        return min(j, self.steady)
+        """The index of sample ``j``'s gains."""
+        return j if j <= self.steady else self.steady - (self.steady - j) % self.period
+
+    def indices(self, n_samples: int) -> np.ndarray:
+        """:meth:`at` of every sample, shape (n_samples,)."""
+        j = np.arange(n_samples)
+        return np.where(j <= self.steady, j, self.steady - (self.steady - j) % self.period)
 
 
 def _lost_definiteness(j: int) -> SolverError:
@@ -561,15 +716,16 @@ def _run_filter(model: SharedRoadModel, C: _Rows, n_samples: int, rows: np.ndarr
     (:func:`vbi.identification._shared_road_kernels.covariance_filter`)."""
     starts = C.starts
     count = int(np.maximum(n_samples - starts, 0).sum())  # observations made
-    may_hold = model.constant
+    period = model.period
+    window = period * -(-LOG_DET_WINDOW // period) if period else LOG_DET_WINDOW
     if _kernels.enabled():
         *arrays, failed = _shared_road_kernels.kernel("covariance_filter")(
             *model.blocks, *C.kernel_arguments, C.noise, starts, model.process, model.start,
-            np.ascontiguousarray(rows), n_samples, log_det_only, may_hold, STEADY_TOLERANCE,
-            STEADY_STEPS, STEADY_LOG_DET, LOG_DET_WINDOW, SYMMETRISE_EVERY)
+            np.ascontiguousarray(rows), n_samples, log_det_only, period, STEADY_TOLERANCE,
+            STEADY_STEPS, STEADY_LOG_DET, window, SYMMETRISE_EVERY)
         if failed >= 0:
             raise _lost_definiteness(failed)
-        return _Filtered(*arrays, arrays[-1].size - 1, count)
+        return _Filtered(*arrays, arrays[-1].size - 1, count, max(period, 1))
     R = C.noise
     driven = np.flatnonzero(np.any(model.process != 0.0, axis=0))
     driven_block = np.ix_(driven, driven)
@@ -599,14 +755,14 @@ def _run_filter(model: SharedRoadModel, C: _Rows, n_samples: int, rows: np.ndarr
         gain_filtered = PC @ F_inv
         log_det.append(value)
         if log_det_only:
-            w = LOG_DET_WINDOW
-            steady = (may_hold and active.size == m and j + 1 >= 2 * w and (j + 1) % w == 0
+            w = window
+            steady = (period > 0 and active.size == m and j + 1 >= 2 * w and (j + 1) % w == 0
                       and abs(np.mean(log_det[-w:]) - np.mean(log_det[-2 * w : -w]))
                       <= STEADY_LOG_DET)
         else:
-            K = model.predict(gain_filtered)
-            if may_hold and gains and active.size == m:
-                change = np.max(np.abs(K - gains[-1]))
+            K = model.predict(gain_filtered, j)
+            if period and len(gains) >= period and active.size == m:
+                change = np.max(np.abs(K - gains[-period]))
                 quiet = quiet + 1 if change <= STEADY_TOLERANCE * np.max(np.abs(K)) else 0
             steady = quiet >= STEADY_STEPS
             gains.append(K)
@@ -616,15 +772,15 @@ def _run_filter(model: SharedRoadModel, C: _Rows, n_samples: int, rows: np.ndarr
         if steady or j == n_samples - 1:
             break
         P -= gain_filtered @ PC.T
-        P = model.predict(model.predict(P).T)
+        P = model.predict(model.predict(P, j).T, j)
         P[driven_block] += Q_driven
         if j % SYMMETRISE_EVERY == 0:
             P = 0.5 * (P + P.T)
     if log_det_only:
         return _Filtered(np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0), np.array(log_det),
-                         len(log_det) - 1, count)
+                         len(log_det) - 1, count, max(period, 1))
     return _Filtered(np.array(gains), np.array(filtered), np.array(inverse), np.array(maps),
-                     np.array(log_det), len(gains) - 1, count)
+                     np.array(log_det), len(gains) - 1, count, max(period, 1))
 
 
 def _innovations(model: SharedRoadModel, run: _Filtered, C: _Rows,
@@ -634,7 +790,7 @@ def _innovations(model: SharedRoadModel, run: _Filtered, C: _Rows,
     if _kernels.enabled():
         batch = observed if observed.ndim == 3 else observed[:, :, None]
         out = _shared_road_kernels.kernel("innovations")(
-            *model.blocks, *C.kernel_arguments, run.filtered, run.steady,
+            *model.blocks, *C.kernel_arguments, run.filtered, run.steady, run.period,
             np.ascontiguousarray(batch, dtype=float))
         return out if observed.ndim == 3 else out[:, :, 0]
     a = np.zeros((model.process.shape[0], *observed.shape[2:]))
@@ -642,7 +798,7 @@ def _innovations(model: SharedRoadModel, run: _Filtered, C: _Rows,
     for j in range(observed.shape[0]):
         v = observed[j] - C.at(j) @ a
         innovations[j] = v
-        a = model.predict(a + run.filtered[run.at(j)] @ v)
+        a = model.predict(a + run.filtered[run.at(j)] @ v, j)
     return innovations
 
 
@@ -661,7 +817,7 @@ def _smoothed_states(model: SharedRoadModel, run: _Filtered, C: _Rows,
         batch = innovations if innovations.ndim == 3 else innovations[:, :, None]
         out = _shared_road_kernels.kernel("smoothed")(
             *model.blocks, *C.kernel_arguments, run.gains, run.innovation_inverse,
-            run.steady, np.ascontiguousarray(batch), np.ascontiguousarray(
+            run.steady, run.period, np.ascontiguousarray(batch), np.ascontiguousarray(
                 model.process[:n_x, :n_x]), np.ascontiguousarray(model.start[:n_x, :n_x]),
             np.ascontiguousarray(rows, dtype=float))
         return out if innovations.ndim == 3 else out[:, :, 0]
@@ -673,7 +829,7 @@ def _smoothed_states(model: SharedRoadModel, run: _Filtered, C: _Rows,
     kept[n_samples] = 0.0
     for j in range(n_samples - 1, -1, -1):
         i = run.at(j)
-        r = model.predict_transposed(r) + C.at(j).T @ (
+        r = model.predict_transposed(r, j) + C.at(j).T @ (
             run.innovation_inverse[i] @ innovations[j] - run.gains[i].T @ r)
         kept[j] = r[keep]
     Q = model.process[:, keep]
@@ -681,7 +837,7 @@ def _smoothed_states(model: SharedRoadModel, run: _Filtered, C: _Rows,
     states = np.empty((n_samples, rows.shape[0], *innovations.shape[2:]))
     for j in range(n_samples):
         states[j] = rows @ x[: model.n_x]
-        x = model.predict(x) + Q @ kept[j + 1]
+        x = model.predict(x, j) + Q @ kept[j + 1]
     return states
 
 
@@ -723,7 +879,7 @@ def _held_variances(model: SharedRoadModel, run: _Filtered, rows_of_C: _Rows,
     for step in range(count):
         Cu = C @ u
         quadratic[step] = np.einsum("mk,mp,pk->k", Cu, F_inv, Cu)
-        u = model.predict(u) - K @ Cu
+        u = model.predict(u, held + step) - K @ Cu
     prior = np.einsum("nk,kn->k", maps, rows)
     variances = prior - np.cumsum(quadratic, axis=0)[::-1]  # j = steady … N − 1
     N = _geometric_information(model.transition - K @ C, C.T @ F_inv @ C, count)
@@ -733,36 +889,44 @@ def _held_variances(model: SharedRoadModel, run: _Filtered, rows_of_C: _Rows,
 def _force_variances(model: SharedRoadModel, run: _Filtered, C: _Rows, rows: np.ndarray,
                      n_samples: int) -> np.ndarray:
     """``Var A x_j = A P_j Aᵀ − (P_j Aᵀ)ᵀ N_{j−1} (P_j Aᵀ)``, with
-    ``N_{j−1} = C_jᵀ F_j⁻¹ C_j + L_jᵀ N_j L_j`` from ``N_N = 0``: over the held filter's samples
-    at once (:func:`_held_variances`), then step by step back from ``N_{steady−1}`` (compiled:
-    :func:`vbi.identification._shared_road_kernels.force_variances`); shape (N, k)."""
+    ``N_{j−1} = C_jᵀ F_j⁻¹ C_j + L_jᵀ N_j L_j`` from ``N_N = 0``: over the samples of a
+    stationary held filter (period 1) at once (:func:`_held_variances`), then step by step back
+    from ``N_{steady−1}``; with a gain of a longer period, step by step from ``N_N = 0``
+    (compiled: :func:`vbi.identification._shared_road_kernels.force_variances`); shape
+    (N, k)."""
     out = np.empty((n_samples, rows.shape[0]))
-    out[run.steady :], N = _held_variances(model, run, C, rows, n_samples)
+    if run.period == 1:
+        first = run.steady
+        out[first:], N = _held_variances(model, run, C, rows, n_samples)
+    else:
+        first = n_samples
+        N = np.zeros((model.process.shape[0],) * 2)
     if _kernels.enabled():
-        out[: run.steady] = _shared_road_kernels.kernel("force_variances")(
+        out[:first] = _shared_road_kernels.kernel("force_variances")(
             *model.blocks, *C.kernel_arguments, run.gains, run.innovation_inverse, run.maps,
-            run.steady, np.ascontiguousarray(rows), N)
+            run.steady, run.period, first, np.ascontiguousarray(rows), N)
         return out
-    for j in range(run.steady - 1, -1, -1):
+    for j in range(first - 1, -1, -1):
         support, C_s = C.support_at(j)
         block = np.ix_(support, support)
-        K = run.gains[j]
+        i = run.at(j)
+        K = run.gains[i]
         NK = N @ K
-        W = model.predict_transposed(NK) @ C_s  # Tᵀ N K C on the support's columns
-        inner = run.innovation_inverse[j] + K.T @ NK  # F⁻¹ + Kᵀ N K
-        N = model.predict_transposed(model.predict_transposed(N).T)  # Tᵀ N T
+        W = model.predict_transposed(NK, j) @ C_s  # Tᵀ N K C on the support's columns
+        inner = run.innovation_inverse[i] + K.T @ NK  # F⁻¹ + Kᵀ N K
+        N = model.predict_transposed(model.predict_transposed(N, j).T, j)  # Tᵀ N T
         N[:, support] -= W
         N[support, :] -= W.T
         N[block] += C_s.T @ inner @ C_s
         N = 0.5 * (N + N.T)
-        maps = run.maps[j]
+        maps = run.maps[i]
         out[j] = np.einsum("nk,kn->k", maps, rows) - np.einsum("nk,nk->k", maps, N @ maps)
     return out
 
 
 def _log_likelihood(run: _Filtered, innovations: np.ndarray) -> float:
     """Prediction-error decomposition of ``log p`` of the observations behind ``innovations``."""
-    index = np.minimum(np.arange(innovations.shape[0]), run.steady)
+    index = run.indices(innovations.shape[0])
     quadratic = np.einsum("jm,jmn,jn->", innovations, run.innovation_inverse[index],
                           innovations)
     return float(-0.5 * (run.log_det[index].sum() + quadratic
@@ -801,7 +965,7 @@ def _observed(model: SharedRoadModel, data: np.ndarray) -> np.ndarray:
     if data.ndim != 2 or data.shape[1] != n_sensors or not np.all(np.isfinite(data)):
         raise ParameterError(f"data must be a finite (n_samples, {n_sensors}) array, got "
                              f"shape {data.shape}")
-    if not model.constant and data.shape[0] != model.delays.shape[0]:
+    if model.varying and data.shape[0] != model.delays.shape[0]:
         raise ParameterError(f"data has {data.shape[0]} samples but the model's delays (its "
                              f"axle positions) {model.delays.shape[0]}")
     observed = np.zeros((data.shape[0], model.observation.shape[0]))
@@ -821,7 +985,7 @@ def relations_log_likelihood(model: SharedRoadModel, n_samples: int) -> float:
     relations = model._relations
     run = _run_filter(model, relations, n_samples, np.zeros((0, model.process.shape[0])),
                       log_det_only=True)
-    index = np.minimum(np.arange(n_samples), run.steady)
+    index = run.indices(n_samples)
     return float(-0.5 * (run.log_det[index].sum() + run.count * math.log(2.0 * math.pi)))
 
 
@@ -929,7 +1093,7 @@ def posterior_draws(model: SharedRoadModel, data: np.ndarray, n_draws: int, seed
                 residual[j] = observed[j][:, None] - (C.at(j) @ x + noise_std
                                                       * rng.standard_normal((m, k)))
                 plus[j] = rows @ x[: model.n_x]
-                x = model.predict(x)
+                x = model.predict(x, j)
                 x[driven] += process_root @ rng.standard_normal((driven.size, k))
         smoothed = _smoothed_states(model, run, C, _innovations(model, run, C, residual), rows)
         draws[first : first + k] = np.moveaxis(plus + smoothed, 2, 0)
