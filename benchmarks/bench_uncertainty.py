@@ -16,8 +16,8 @@ samples, Wilson-θ data, SNR 20 dB). Timed, best of ``--repeats``:
   6 more models with a zero (:data:`vbi.identification.latent.TAIL_RATIOS` on two corners) at
   each λ, and 200 draws;
 * the Matérn-3/2 prior with the wheels on one road (``lam="matern-shared-ml"``): the Matérn
-  rule, then the shared-road likelihood at three or more λ (time-varying filter of 123 states,
-  nodes 2 samples apart; ``--node-spacing 0`` for a node a sample, 230 states), bands and 200
+  rule, then the shared-road likelihood at three or more λ (time-varying filter of 70 states,
+  nodes 4 samples apart; ``--node-spacing 0`` for a node a sample, 230 states), bands and 200
   draws; the same without draws; and at one given λ with its force bands (no draws); and on
   the default crossing braking at 1 m/s² from 22 m/s (a varying speed: the delays follow the
   axle positions, the filter never holds its gain), rule and method without draws.

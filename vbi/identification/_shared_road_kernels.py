@@ -1,8 +1,8 @@
 """Compiled loops of the shared-road prior: its covariance filter, smoothers and draws.
 
 :mod:`vbi.identification.shared_road` runs a time-varying Kalman filter over a state of tens to
-hundreds of entries (123 for the half-car at 22 m/s and 1 kHz with nodes 2 samples apart: the
-Matérn model's 12, a delay line of 109, a bridge term of 2; 230 with a node a sample), most of
+hundreds of entries (70 for the half-car at 22 m/s and 1 kHz with nodes 4 samples apart: the
+Matérn model's 12, a delay line of 56, a bridge term of 2; 230 with a node a sample), most of
 which is a delay line whose transition is a shift. In numpy each step is a dozen calls on
 arrays of that size (the shift a copy of the whole covariance or of every draw's state): with
 a node a sample the rule and the method of one identification cost 9–13 s on the default
@@ -22,6 +22,8 @@ record. The loops here step the same recursions:
 * :func:`force_variances`: the backward ``N_j`` recursion of ``shared_road._force_variances``
   over the filter's time-varying samples (those of a held stationary filter are summed at once
   there), or over the whole record for a gain held with a period of several samples;
+* :func:`held_quadratics`: the forward recursions of ``shared_road._held_variances`` (the maps
+  of each phase of a held filter propagated by ``L_j = T_j − K_j C_j``);
 * :func:`simulate`: the unconditioned draws of the simulation smoother and their observations
   (``shared_road.posterior_draws``), from the same standard normals in the same order.
 
@@ -64,10 +66,11 @@ import numpy as np
 
 from vbi.identification import _kernels
 
-__all__ = ["covariance_filter", "force_variances", "innovations", "kernel", "simulate",
-           "smoothed"]
+__all__ = ["covariance_filter", "force_variances", "held_quadratics", "innovations", "kernel",
+           "simulate", "smoothed"]
 
-_KERNELS = ("covariance_filter", "innovations", "smoothed", "force_variances", "simulate")
+_KERNELS = ("covariance_filter", "innovations", "smoothed", "force_variances",
+            "held_quadratics", "simulate")
 _HELPERS = ("_support", "_fixed_support", "_step_support", "_held", "_slot", "_slots",
             "_changed",
             "_symmetrise_block", "_predict_rows", "_ring_predict", "_ring_predict_t",
@@ -104,11 +107,12 @@ def _support(matrix: np.ndarray) -> np.ndarray:
     return out
 
 
-def _fixed_support(C: np.ndarray, n_relations: int) -> tuple[np.ndarray, np.ndarray]:
+def _fixed_support(C: np.ndarray, n_taps: int) -> tuple[np.ndarray, np.ndarray]:
     """Work arrays of :func:`_step_support`: the columns of the fixed part ``C`` with a nonzero
-    entry, then room for two delay-line columns per relation; and ``C`` on them."""
+    entry, then room for ``n_taps`` delay-line columns (the relations' taps); and ``C`` on
+    them."""
     fixed = _support(C)
-    columns = np.empty(fixed.size + 2 * n_relations, dtype=np.int64)
+    columns = np.empty(fixed.size + n_taps, dtype=np.int64)
     values = np.zeros((C.shape[0], columns.size))
     for e in range(fixed.size):
         columns[e] = fixed[e]
@@ -118,21 +122,21 @@ def _fixed_support(C: np.ndarray, n_relations: int) -> tuple[np.ndarray, np.ndar
 
 
 def _step_support(n_fixed: int, relation_rows: np.ndarray, relation_columns: np.ndarray,
-                  alpha: np.ndarray, j: int, columns: np.ndarray, values: np.ndarray) -> int:
+                  weights: np.ndarray, j: int, columns: np.ndarray, values: np.ndarray) -> int:
     """The observation at sample ``j`` on its support: ``columns[:n_fixed]`` and
     ``values[:, :n_fixed]`` hold the fixed part (:func:`_fixed_support`); each relation's
-    ``−(1 − α)`` on ``ζ_D`` and ``−α`` on ``ζ_{D+1}`` (``relation_columns``, ``alpha``: one
-    row, a constant delay and a node a sample; a row per phase ``j mod stride``; or one per
-    sample: row ``j mod n_c``) are added after them. Returns the support's size."""
+    interpolation, ``−weights[c, r, t]`` on the delay-line column ``relation_columns[c, r] + t``
+    (``c = j mod n_c``: one row, a constant delay and a node a sample; a row per phase
+    ``j mod stride``; or one per sample), is added after them. Returns the support's size."""
     c = j % relation_columns.shape[0]
     size = n_fixed
     for e in range(n_fixed, columns.size):
         for i in range(values.shape[0]):
             values[i, e] = 0.0
     for r in range(relation_rows.size):
-        for offset in range(2):
+        for offset in range(weights.shape[2]):
             column = relation_columns[c, r] + offset
-            weight = -alpha[c, r] if offset == 1 else alpha[c, r] - 1.0
+            weight = -weights[c, r, offset]
             at = -1
             for e in range(n_fixed, size):
                 if columns[e] == column:
@@ -485,7 +489,7 @@ def _symmetrise(matrix: np.ndarray) -> None:
 def covariance_filter(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int,
                       stride: int,
                       C: np.ndarray, relation_rows: np.ndarray, relation_columns: np.ndarray,
-                      alpha: np.ndarray, R: np.ndarray, starts: np.ndarray, Q: np.ndarray,
+                      weights: np.ndarray, R: np.ndarray, starts: np.ndarray, Q: np.ndarray,
                       start: np.ndarray, rows: np.ndarray, n_samples: int, log_det_only: bool,
                       period: int, steady_tolerance: float, steady_steps: int,
                       log_det_tolerance: float, window: int, symmetrise_every: int):
@@ -503,9 +507,10 @@ def covariance_filter(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_del
         ``L`` and the samples between the line's nodes.
     C : ndarray, shape (m, n)
         Observation rows but for the relations' delay-line entries.
-    relation_rows, relation_columns, alpha : ndarray
-        The rows of ``C`` that are relations, and at each sample (one row: every sample) the
-        column of each one's ``ζ_D`` and its ``α`` (:func:`_step_support`).
+    relation_rows, relation_columns, weights : ndarray
+        The rows of ``C`` that are relations, and per row of the relation table (a sample,
+        or a phase of the samples) the delay-line column of each one's first tap and its
+        taps' weights (n_c, n_relations, n_taps) (:func:`_step_support`).
     R : ndarray, shape (m, m)
         Noise covariance.
     starts : ndarray of int, shape (m,)
@@ -536,8 +541,8 @@ def covariance_filter(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_del
     k = rows.shape[0]
     n_x = T_x.shape[0]
     n_r = T_r.shape[0]
-    support, support_values = _fixed_support(C, relation_rows.size)
-    n_fixed = support.size - 2 * relation_rows.size
+    support, support_values = _fixed_support(C, relation_rows.size * weights.shape[2])
+    n_fixed = support.size - relation_rows.size * weights.shape[2]
     driven = _support(Q)
     row_support = _support(rows)
     P = np.empty((n, n))
@@ -573,7 +578,7 @@ def covariance_filter(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_del
     head = 0
     for j in range(n_samples):
         _slots(n, n_x, n_delay, head, slots)
-        n_s = _step_support(n_fixed, relation_rows, relation_columns, alpha, j, support,
+        n_s = _step_support(n_fixed, relation_rows, relation_columns, weights, j, support,
                             support_values)
         for e in range(n_s):
             support_slots[e] = slots[support[e]]
@@ -695,12 +700,12 @@ def covariance_filter(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_del
 def innovations(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int,
                 stride: int,
                 C: np.ndarray, relation_rows: np.ndarray, relation_columns: np.ndarray,
-                alpha: np.ndarray, filtered: np.ndarray, steady: int, period: int,
+                weights: np.ndarray, filtered: np.ndarray, steady: int, period: int,
                 observed: np.ndarray) -> np.ndarray:
     """``v_j = o_j − C_j a_j`` with ``a_{j+1} = T (a_j + P_j C_jᵀ F_j⁻¹ v_j)`` from ``a_1 = 0``
     for each of a batch of records ``observed`` (n_samples, m, n_batch), the batch innermost.
 
-    ``C``, ``relation_rows``, ``relation_columns``, ``alpha``: the observation as
+    ``C``, ``relation_rows``, ``relation_columns``, ``weights``: the observation as
     :func:`covariance_filter` takes it; ``filtered`` (n_steps, n, m): ``P_j C_jᵀ F_j⁻¹``, held
     with period ``period`` from step ``steady`` on (:func:`_held`).
     """
@@ -708,8 +713,8 @@ def innovations(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: in
     n = filtered.shape[1]
     n_x = T_x.shape[0]
     n_r = T_r.shape[0]
-    support, support_values = _fixed_support(C, relation_rows.size)
-    n_fixed = support.size - 2 * relation_rows.size
+    support, support_values = _fixed_support(C, relation_rows.size * weights.shape[2])
+    n_fixed = support.size - relation_rows.size * weights.shape[2]
     a = np.zeros((n, n_batch))
     new = np.empty((max(n_x, n_r) + 1, n_batch))
     v = np.empty((m, n_batch))
@@ -717,7 +722,7 @@ def innovations(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: in
     head = 0
     for j in range(n_samples):
         i = _held(j, steady, period)
-        n_s = _step_support(n_fixed, relation_rows, relation_columns, alpha, j, support,
+        n_s = _step_support(n_fixed, relation_rows, relation_columns, weights, j, support,
                             support_values)
         for r in range(m):
             for b in range(n_batch):
@@ -743,7 +748,7 @@ def innovations(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: in
 
 def smoothed(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int,
              stride: int, C: np.ndarray,
-             relation_rows: np.ndarray, relation_columns: np.ndarray, alpha: np.ndarray,
+             relation_rows: np.ndarray, relation_columns: np.ndarray, weights: np.ndarray,
              gains: np.ndarray, inverse: np.ndarray, steady: int, period: int,
              innovations: np.ndarray,
              Q_x: np.ndarray, start_x: np.ndarray, rows: np.ndarray) -> np.ndarray:
@@ -759,8 +764,8 @@ def smoothed(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int,
     n_x = T_x.shape[0]
     n_r = T_r.shape[0]
     k = rows.shape[0]
-    support, support_values = _fixed_support(C, relation_rows.size)
-    n_fixed = support.size - 2 * relation_rows.size
+    support, support_values = _fixed_support(C, relation_rows.size * weights.shape[2])
+    n_fixed = support.size - relation_rows.size * weights.shape[2]
     keep = _support(Q_x)
     r = np.zeros((n, n_batch))
     new = np.empty((n_x, n_batch))
@@ -788,7 +793,7 @@ def smoothed(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int,
         # Tᵀ r: x ← T_xᵀ r_x + t_row r_ζ1, the line shifted up (its last entry 0)
         head = _ring_predict_t(T_x, t_row, T_r, n_delay, r, head, work, False,
                                j % stride == 0)
-        n_s = _step_support(n_fixed, relation_rows, relation_columns, alpha, j, support,
+        n_s = _step_support(n_fixed, relation_rows, relation_columns, weights, j, support,
                             support_values)
         for e in range(n_s):  # + C_jᵀ u
             slot = _slot(support[e], n_x, n_delay, head)
@@ -839,7 +844,7 @@ def smoothed(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int,
 def force_variances(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int,
                     stride: int,
                     C: np.ndarray, relation_rows: np.ndarray, relation_columns: np.ndarray,
-                    alpha: np.ndarray, gains: np.ndarray, inverse: np.ndarray, maps: np.ndarray,
+                    weights: np.ndarray, gains: np.ndarray, inverse: np.ndarray, maps: np.ndarray,
                     steady: int, period: int, n_out: int, rows: np.ndarray,
                     N_start: np.ndarray) -> np.ndarray:
     """``Var A x_j = A P_j Aᵀ − (P_j Aᵀ)ᵀ N_{j−1} (P_j Aᵀ)`` of the samples ``j < n_out`` of
@@ -854,8 +859,8 @@ def force_variances(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay
     k = rows.shape[0]
     n_x = T_x.shape[0]
     n_r = T_r.shape[0]
-    support, support_values = _fixed_support(C, relation_rows.size)
-    n_fixed = support.size - 2 * relation_rows.size
+    support, support_values = _fixed_support(C, relation_rows.size * weights.shape[2])
+    n_fixed = support.size - relation_rows.size * weights.shape[2]
     n_s = support.size
     support_slots = np.empty(n_s, dtype=np.int64)
     slots = np.empty(n, dtype=np.int64)
@@ -900,7 +905,7 @@ def force_variances(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay
         shift = j % stride == 0
         _ring_predict_t(T_x, t_row, T_r, n_delay, NK, head, work_rows, False, shift)
         head = _ring_predict_t(T_x, t_row, T_r, n_delay, N, head, work_rows, True, shift)
-        n_s = _step_support(n_fixed, relation_rows, relation_columns, alpha, j, support,
+        n_s = _step_support(n_fixed, relation_rows, relation_columns, weights, j, support,
                             support_values)
         for e in range(n_s):
             support_slots[e] = _slot(support[e], n_x, n_delay, head)
@@ -947,9 +952,73 @@ def force_variances(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay
     return out
 
 
+def held_quadratics(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int,
+                    stride: int, C: np.ndarray, relation_rows: np.ndarray,
+                    relation_columns: np.ndarray, weights: np.ndarray, gains: np.ndarray,
+                    inverse: np.ndarray, maps: np.ndarray, steady: int, period: int,
+                    n_samples: int) -> np.ndarray:
+    """The sequences ``q_t = |F_l^{−1/2} C_l u_t|²`` (per column of ``u``) of
+    ``shared_road._held_variances``: for each of the first ``period`` held samples
+    ``j_0 = steady + φ``, ``u_0 = P_{j_0} Aᵀ`` (``maps``, (n_steps, n, k)) and
+    ``u_{t+1} = (T_l − K_l C_l) u_t`` for ``l = j_0 + t`` up to the record's end (gains held
+    with period ``period``, :func:`_held`; the observation as :func:`covariance_filter`
+    takes it), shape (n_phases, n_samples − steady, k) (a phase's sequence is shorter by
+    ``φ``: the rest is 0); ``u`` in a ring buffer (:func:`_ring_predict_states`)."""
+    n = gains.shape[1]
+    m = C.shape[0]
+    k = maps.shape[2]
+    n_x = T_x.shape[0]
+    n_r = T_r.shape[0]
+    support, support_values = _fixed_support(C, relation_rows.size * weights.shape[2])
+    n_fixed = support.size - relation_rows.size * weights.shape[2]
+    count = n_samples - steady
+    n_phases = min(period, count)
+    out = np.zeros((n_phases, count, k))
+    u = np.empty((n, k))
+    new = np.empty((max(n_x, n_r) + 1, k))
+    v = np.empty((m, k))
+    for phase in range(n_phases):
+        first = steady + phase
+        start = _held(first, steady, period)
+        for a in range(n):
+            for q in range(k):
+                u[a, q] = maps[start, a, q]
+        head = 0
+        for t in range(n_samples - first):
+            sample = first + t
+            i = _held(sample, steady, period)
+            n_s = _step_support(n_fixed, relation_rows, relation_columns, weights, sample,
+                                support, support_values)
+            for r in range(m):  # v = C u
+                for q in range(k):
+                    v[r, q] = 0.0
+                for e in range(n_s):
+                    value = support_values[r, e]
+                    if value != 0.0:
+                        slot = _slot(support[e], n_x, n_delay, head)
+                        for q in range(k):
+                            v[r, q] += value * u[slot, q]
+            for q in range(k):  # vᵀ F⁻¹ v
+                total = 0.0
+                for r in range(m):
+                    for c in range(m):
+                        total += v[r, q] * inverse[i, r, c] * v[c, q]
+                out[phase, t, q] = total
+            head = _ring_predict_states(T_x, t_row, T_r, n_delay, u, head, new,
+                                        sample % stride == 0)
+            for a in range(n):  # − K v, K in the state's order
+                slot = _slot(a, n_x, n_delay, head)
+                for r in range(m):
+                    g = gains[i, a, r]
+                    if g != 0.0:
+                        for q in range(k):
+                            u[slot, q] -= g * v[r, q]
+    return out
+
+
 def simulate(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int,
              stride: int, C: np.ndarray,
-             relation_rows: np.ndarray, relation_columns: np.ndarray, alpha: np.ndarray,
+             relation_rows: np.ndarray, relation_columns: np.ndarray, weights: np.ndarray,
              noise_std: np.ndarray, rows: np.ndarray, driven: np.ndarray,
              process_root: np.ndarray, observed: np.ndarray, normals: np.ndarray,
              x: np.ndarray, head: int, residual: np.ndarray, plus: np.ndarray,
@@ -966,11 +1035,11 @@ def simulate(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int,
     n_x = T_x.shape[0]
     n_r = T_r.shape[0]
     k = rows.shape[0]
-    support, support_values = _fixed_support(C, relation_rows.size)
-    n_fixed = support.size - 2 * relation_rows.size
+    support, support_values = _fixed_support(C, relation_rows.size * weights.shape[2])
+    n_fixed = support.size - relation_rows.size * weights.shape[2]
     new = np.empty((max(n_x, n_r) + 1, n_batch))
     for j in range(n_samples):
-        n_s = _step_support(n_fixed, relation_rows, relation_columns, alpha, first + j,
+        n_s = _step_support(n_fixed, relation_rows, relation_columns, weights, first + j,
                             support, support_values)
         for p in range(m):
             for b in range(n_batch):

@@ -12,7 +12,7 @@ with ``Δ_k`` the difference of the bridge's deflection at the same point at the
 off the bridge). This module conditions the Matérn-3/2 model of one corner frequency and λ on
 that relation. The state is the Matérn model's ``x = {y, ẏ, g, s}`` (``n_x = 2 n_dof + 2
 n_axles``), a delay line of the leading wheel's road ``w_1`` at nodes ``s`` samples apart
-(the stride, :data:`NODE_SPACING`: the most whole samples within 0.05 m of road, 2 at 22 m/s
+(the stride, :data:`NODE_SPACING`: the most whole samples within 0.1 m of road, 4 at 22 m/s
 and 1 kHz; ``s = 1`` is a node a sample, ``ζ_i = w_1(t_j − i h)``), and per following axle the
 two states of a Matérn-3/2 process ``Δ_k`` (standard deviation :data:`DISCREPANCY_STD`,
 corner :data:`DISCREPANCY_CORNER`). The line takes ``w_1(j)`` and shifts at the steps from
@@ -20,16 +20,18 @@ the samples ``j ≡ 0 (mod s)`` (``ζ_1(j + 1) = w_1(j)``, ``ζ_{i+1}(j + 1) = �
 and holds at the others, so that its node ``i`` holds ``w_1`` of sample ``p_j − (i − 1) s``,
 ``p_j = s ⌊(j − 1) / s⌋``. The relation is a further observation of zero,
 
-    0 = Lᵀ_k y − F_k / k_t − [(1 − α) ζ_a + α ζ_{a+1}] − Δ_k + ε_k,
+    0 = Lᵀ_k y − F_k / k_t − Σ_i c_i ζ_i − Δ_k + ε_k,
 
-with the leading wheel's time ``t_j − τ_k`` between nodes ``a`` and ``a + 1`` at ``α`` from
-the newer (:func:`_relation_table`; for ``s = 1``: ``a = D_k``, ``τ_k / h = D_k + α``), the
-road linear between nodes (``s h v`` = 44 mm apart at 22 m/s and 1 kHz) and ``ε_k`` of
-standard deviation :func:`_interpolation_std` taking up that interpolation (the model's own
-interpolation error for ``s > 1``, :data:`INTERPOLATION_STD` for a node a sample).
-For the half-car at 22 m/s and 1 kHz that is 123 states (12 + 109 + 2; 230 with a node a
-sample, whose filter steps, ``O(n²)``, cost 3.5 times as much; at 10 m/s 110 against 490).
-At a speed that
+with the leading wheel's road at time ``t_j − τ_k`` interpolated on the nodes around it
+(:func:`_relation_table`, :func:`_taps`): for ``s = 1`` linearly, ``(1 − α) ζ_D + α ζ_{D+1}``
+with ``τ_k / h = D + α`` (nodes 22 mm apart at 22 m/s and 1 kHz); for ``s > 1`` by the cubic
+through the two nodes either side (88 mm apart at 22 m/s and 1 kHz: a linear interpolation
+there smooths the road the rear wheel is tied to and lowered the IRI, :data:`NODE_SPACING`);
+``ε_k`` of standard deviation :func:`_interpolation_std` takes up the interpolation (the
+model's own interpolation error for ``s > 1``, :data:`INTERPOLATION_STD` for a node a
+sample). For the half-car at 22 m/s and 1 kHz that is 70 states (12 + 56 + 2; 230 with a
+node a sample, whose filter steps, ``O(n²)``, cost 11 times as much; at 10 m/s 64 against
+490). At a speed that
 varies (braking, a GPS-tracked record) the delay of each sample follows the axle positions of
 the record (:attr:`vbi.Measurement.axle_positions`): ``τ_k(t_j)`` is the time the leading axle
 took to the place where axle ``k`` is at ``t_j``, so ``D_k`` and ``α_k``, and the relation's
@@ -212,7 +214,7 @@ class SharedRoadModel:
     def constant(self) -> bool:
         """Whether the observation rows are the same at every sample (a constant speed and a
         node a sample): only then may a filter hold its gain."""
-        return self._table.whole.shape[0] == 1
+        return self._table.first.shape[0] == 1
 
     @property
     def varying(self) -> bool:
@@ -228,28 +230,28 @@ class SharedRoadModel:
 
     @cached_property
     def relation_columns(self) -> tuple[np.ndarray, np.ndarray]:
-        """Per row of the relation table and relation: the column of the newer node a relation
-        reads (it reads that and the next, older one) and ``α``, its linear interpolation's
-        weight on the older one (:func:`_relation_table`); shapes (n_c, n_relations), int and
-        float. Sample ``j`` takes row ``j mod n_c``: one row at a constant speed with a node
+        """Per row of the relation table and relation: the column of the first node a relation
+        reads (it reads that and the next, older ones) and its interpolation's weights on them
+        (:func:`_relation_table`); shapes (n_c, n_relations) int and (n_c, n_relations,
+        n_taps). Sample ``j`` takes row ``j mod n_c``: one row at a constant speed with a node
         a sample, ``stride`` rows (the phases of ``j``) at a constant speed, one per sample at
         a varying one (before a relation's start: ``ζ_1`` and 0, never read)."""
         table = self._table
-        return self.n_x + table.whole, table.alpha
+        return self.n_x + table.first, table.weights
 
     def observation_at(self, j: int) -> np.ndarray:
         """The observation rows at sample ``j``, shape (m, n): :attr:`observation` with each
-        relation's delay-line entries, ``−(1 − α)`` on the newer node and ``−α`` on the older
-        (for a node a sample, ``ζ_D`` and ``ζ_{D+1}``)."""
+        relation's delay-line entries, minus its interpolation's weights (for a node a sample
+        ``−(1 − α)`` on ``ζ_D`` and ``−α`` on ``ζ_{D+1}``)."""
         return self._constant_rows if self.constant else self._rows(
-            j % self._table.whole.shape[0])
+            j % self._table.first.shape[0])
 
     def _rows(self, c: int) -> np.ndarray:
-        columns, alpha = self.relation_columns
+        columns, weights = self.relation_columns
         out = self.observation.copy()
         rows = self.base.observation.shape[0] + np.arange(len(self.following))
-        out[rows, columns[c]] -= 1.0 - alpha[c]
-        out[rows, columns[c] + 1] -= alpha[c]
+        for t in range(weights.shape[2]):
+            out[rows, columns[c] + t] -= weights[c, :, t]
         return out
 
     @cached_property
@@ -386,29 +388,51 @@ def _per_sample_delays(positions: np.ndarray, leading: int, h: float) -> np.ndar
 @dataclass(frozen=True)
 class _RelationTable:
     """Where each relation reads the delay line, per row of the table (a sample, or a phase
-    of the samples): ``whole`` (n_c, n_relations), the newer node's 0-based index on the line,
-    ``alpha`` the interpolation's weight on the older one, ``starts`` (n_relations,) the
-    first sample each is made at, ``n_delay`` the line's length."""
+    of the samples): ``first`` (n_c, n_relations), the 0-based line index of its first tap,
+    ``weights`` (n_c, n_relations, n_taps) its taps' interpolation weights, ``starts``
+    (n_relations,) the first sample each is made at, ``n_delay`` the line's length."""
 
-    whole: np.ndarray
-    alpha: np.ndarray
+    first: np.ndarray
+    weights: np.ndarray
     starts: np.ndarray
     n_delay: int
+
+
+def _taps(alpha: np.ndarray, n_taps: int) -> tuple[int, np.ndarray]:
+    """The interpolation at ``α`` (node spacings behind node ``a``, towards node ``a + 1``):
+    the first tap's offset from ``a`` and the weights, shape (*alpha.shape, n_taps). Two taps:
+    linear, ``(1 − α, α)`` on nodes ``a, a + 1``; four: cubic Lagrange on ``a − 1 … a + 2``
+    (exact for a cubic: a wave of ``n_w`` node spacings keeps its amplitude to ``O(n_w⁻⁴)``,
+    where the linear one loses ``O(n_w⁻²)``)."""
+    if n_taps == 2:
+        return 0, np.stack([1.0 - alpha, alpha], axis=-1)
+    return -1, np.stack([-alpha * (alpha - 1.0) * (alpha - 2.0) / 6.0,
+                         (alpha + 1.0) * (alpha - 1.0) * (alpha - 2.0) / 2.0,
+                         -(alpha + 1.0) * alpha * (alpha - 2.0) / 2.0,
+                         (alpha + 1.0) * alpha * (alpha - 1.0) / 6.0], axis=-1)
+
+
+def _n_taps(stride: int) -> int:
+    """The taps of the relations' interpolation: linear for a node a sample (22 mm at 22 m/s
+    and 1 kHz), cubic for nodes a stride apart (:data:`NODE_SPACING`)."""
+    return 2 if stride == 1 else 4
 
 
 def _relation_table(delays: np.ndarray, following: list[int], stride: int) -> _RelationTable:
     """The relations' reading of the delay line.
 
     The line's nodes hold ``w_1`` at the samples ``0, s, 2s, …`` (``s = stride``): at sample
-    ``j ≥ 1`` its newest node is of sample ``p_j = s ⌊(j − 1) / s⌋`` and node ``i`` (1-based)
-    of ``p_j − (i − 1) s``. Axle ``k`` at sample ``j`` runs on the road of the leading wheel's
-    time ``j − δ`` (``δ = τ_k / h``), which lies ``u = (p_j − j + δ) / s`` node spacings
-    behind the newest node: between nodes ``⌊u⌋ + 1`` and ``⌊u⌋ + 2``, at ``α = u − ⌊u⌋``
-    from the newer (for ``s = 1``: ``ζ_D`` and ``ζ_{D+1}``, ``D = ⌊δ⌋``, ``α = δ − D``). The
-    relation is made once the older node is of the record, ``p_j − (⌊u⌋ + 1) s ≥ 0``, and stays
-    made (the road time ``j − δ`` grows). One table row at a constant speed with ``s = 1``;
-    ``s`` rows, the phases ``j mod s``, at a constant speed; one per sample at a varying one.
+    ``j ≥ 1`` its newest node is of sample ``p_j = s ⌊(j − 1) / s⌋`` and node ``i`` (0-based)
+    of ``p_j − i s``. Axle ``k`` at sample ``j`` runs on the road of the leading wheel's time
+    ``j − δ`` (``δ = τ_k / h``), which lies ``u = (p_j − j + δ) / s`` node spacings behind the
+    newest node: between nodes ``a = ⌊u⌋`` and ``a + 1``, at ``α = u − a`` from the newer (for
+    ``s = 1``: ``ζ_D`` and ``ζ_{D+1}``, ``D = ⌊δ⌋``, ``α = δ − D``), interpolated on the taps
+    of :func:`_taps`. The relation is made once its oldest tap is of the record,
+    ``p_j − (oldest) s ≥ 0``, and stays made (the road time ``j − δ`` grows). One table row at
+    a constant speed with ``s = 1``; ``s`` rows, the phases ``j mod s``, at a constant speed;
+    one per sample at a varying one.
     """
+    n_taps = _n_taps(stride)
     varying = delays.shape[0] > 1
     n_rows = delays.shape[0] if varying else stride
     j = np.arange(n_rows)[:, None]
@@ -417,8 +441,10 @@ def _relation_table(delays: np.ndarray, following: list[int], stride: int) -> _R
     finite = np.isfinite(delay)
     u = np.where(finite, (delay - lag) / stride, 0.0)
     whole = np.floor(u)
+    offset, weights = _taps(u - whole, n_taps)
+    oldest = whole + offset + n_taps - 1
     if varying:
-        older = finite & (j - lag - (whole + 1.0) * stride >= 0.0)
+        older = finite & (j - lag - oldest * stride >= 0.0)
         starts = np.array([int(np.flatnonzero(older[:, r])[0]) if np.any(older[:, r])
                            else n_rows for r in range(len(following))], dtype=np.int64)
         made = finite & (j >= starts[None, :])
@@ -426,27 +452,32 @@ def _relation_table(delays: np.ndarray, following: list[int], stride: int) -> _R
         starts = np.empty(len(following), dtype=np.int64)
         for r in range(len(following)):
             first = 1
-            while True:  # the first sample whose older node is of the record
+            while True:  # the first sample whose oldest tap is of the record
                 c = first % n_rows
-                if first - lag[c, 0] - (whole[c, r] + 1.0) * stride >= 0.0:
+                if first - lag[c, 0] - oldest[c, r] * stride >= 0.0:
                     break
                 first += 1
             starts[r] = first
         made = np.ones_like(finite)
-    read = np.where(made, whole + 2.0, 1.0)
-    n_delay = int(max(2.0, float(read.max()))) if read.size else 2
-    whole = np.where(made, whole, 0.0).astype(np.int64)
-    alpha = np.where(made, u - np.floor(u), 0.0)
-    return _RelationTable(whole=whole, alpha=alpha, starts=starts, n_delay=n_delay)
+    n_delay = int(max(2.0, float(np.where(made, oldest + 1.0, 1.0).max()))) if made.size else 2
+    first_tap = np.where(made, whole + offset, 0.0).astype(np.int64)
+    if np.any(first_tap < 0):
+        raise ParameterError(f"the shared road's interpolation needs every delay at least "
+                             f"{2 * stride} samples (twice its stride {stride}), got "
+                             f"{float(np.nanmin(delay))}")
+    weights = np.where(made[..., None], weights, 0.0)
+    return _RelationTable(first=first_tap, weights=weights, starts=starts, n_delay=n_delay)
 
 
 #: Largest road distance between the delay line's nodes [m] (:func:`shared_road_model`).
-#: Measured on 33 crossings of the uncertainty study (``studies/road_nodes.py``, session 14):
-#: at 0.045 m (2 samples at 22 m/s) force RMSE 3.715 % against 3.710 % with a node a sample,
-#: IRI error −0.26 % (−0.24 %), 90 % IRI intervals holding the truth in 91 % (94 %); at 0.1 m
-#: (4 samples) 3.717 %, −0.34 % and 88 %: the linear interpolation over 88 mm smooths the
-#: road the rear wheel is tied to (its half-metre waves by about 15 % midway between nodes).
-NODE_SPACING = 0.05
+#: Measured on 33 crossings of the uncertainty study (``studies/road_nodes.py``, session 14),
+#: with the cubic interpolation: at 0.1 m (4 samples at 22 m/s) force RMSE 3.712 % against
+#: 3.710 % with a node a sample, IRI error −0.25 % (−0.24 %), 90 % IRI intervals holding the
+#: truth in 94 % (94 %), force bands 97.0 % (96.7 %), profile bands 91.2 % (93.2 %); at 0.05,
+#: 0.07 and 0.15 m the force RMSE within 0.01 points and the IRI error within 0.04. With a
+#: linear interpolation at 0.1 m: 3.717 %, −0.34 % and 88 % (it smooths the road the rear
+#: wheel is tied to: half-metre waves by about 15 % midway between nodes).
+NODE_SPACING = 0.1
 
 
 def _interpolation_std(stride: int, h: float, force_std: float, omega: float,
@@ -454,32 +485,35 @@ def _interpolation_std(stride: int, h: float, force_std: float, omega: float,
     """Standard deviation [m] of the relations' ``ε`` with nodes ``stride`` samples apart.
 
     A node a sample: :data:`INTERPOLATION_STD`. Nodes ``Δ = stride h`` [s] apart: with it,
-    the model's own error of the linear interpolation of the leading wheel's road between
-    nodes, from its tyre force ``−F / k_t`` (the rougher part of ``w = Lᵀ y − F / k_t``), a
-    Matérn-3/2 process of standard deviation ``force_std`` [N] and ``ω = 2π f_c`` [rad/s],
-    ``k(t) = σ_F² (1 + ω|t|) e^{−ω|t|}``: at a fraction ``α`` between the nodes,
+    the model's own error of the (cubic, :func:`_taps`) interpolation of the leading wheel's
+    road between nodes, from its tyre force ``−F / k_t`` (the rougher part of
+    ``w = Lᵀ y − F / k_t``), a Matérn-3/2 process of standard deviation ``force_std`` [N] and
+    ``ω = 2π f_c`` [rad/s], ``k(t) = σ_F² (1 + ω|t|) e^{−ω|t|}``: at ``α`` node spacings
+    behind a node, with taps ``w_i`` on the nodes ``p_i`` spacings behind it,
 
-        Var e_α = k(0) (1 + (1 − α)² + α²) − 2 (1 − α) k(αΔ) − 2 α k((1 − α) Δ)
-                  + 2 α (1 − α) k(Δ),
+        Var e_α = k(0) − 2 Σ_i w_i k((α − p_i) Δ) + Σ_ik w_i w_k k((p_i − p_k) Δ),
 
     averaged over the midpoints of 16 equal parts of ``α ∈ [0, 1)`` (the phases of a record),
-    over ``k_t²``. It grows as ``Δ^{3/2}`` and with the force prior's scale (a rougher road, a
-    smaller λ). A stated ``ε`` of 0.4 mm instead, at 0.1 m, gave a force RMSE 0.02 points
-    higher (``studies/road_nodes.py``).
+    over ``k_t²``. It grows with ``Δ`` and with the force prior's scale (a rougher road, a
+    smaller λ).
     """
     if stride == 1:
         return INTERPOLATION_STD
     delta = stride * h
     alpha = (np.arange(16) + 0.5) / 16.0
+    offset, weights = _taps(alpha, _n_taps(stride))
+    nodes = offset + np.arange(weights.shape[1])
 
-    def k(t: np.ndarray | float) -> np.ndarray:
+    def k(t: np.ndarray) -> np.ndarray:
         t = np.abs(t)
         return force_std**2 * (1.0 + omega * t) * np.exp(-omega * t)
 
-    variance = (k(0.0) * (1.0 + (1.0 - alpha) ** 2 + alpha**2) - 2.0 * (1.0 - alpha)
-                * k(alpha * delta) - 2.0 * alpha * k((1.0 - alpha) * delta)
-                + 2.0 * alpha * (1.0 - alpha) * k(delta))
+    cross = k((alpha[:, None] - nodes[None, :]) * delta)  # (n_alpha, n_taps)
+    among = k((nodes[:, None] - nodes[None, :]) * delta)  # (n_taps, n_taps)
+    variance = (force_std**2 - 2.0 * np.sum(weights * cross, axis=1)
+                + np.einsum("ai,ik,ak->a", weights, among, weights))
     return math.sqrt(INTERPOLATION_STD**2 + float(np.mean(variance)) / contact_stiffness**2)
+
 
 #: Largest difference [samples] between the delays of an axle's positions and those of the
 #: constant speed for which the record counts as at a constant speed (positions made from one
@@ -512,8 +546,8 @@ def shared_road_model(base: latent.LatentForceModel, axle_offsets: np.ndarray, s
     node_spacing : float, optional [m]
         Largest road distance between the delay line's nodes (default
         :data:`NODE_SPACING`): the stride is the most whole samples the fastest step of the
-        leading axle covers within it (at least 1, at most the shortest delay), 0 for a node
-        at every sample.
+        leading axle covers within it (at least 1, at most half the shortest delay: the cubic
+        interpolation reads a node either side), 0 for a node at every sample.
     """
     if base.displacement_rows is None:
         raise ParameterError("the shared-road prior needs undamped contact elements (tyres): "
@@ -549,7 +583,7 @@ def shared_road_model(base: latent.LatentForceModel, axle_offsets: np.ndarray, s
             f"one; axle offsets {offsets.tolist()} m at {speed} m/s and {1.0 / h:g} Hz")
     spacing = NODE_SPACING if node_spacing is None else _checks.non_negative(
         "node_spacing", node_spacing)
-    stride = int(max(1, min(math.floor(spacing / (fastest * h)), math.floor(shortest))))
+    stride = int(max(1, min(math.floor(spacing / (fastest * h)), math.floor(shortest / 2.0))))
     table = _relation_table(delays, following, stride)
     n_x = base.n_state
     n_sensors = base.observation.shape[0]
@@ -652,23 +686,29 @@ class _Rows:
     which: np.ndarray
 
     @cached_property
-    def _constant(self) -> np.ndarray | None:
-        return self.model.observation_at(0)[self.which] if self.model.constant else None
+    def _periodic(self) -> list[tuple[np.ndarray, tuple[np.ndarray, np.ndarray]]] | None:
+        """At a constant speed the rows of each phase ``j mod n_c`` of the relation table and
+        their support, built once (None at a varying speed)."""
+        if self.model.varying:
+            return None
+        n_c = self.model.relation_columns[0].shape[0]
+        phases = [self.model.observation_at(c)[self.which] for c in range(n_c)]
+        return [(rows, _support_of(rows)) for rows in phases]
 
     def at(self, j: int) -> np.ndarray:
         """``C_j`` of these rows, shape (m, n)."""
-        rows = self._constant
-        return rows if rows is not None else self.model.observation_at(j)[self.which]
-
-    @cached_property
-    def _constant_support(self) -> tuple[np.ndarray, np.ndarray] | None:
-        return _support_of(self._constant) if self._constant is not None else None
+        kept = self._periodic
+        if kept is None:
+            return self.model.observation_at(j)[self.which]
+        return kept[j % len(kept)][0]
 
     def support_at(self, j: int) -> tuple[np.ndarray, np.ndarray]:
-        """The columns of ``C_j`` with a nonzero entry and ``C_j`` on them (once at a constant
-        speed)."""
-        kept = self._constant_support
-        return kept if kept is not None else _support_of(self.at(j))
+        """The columns of ``C_j`` with a nonzero entry and ``C_j`` on them (built once per
+        phase at a constant speed)."""
+        kept = self._periodic
+        if kept is None:
+            return _support_of(self.at(j))
+        return kept[j % len(kept)][1]
 
     @cached_property
     def noise(self) -> np.ndarray:
@@ -681,15 +721,15 @@ class _Rows:
     @cached_property
     def kernel_arguments(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``C`` without the relations' delay-line entries, the rows of the relations among
-        these, and their ``ζ_D`` columns and ``α`` at each row of the model's delays
+        these, and their first taps' columns and weights at each row of the relation table
         (:attr:`SharedRoadModel.relation_columns`)."""
         n_sensors = self.model.base.observation.shape[0]
         local = np.flatnonzero(self.which >= n_sensors)
         relation = self.which[local] - n_sensors
-        columns, alpha = self.model.relation_columns
+        columns, weights = self.model.relation_columns
         return (np.ascontiguousarray(self.model.observation[self.which]), local.astype(np.int64),
                 np.ascontiguousarray(columns[:, relation]),
-                np.ascontiguousarray(alpha[:, relation]))
+                np.ascontiguousarray(weights[:, relation]))
 
 
 def _support_of(C: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -704,14 +744,15 @@ def _all_rows(model: SharedRoadModel) -> _Rows:
 def _run_filter(model: SharedRoadModel, C: _Rows, n_samples: int, rows: np.ndarray, *,
                 log_det_only: bool = False) -> _Filtered:
     """The covariance recursion of the filter for observation rows ``C``, from
-    ``P_1 = model.start``, until its gain is steady (:data:`STEADY_TOLERANCE`) once every row
-    is observed (row ``i`` from sample ``starts[i]`` on: before it, its entries of ``F_j⁻¹``
-    and of the gains are 0, as for a missing observation) and only at a constant speed (rows
-    the same at every sample); ``rows`` (k, n): the maps ``P_j rowsᵀ`` kept for variances.
-    ``log_det_only``: only ``log det F_j``
-    is wanted (the relations' filter, whose gain converges slowly while ``log det F_j``
-    settles): steady once its mean over :data:`LOG_DET_WINDOW` steps moves by less than
-    :data:`STEADY_LOG_DET` from the previous window's. Compiled when
+    ``P_1 = model.start``, until its gain is steady (:data:`STEADY_TOLERANCE`, against the
+    gain of :attr:`SharedRoadModel.period` steps before) once every row is observed (row ``i``
+    from sample ``starts[i]`` on: before it, its entries of ``F_j⁻¹`` and of the gains are 0,
+    as for a missing observation) and only at a constant speed (the model periodic); ``rows``
+    (k, n): the maps ``P_j rowsᵀ`` kept for variances. ``log_det_only``: only
+    ``log det F_j`` is wanted (the relations' filter, whose gain converges slowly while
+    ``log det F_j`` settles): steady once its mean over :data:`LOG_DET_WINDOW` steps (rounded
+    up to whole periods) moves by less than :data:`STEADY_LOG_DET` from the previous
+    window's. Compiled when
     :func:`vbi.identification._kernels.enabled`
     (:func:`vbi.identification._shared_road_kernels.covariance_filter`)."""
     starts = C.starts
@@ -863,44 +904,75 @@ def _geometric_information(L: np.ndarray, H: np.ndarray, count: int) -> np.ndarr
 
 def _held_variances(model: SharedRoadModel, run: _Filtered, rows_of_C: _Rows,
                     rows: np.ndarray, n_samples: int) -> tuple[np.ndarray, np.ndarray]:
-    """The samples of the held filter, ``j ≥ steady`` (``L = T − K C``, ``H = Cᵀ F⁻¹ C`` and
-    ``m = P Aᵀ`` of the held step): ``N_{j−1} = Σ_{l ≤ N−1−j} (Lᵀ)^l H L^l``, so
-    ``mᵀ N_{j−1} m = Σ_l |F^{−1/2} C L^l m|²``, a forward recursion of the ``k`` columns of
-    ``m`` (``O(n k)`` a step, where the matrix recursion is ``O(n² m)``); and
-    ``N_{steady−1}`` by :func:`_geometric_information`, where the time-varying steps start.
-    Returns the variances of those samples (n_samples − steady, k) and ``N_{steady−1}``
-    (a filter holds only at a constant speed: the rows ``C`` are those of every sample)."""
-    held = run.steady
+    """The samples of the held filter, ``j ≥ steady``, whose ``L_j = T_j − K_j C_j``,
+    ``H_j = C_jᵀ F_j⁻¹ C_j`` and ``m_j = P_j Aᵀ`` repeat with the run's period ``p``:
+    ``N_{j−1} = Σ_{l ≥ j} Π_{j,l}ᵀ H_l Π_{j,l}`` (``Π_{j,l} = L_{l−1} ⋯ L_j``), so
+    ``m_jᵀ N_{j−1} m_j = Σ_l |F_l^{−1/2} C_l Π_{j,l} m_j|²``: per phase one forward recursion of
+    the ``k`` columns of ``m`` from the phase's first held sample, whose partial sums give every
+    later sample of that phase (``O(p n k)`` a step, where the matrix recursion is
+    ``O(n² m)``; compiled: :func:`vbi.identification._shared_road_kernels.held_quadratics`);
+    and ``N_{steady−1}`` by :func:`_geometric_information` over whole periods (``Λ`` the
+    product of a period's ``L``, ``Ψ`` its information) plus the last part period. Returns the
+    variances of those samples (n_samples − steady, k) and ``N_{steady−1}`` (a filter holds
+    only at a constant speed)."""
+    held, period = run.steady, run.period
     count = n_samples - held
-    C = rows_of_C.at(held)
-    K, F_inv, maps = run.gains[held], run.innovation_inverse[held], run.maps[held]
-    u = maps.copy()
-    quadratic = np.empty((count, rows.shape[0]))
-    for step in range(count):
-        Cu = C @ u
-        quadratic[step] = np.einsum("mk,mp,pk->k", Cu, F_inv, Cu)
-        u = model.predict(u, held + step) - K @ Cu
-    prior = np.einsum("nk,kn->k", maps, rows)
-    variances = prior - np.cumsum(quadratic, axis=0)[::-1]  # j = steady … N − 1
-    N = _geometric_information(model.transition - K @ C, C.T @ F_inv @ C, count)
+    k = rows.shape[0]
+    n_phases = min(period, count)
+    if _kernels.enabled():
+        quadratics = _shared_road_kernels.kernel("held_quadratics")(
+            *model.blocks, *rows_of_C.kernel_arguments, run.gains, run.innovation_inverse,
+            run.maps, held, period, n_samples)
+    else:
+        quadratics = np.zeros((n_phases, count, k))
+        for phase in range(n_phases):
+            first = held + phase
+            u = run.maps[run.at(first)].copy()
+            for step in range(n_samples - first):
+                sample = first + step
+                i = run.at(sample)
+                Cu = rows_of_C.at(sample) @ u
+                quadratics[phase, step] = np.einsum("mk,mp,pk->k", Cu,
+                                                    run.innovation_inverse[i], Cu)
+                u = model.predict(u, sample) - run.gains[i] @ Cu
+    variances = np.empty((count, k))
+    for phase in range(n_phases):
+        maps = run.maps[run.at(held + phase)]
+        prior = np.einsum("nk,kn->k", maps, rows)
+        tail = np.cumsum(quadratics[phase, : count - phase], axis=0)[::-1]
+        variances[phase::period] = prior - tail[::period]
+    # N_{steady−1}: whole periods by doubling, then the part period
+    n = model.process.shape[0]
+    Lambda, Psi, Pi = np.eye(n), np.zeros((n, n)), np.eye(n)
+    parts = []
+    for step in range(min(period, count)):
+        sample = held + step
+        i = run.at(sample)
+        C = rows_of_C.at(sample)
+        H = C.T @ run.innovation_inverse[i] @ C
+        Psi = Psi + Pi.T @ H @ Pi
+        parts.append(Psi)
+        Pi = (model.transition_at(sample) - run.gains[i] @ C) @ Pi
+    Lambda = Pi
+    whole, rest = divmod(count, period)
+    N = _geometric_information(Lambda, Psi, whole) if whole else np.zeros((n, n))
+    if rest:
+        power = np.linalg.matrix_power(Lambda, whole)
+        N = N + power.T @ parts[rest - 1] @ power
+        N = 0.5 * (N + N.T)
     return variances, N
 
 
 def _force_variances(model: SharedRoadModel, run: _Filtered, C: _Rows, rows: np.ndarray,
                      n_samples: int) -> np.ndarray:
     """``Var A x_j = A P_j Aᵀ − (P_j Aᵀ)ᵀ N_{j−1} (P_j Aᵀ)``, with
-    ``N_{j−1} = C_jᵀ F_j⁻¹ C_j + L_jᵀ N_j L_j`` from ``N_N = 0``: over the samples of a
-    stationary held filter (period 1) at once (:func:`_held_variances`), then step by step back
-    from ``N_{steady−1}``; with a gain of a longer period, step by step from ``N_N = 0``
+    ``N_{j−1} = C_jᵀ F_j⁻¹ C_j + L_jᵀ N_j L_j`` from ``N_N = 0``: over the held filter's
+    samples at once (:func:`_held_variances`), then step by step back from ``N_{steady−1}``
     (compiled: :func:`vbi.identification._shared_road_kernels.force_variances`); shape
     (N, k)."""
     out = np.empty((n_samples, rows.shape[0]))
-    if run.period == 1:
-        first = run.steady
-        out[first:], N = _held_variances(model, run, C, rows, n_samples)
-    else:
-        first = n_samples
-        N = np.zeros((model.process.shape[0],) * 2)
+    first = run.steady
+    out[first:], N = _held_variances(model, run, C, rows, n_samples)
     if _kernels.enabled():
         out[:first] = _shared_road_kernels.kernel("force_variances")(
             *model.blocks, *C.kernel_arguments, run.gains, run.innovation_inverse, run.maps,
