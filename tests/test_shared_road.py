@@ -281,6 +281,45 @@ def test_compiled_kernels_equal_the_numpy_path(model, monkeypatch):
     assert np.all(np.abs(compiled_draws - expected_draws) <= 1e-6 * spread)
 
 
+@pytest.mark.parametrize(("fs", "spacing", "braking"), [
+    (100.0, 0.0, 0.0), (100.0, 0.7, 0.0), (1000.0, 0.1, 0.0), (1000.0, 0.1, 1.0)])
+def test_relations_read_the_front_road_at_the_rear_wheels_time(vehicle, fs, spacing, braking):
+    """The delay line's nodes hold the leading wheel's road at known samples (a node's sample
+    index stepped through the line's shifts and holds); each made relation's taps, applied to
+    those samples, give the leading wheel's time at the rear wheel's place, ``j − δ_j``
+    (the model's delays, checked against their closed form in
+    :func:`test_delays_follow_the_axle_positions`), exactly (to rounding) for a linear road
+    and, with nodes a stride apart (cubic taps), for a cubic one; a node a sample and nodes
+    3 and 4 samples apart, at a constant speed and braking at 1 m/s²."""
+    base = latent.latent_force_model(vehicle, vehicle.default_sensors, fs, CORNER, CORNER)
+    n_samples = int(1.5 * fs)
+    positions = (_braking_positions(vehicle, n_samples, fs, SPEED, braking)[0] if braking
+                 else None)
+    built = shared_road.shared_road_model(base, vehicle.axle_offsets, SPEED, LAM, SIGMA2,
+                                          positions=positions,
+                                          node_spacing=spacing)
+    assert (built.stride > 1) == (spacing > 0.0) and built.varying == (braking > 0.0)
+    columns, weights = built.relation_columns
+    axle = built.following[0]
+    node_sample = np.full(built.n_delay, np.nan)  # the sample whose w_1 each node holds
+    start = built.starts[-1]
+    linear, cubic = [], []
+    for j in range(n_samples):
+        if j >= start:
+            row = j % columns.shape[0]
+            taps = node_sample[columns[row, 0] - built.n_x:][: weights.shape[2]]
+            road_time = j - built.delays[j % built.delays.shape[0], axle]
+            linear.append(weights[row, 0] @ taps - road_time)
+            cubic.append(weights[row, 0] @ (taps / fs) ** 3 - (road_time / fs) ** 3)
+        if built.shifts(j):
+            node_sample[1:] = node_sample[:-1].copy()
+            node_sample[0] = j
+    assert len(linear) > n_samples // 2 and np.all(np.isfinite(linear))
+    assert np.max(np.abs(linear)) < 1e-6
+    if built.stride > 1:
+        assert np.max(np.abs(cubic)) < 1e-9
+
+
 def test_held_information_is_the_sum_of_its_steps():
     """``Σ_{l < count} (Lᵀ)^l H L^l`` by doubling against the plain sum, for counts with every
     binary pattern up to 9 and a larger one (1e-12 relative)."""
