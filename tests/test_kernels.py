@@ -376,8 +376,9 @@ def test_small_work_takes_the_numpy_path_unless_numba_is_loaded(monkeypatch):
 
 
 def test_the_shared_road_prior_counts_as_work_that_pays_for_the_kernels():
-    # measured: its compiled kernels save ~8 s of a default record's 10.5 s (numba's import
-    # and cache load: ~1.1 s), so one default-size `vbi run --lam matern-shared-ml` takes them
+    # measured: its compiled kernels save ~4.3 s of a default record's `vbi run --lam
+    # matern-shared-ml` (numba's import and cache load: ~1 s), so one default-size run takes
+    # them; a given λ saves ~1.3 s (1.44 s in numpy against 0.15 s compiled)
     from vbi.cli.common import identification_work
 
     assert identification_work(5682, "matern-shared-ml", None) >= _kernels.BREAK_EVEN_WORK

@@ -219,12 +219,12 @@ def segments_json(segments) -> list[dict[str, float]] | None:
 #: samples, 4.88–5.63 / 3.43–3.51 s at 14 773).
 LATENT_WORK_FACTOR = 1.5
 #: Work per sample of each shared-road model (``matern-shared``: one at a given λ, its rule
-#: about :data:`SHARED_ROAD_MODELS`), in the same units: its compiled kernels save about 8 s
-#: of the 10.5 s its numpy path takes for the rule and method on the default record
-#: (``vbi run --lam matern-shared-ml --no-plots``, idle development machine, session 13:
-#: 13.6 s with ``VBI_NUMBA=0`` against 5.0 s compiled, numba's import and cache load
-#: included), so they pay from about 700 samples: 400 000 / (700 × 4) ≈ 140.
-SHARED_ROAD_WORK_FACTOR = 140.0
+#: about :data:`SHARED_ROAD_MODELS`), in the same units: with the delay line's nodes 0.1 m
+#: apart its compiled kernels save about 4.3 s of the default record's ``vbi run --lam
+#: matern-shared-ml --no-plots`` (idle development machine, session 14: 6.9 s with
+#: ``VBI_NUMBA=0`` against 2.6 s compiled, numba's import and cache load, about 1 s,
+#: included), so they pay from about 1 300 samples: 400 000 / (1 300 × 4) ≈ 75.
+SHARED_ROAD_WORK_FACTOR = 75.0
 #: Shared-road models' work in a rule and its method (three λ; the method's smoothers about
 #: one more), for the work above.
 SHARED_ROAD_MODELS = 4
