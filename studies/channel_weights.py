@@ -63,6 +63,25 @@ def _weighted(identify, build, way: str):
     return run
 
 
+def summary(rows: list[dict[str, float]], variant: str) -> str:
+    """One line of the uncertainty study's figures of ``variant`` over the crossings ``rows``
+    (their ``metrics``): mean force RMSE, IRI error, band coverages, the 90 % IRI intervals'
+    coverage and calibration (z of the truth in the interval's own σ), and the mean time."""
+    value = {key: np.array([row[f"{variant}_{key}"] for row in rows])
+             for key in ("force_rmse", "iri_error", "coverage_force", "coverage_profile",
+                         "iri_covered", "iri_lower", "iri_upper", "time")}
+    truth = np.array([row["iri_true"] for row in rows])
+    middle = 0.5 * (value["iri_lower"] + value["iri_upper"])
+    z = (truth - middle) / (0.5 * (value["iri_upper"] - value["iri_lower"]) / Z_INTERVAL)
+    return (f"{len(rows)} crossings: force RMSE {value['force_rmse'].mean():.3f} %, "
+            f"IRI error |{np.abs(value['iri_error']).mean():.3f}| "
+            f"({value['iri_error'].mean():+.3f}) %, force bands "
+            f"{100 * value['coverage_force'].mean():.1f} %, profile bands "
+            f"{100 * value['coverage_profile'].mean():.1f} %, IRI intervals "
+            f"{100 * value['iri_covered'].mean():.0f} % (z {z.mean():+.2f}, sd {z.std():.2f}), "
+            f"time {value['time'].mean():.2f} s")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--variant", default="matern", choices=("matern", "matern-shared"))
@@ -88,19 +107,7 @@ def main(argv: list[str] | None = None) -> int:
                                          variants=(args.variant,))
                     rows.append(cases._uncertainty(case).metrics)
         results[way] = rows
-        value = {key: np.array([row[f"{args.variant}_{key}"] for row in rows])
-                 for key in ("force_rmse", "iri_error", "coverage_force", "coverage_profile",
-                             "iri_covered", "iri_lower", "iri_upper")}
-        truth = np.array([row["iri_true"] for row in rows])
-        middle = 0.5 * (value["iri_lower"] + value["iri_upper"])
-        z = (truth - middle) / (0.5 * (value["iri_upper"] - value["iri_lower"]) / Z_INTERVAL)
-        print(f"{way:13s} {len(rows)} crossings: force RMSE {value['force_rmse'].mean():.3f} %, "
-              f"IRI error |{np.abs(value['iri_error']).mean():.3f}| "
-              f"({value['iri_error'].mean():+.3f}) %, force bands "
-              f"{100 * value['coverage_force'].mean():.1f} %, profile bands "
-              f"{100 * value['coverage_profile'].mean():.1f} %, IRI intervals "
-              f"{100 * value['iri_covered'].mean():.0f} % (z {z.mean():+.2f}, sd {z.std():.2f})",
-              flush=True)
+        print(f"{way:13s} {summary(rows, args.variant)}", flush=True)
     rmse = f"{args.variant}_force_rmse"
     one = np.array([row[rmse] for row in results["one variance"]])
     for way in ("oracle", "estimated"):

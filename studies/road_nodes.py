@@ -18,6 +18,8 @@ time, and in how many crossings each configuration's force RMSE is below the fir
 from __future__ import annotations
 
 import argparse
+import sys
+from pathlib import Path
 from unittest import mock
 
 import numpy as np
@@ -26,10 +28,9 @@ from vbi.identification import shared_road
 from vbi.study import cases
 from vbi.study.uncertainty import crossing_case
 
-#: Cells ``CLASS:SPAN`` of the Table 4 grid run by default.
-CELLS = ("A:15", "C:15", "E:15", "A:25", "B:25", "C:25", "D:25", "E:25", "A:35", "C:35", "E:35")
-#: ``Φ⁻¹(0.95)``: the 90 % interval's half-width in standard deviations.
-Z_INTERVAL = 1.6448536269514722
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from channel_weights import CELLS, summary  # noqa: E402  (the sibling study's cells and line)
+
 VARIANT = "matern-shared"
 
 
@@ -64,19 +65,7 @@ def main(argv: list[str] | None = None) -> int:
                     case = crossing_case(road_class, int(span), index, variants=(VARIANT,))
                     rows.append(cases._uncertainty(case).metrics)
         results[text] = rows
-        value = {key: np.array([row[f"{VARIANT}_{key}"] for row in rows])
-                 for key in ("force_rmse", "iri_error", "coverage_force", "coverage_profile",
-                             "iri_covered", "iri_lower", "iri_upper", "time")}
-        truth = np.array([row["iri_true"] for row in rows])
-        middle = 0.5 * (value["iri_lower"] + value["iri_upper"])
-        z = (truth - middle) / (0.5 * (value["iri_upper"] - value["iri_lower"]) / Z_INTERVAL)
-        print(f"{text:14s} {len(rows)} crossings: force RMSE {value['force_rmse'].mean():.3f} %, "
-              f"IRI error |{np.abs(value['iri_error']).mean():.3f}| "
-              f"({value['iri_error'].mean():+.3f}) %, force bands "
-              f"{100 * value['coverage_force'].mean():.1f} %, profile bands "
-              f"{100 * value['coverage_profile'].mean():.1f} %, IRI intervals "
-              f"{100 * value['iri_covered'].mean():.0f} % (z {z.mean():+.2f}, sd {z.std():.2f}), "
-              f"time {value['time'].mean():.2f} s", flush=True)
+        print(f"{text:14s} {summary(rows, VARIANT)}", flush=True)
     rmse = f"{VARIANT}_force_rmse"
     first = np.array([row[rmse] for row in results[args.configs[0]]])
     for text in args.configs[1:]:

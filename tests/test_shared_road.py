@@ -188,16 +188,23 @@ def test_strided_held_gain_and_paths_agree(strided, monkeypatch):
         compiled_draws = shared_road.posterior_draws(strided, data, 30, 11, rows)
         assert np.all(np.abs(compiled_draws - draws) <= 1e-6 * draws.std(axis=0, ddof=1))
     monkeypatch.setenv("VBI_NUMBA", "0")
+    _check_held_against_full(strided, data, held, monkeypatch)
+
+
+def _check_held_against_full(model, data, held, monkeypatch):
+    """The checks of :func:`test_held_gain_matches_the_full_recursion` of ``held`` against
+    the recursion that never holds (its states returned)."""
     monkeypatch.setattr(shared_road, "STEADY_TOLERANCE", 0.0)
     monkeypatch.setattr(shared_road, "STEADY_LOG_DET", -1.0)
-    full = shared_road.smooth(strided, data)
+    full = shared_road.smooth(model, data)
     assert full.steady == data.shape[0] - 1
-    for rows in (strided.base.force_rows, strided.base.displacement_rows):
+    for rows in (model.base.force_rows, model.base.displacement_rows):
         expected = full.states @ rows.T
         error = np.abs(held.states @ rows.T - expected).max(axis=0)
         assert np.all(error <= 1e-5 * np.abs(expected).max(axis=0))
     np.testing.assert_allclose(held.force_variances, full.force_variances, rtol=1e-5)
     assert abs(held.log_likelihood - full.log_likelihood) < 0.5
+    return full.states
 
 
 def test_posterior_draws_have_the_smoother_mean_and_covariance(model, path):
@@ -241,18 +248,9 @@ def test_held_gain_matches_the_full_recursion(model, path, monkeypatch):
     data = _simulate(model, 1500, np.random.default_rng(3))
     held = shared_road.smooth(model, data)
     assert held.steady < 1000
-    monkeypatch.setattr(shared_road, "STEADY_TOLERANCE", 0.0)
-    monkeypatch.setattr(shared_road, "STEADY_LOG_DET", -1.0)
-    full = shared_road.smooth(model, data)
-    assert full.steady == data.shape[0] - 1
-    for rows in (model.base.force_rows, model.base.displacement_rows):
-        expected = full.states @ rows.T
-        error = np.abs(held.states @ rows.T - expected).max(axis=0)
-        assert np.all(error <= 1e-5 * np.abs(expected).max(axis=0))
-    scale = np.abs(full.states).max(axis=0)
-    assert np.all(np.abs(held.states - full.states) <= 1e-4 * scale)
-    np.testing.assert_allclose(held.force_variances, full.force_variances, rtol=1e-5)
-    assert abs(held.log_likelihood - full.log_likelihood) < 0.5
+    full = _check_held_against_full(model, data, held, monkeypatch)
+    scale = np.abs(full).max(axis=0)
+    assert np.all(np.abs(held.states - full) <= 1e-4 * scale)
 
 
 @needs_numba
