@@ -82,6 +82,16 @@ def summary(rows: list[dict[str, float]], variant: str) -> str:
             f"time {value['time'].mean():.2f} s")
 
 
+def lower(rows: list[dict[str, float]], reference: list[dict[str, float]], variant: str) -> str:
+    """In how many of the same crossings ``rows`` have a lower force RMSE of ``variant`` than
+    ``reference``, and the mean change."""
+    key = f"{variant}_force_rmse"
+    other = np.array([row[key] for row in rows])
+    first = np.array([row[key] for row in reference])
+    return (f"force RMSE lower in {(other < first).sum()} of {first.size} crossings (mean "
+            f"change {np.mean(other - first):+.3f} points) than")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--variant", default="matern", choices=("matern", "matern-shared"))
@@ -108,12 +118,9 @@ def main(argv: list[str] | None = None) -> int:
                     rows.append(cases._uncertainty(case).metrics)
         results[way] = rows
         print(f"{way:13s} {summary(rows, args.variant)}", flush=True)
-    rmse = f"{args.variant}_force_rmse"
-    one = np.array([row[rmse] for row in results["one variance"]])
     for way in ("oracle", "estimated"):
-        other = np.array([row[rmse] for row in results[way]])
-        print(f"{way}: force RMSE lower than with one variance in {(other < one).sum()} of "
-              f"{one.size} crossings (mean change {np.mean(other - one):+.3f} points)")
+        print(f"{way}: {lower(results[way], results['one variance'], args.variant)} with one "
+              "variance")
     return 0
 
 

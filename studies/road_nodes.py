@@ -22,14 +22,12 @@ import sys
 from pathlib import Path
 from unittest import mock
 
-import numpy as np
-
 from vbi.identification import shared_road
 from vbi.study import cases
 from vbi.study.uncertainty import crossing_case
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from channel_weights import CELLS, summary  # noqa: E402  (the sibling study's cells and line)
+from channel_weights import CELLS, lower, summary  # noqa: E402  (the sibling study's)
 
 VARIANT = "matern-shared"
 
@@ -66,12 +64,9 @@ def main(argv: list[str] | None = None) -> int:
                     rows.append(cases._uncertainty(case).metrics)
         results[text] = rows
         print(f"{text:14s} {summary(rows, VARIANT)}", flush=True)
-    rmse = f"{VARIANT}_force_rmse"
-    first = np.array([row[rmse] for row in results[args.configs[0]]])
     for text in args.configs[1:]:
-        other = np.array([row[rmse] for row in results[text]])
-        print(f"{text}: force RMSE lower than {args.configs[0]}'s in {(other < first).sum()} of "
-              f"{first.size} crossings (mean change {np.mean(other - first):+.3f} points)")
+        print(f"{text}: {lower(results[text], results[args.configs[0]], VARIANT)} "
+              f"{args.configs[0]}")
     return 0
 
 

@@ -120,6 +120,17 @@ def _dense_posterior(model, data):
     return mean[:, : model.n_x], force_var, log_p
 
 
+def _assert_dense(model, data):
+    """The smoother's means and force variances against the dense conditioning's to 1e-7,
+    and its ``log p`` to 1e-5 (the tolerances of
+    :func:`test_smoother_equals_dense_conditioning`)."""
+    expected, force_var, dense_ll = _dense_posterior(model, data)
+    result = shared_road.smooth(model, data)
+    assert np.all(np.abs(result.states - expected) <= 1e-7 * np.abs(expected).max(axis=0))
+    np.testing.assert_allclose(result.force_variances, force_var, rtol=1e-7)
+    assert result.log_likelihood == pytest.approx(dense_ll, abs=1e-5)
+
+
 def test_smoother_equals_dense_conditioning(model, path):
     """Means and force variances of the filter/smoother, and ``log p(d | model) =
     log p(d, 0) − log p(0)``, against the dense conditional Gaussian: means to 1e-7 of each
@@ -156,11 +167,7 @@ def test_strided_smoother_equals_dense_conditioning(strided, path):
     own time-varying transitions and observation rows."""
     n_samples = 60
     data = _simulate(strided, n_samples, np.random.default_rng(1))
-    expected, force_var, dense_ll = _dense_posterior(strided, data)
-    result = shared_road.smooth(strided, data)
-    assert np.all(np.abs(result.states - expected) <= 1e-7 * np.abs(expected).max(axis=0))
-    np.testing.assert_allclose(result.force_variances, force_var, rtol=1e-7)
-    assert result.log_likelihood == pytest.approx(dense_ll, abs=1e-5)
+    _assert_dense(strided, data)
 
 
 def test_strided_held_gain_and_paths_agree(strided, monkeypatch):
@@ -405,11 +412,7 @@ def test_smoother_equals_dense_conditioning_at_a_varying_speed(vehicle, model, p
     braking = shared_road.shared_road_model(model.base, vehicle.axle_offsets, SPEED, LAM,
                                             SIGMA2, positions=positions)
     data = _simulate(braking, n_samples, np.random.default_rng(8))
-    expected, force_var, dense_ll = _dense_posterior(braking, data)
-    result = shared_road.smooth(braking, data)
-    assert np.all(np.abs(result.states - expected) <= 1e-7 * np.abs(expected).max(axis=0))
-    np.testing.assert_allclose(result.force_variances, force_var, rtol=1e-7)
-    assert result.log_likelihood == pytest.approx(dense_ll, abs=1e-5)
+    _assert_dense(braking, data)
 
 
 def test_braking_vehicle_runs_its_wheels_on_one_road():
