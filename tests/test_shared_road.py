@@ -498,6 +498,11 @@ def test_bad_input_is_refused(vehicle, model):
         shared_road.shared_road_model(damped, vehicle.axle_offsets, SPEED, LAM, SIGMA2)
     with pytest.raises(ParameterError, match="data"):
         shared_road.smooth(model, np.zeros((10, 3)))
+    for spacing, error in ((-0.1, ParameterError), (math.inf, ParameterError),
+                           (math.nan, ParameterError), ("0.1", TypeError)):
+        with pytest.raises(error, match="node_spacing"):
+            shared_road.shared_road_model(base, vehicle.axle_offsets, SPEED, LAM, SIGMA2,
+                                          node_spacing=spacing)
 
 
 def test_identify_with_the_rule_takes_its_most_likely_lambda(default_crossing, monkeypatch):

@@ -20,8 +20,7 @@ record. The loops here step the same recursions:
   ``shared_road._smoothed_states`` (ring buffer backward; the forward pass on the Matérn
   model's states only: nothing of the delay line or the bridge term reaches them);
 * :func:`force_variances`: the backward ``N_j`` recursion of ``shared_road._force_variances``
-  over the filter's time-varying samples (those of a held stationary filter are summed at once
-  there), or over the whole record for a gain held with a period of several samples;
+  over the filter's time-varying samples (those of the held filter are summed at once there);
 * :func:`held_quadratics`: the forward recursions of ``shared_road._held_variances`` (the maps
   of each phase of a held filter propagated by ``L_j = T_j − K_j C_j``);
 * :func:`simulate`: the unconditioned draws of the simulation smoother and their observations
@@ -849,11 +848,10 @@ def force_variances(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay
                     N_start: np.ndarray) -> np.ndarray:
     """``Var A x_j = A P_j Aᵀ − (P_j Aᵀ)ᵀ N_{j−1} (P_j Aᵀ)`` of the samples ``j < n_out`` of
     ``shared_road._force_variances``: ``N_{j−1} = C_jᵀ F_j⁻¹ C_j + L_jᵀ N_j L_j`` back from
-    ``N_start = N_{n_out−1}`` (a stationary filter: ``n_out = steady``, the held samples'
-    recursion summed; a gain of a longer period: ``n_out = N``, ``N_start = 0``; the gains held
-    with period ``period`` from step ``steady`` on, :func:`_held`; the observation as
-    :func:`covariance_filter` takes it), shape (n_out, k); ``N`` held with its delay line in a
-    ring buffer (:func:`_ring_predict_t`)."""
+    ``N_start = N_{n_out−1}`` (``n_out = steady``: the held samples' recursion summed there;
+    the gains held with period ``period`` from step ``steady`` on, :func:`_held`; the
+    observation as :func:`covariance_filter` takes it), shape (n_out, k); ``N`` held with its
+    delay line in a ring buffer (:func:`_ring_predict_t`)."""
     n = gains.shape[1]
     m = C.shape[0]
     k = rows.shape[0]
