@@ -16,7 +16,7 @@ since session 13), by the weighting of ``studies/channel_weights.py`` (the share
 switched off).
 
     python studies/profile_spectrum_calibration.py [--variant matern-shared] [--speed 30]
-        [--road-class A] [--seeds 4] [--channels one]
+        [--road-class A] [--seeds 4] [--channels one] [--node-spacing M]
 """
 
 from __future__ import annotations
@@ -56,10 +56,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", type=int, default=4, help="crossings (default 4)")
     parser.add_argument("--channels", default="one", choices=("one", "true", "estimated"),
                         help="the channels' noise model (default one variance)")
+    parser.add_argument("--node-spacing", type=float, default=None,
+                        help="the shared road's node spacing [m] (default the package's "
+                             "NODE_SPACING; 0: a node a sample)")
     args = parser.parse_args(argv)
     if args.seeds < 1:
         parser.error(f"--seeds must be >= 1, got {args.seeds}")
-    with _channels(args.channels):
+    if args.node_spacing is not None and not args.node_spacing >= 0.0:
+        parser.error(f"--node-spacing must be >= 0 [m], got {args.node_spacing}")
+    from vbi.identification import shared_road
+
+    spacing = shared_road.NODE_SPACING if args.node_spacing is None else args.node_spacing
+    with _channels(args.channels), mock.patch.object(shared_road, "NODE_SPACING", spacing):
         return _run(args)
 
 
