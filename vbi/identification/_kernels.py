@@ -79,7 +79,7 @@ import numpy as np
 from vbi.errors import MissingDependencyError, ParameterError
 
 __all__ = ["BREAK_EVEN_WORK", "ENVIRONMENT_VARIABLE", "compile_into", "enabled", "kernel",
-           "numpy_unless_it_pays"]
+           "lazy_kernels", "numpy_unless_it_pays"]
 
 #: The environment variable that selects the path: "0" numpy, "1" compiled (numba required).
 ENVIRONMENT_VARIABLE = "VBI_NUMBA"
@@ -99,7 +99,6 @@ _KERNELS = (
     "rigid_gain",
     "posterior_covariance",
 )
-_compiled: dict[str, Callable[..., Any]] = {}
 
 #: Work (samples × λ values × prior models) of one identification below which loading the
 #: compiled kernels costs a process more than they save: numba's import and the cache load
@@ -175,11 +174,24 @@ def compile_into(compiled: dict[str, Callable[..., Any]], namespace: dict[str, A
         compiled[entry] = numba.njit(cache=True, fastmath={"contract"})(namespace[entry])
 
 
-def kernel(name: str) -> Callable[..., Any]:
-    """The compiled kernel ``name`` (numba imported and the kernels compiled on first use)."""
-    if not _compiled:
-        compile_into(_compiled, globals(), _HELPERS, _KERNELS)
-    return _compiled[name]
+def lazy_kernels(namespace: dict[str, Any], helpers: tuple[str, ...],
+                 kernels: tuple[str, ...]) -> Callable[[str], Callable[..., Any]]:
+    """A kernel module's ``kernel(name)``: the compiled kernel ``name``, the module's
+    ``kernels`` (and ``helpers``, in ``namespace``: its globals) compiled on the first call by
+    :func:`compile_into`, so that numba is imported then and never at ``import vbi``."""
+    compiled: dict[str, Callable[..., Any]] = {}
+
+    def kernel(name: str) -> Callable[..., Any]:
+        """The compiled kernel ``name`` (numba imported and the kernels compiled on first
+        use)."""
+        if not compiled:
+            compile_into(compiled, namespace, helpers, kernels)
+        return compiled[name]
+
+    return kernel
+
+
+kernel = lazy_kernels(globals(), _HELPERS, _KERNELS)
 
 
 def _converged(new: np.ndarray, old: np.ndarray, tol: float) -> bool:

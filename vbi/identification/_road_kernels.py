@@ -29,9 +29,6 @@ Selection as for the identification's other kernels: :func:`vbi.identification._
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Any
-
 import numpy as np
 
 from vbi.identification import _kernels
@@ -44,15 +41,7 @@ _HELPERS = ("_draw_block",)
 #: 64 values each step) stay in the L1 cache; measured fastest of 8, 16, 32, 64, 100 and 200
 #: on the default record (0.28 s against 0.49 s for all 200 draws at once, CPU, loaded).
 DRAW_BLOCK = 64
-_compiled: dict[str, Callable[..., Any]] = {}
-
-
-def kernel(name: str) -> Callable[..., Any]:
-    """The compiled kernel ``name`` (numba imported and the kernels compiled on first use,
-    by :func:`vbi.identification._kernels.compile_into`)."""
-    if not _compiled:
-        _kernels.compile_into(_compiled, globals(), _HELPERS, _KERNELS)
-    return _compiled[name]
+kernel = _kernels.lazy_kernels(globals(), _HELPERS, _KERNELS)
 
 
 def innovation_quadratics(closed: np.ndarray, gain: np.ndarray, observation: np.ndarray,

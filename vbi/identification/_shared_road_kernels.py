@@ -58,9 +58,6 @@ Selection as for the identification's other kernels: :func:`vbi.identification._
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Any
-
 import numpy as np
 
 from vbi.identification import _kernels
@@ -71,19 +68,11 @@ __all__ = ["covariance_filter", "force_variances", "held_quadratics", "innovatio
 _KERNELS = ("covariance_filter", "innovations", "smoothed", "force_variances",
             "held_quadratics", "simulate")
 _HELPERS = ("_support", "_fixed_support", "_step_support", "_held", "_slot", "_slots",
-            "_changed",
+            "_changed", "_add_row_times",
             "_symmetrise_block", "_predict_rows", "_ring_predict", "_ring_predict_t",
             "_ring_predict_states",
             "_symmetrise", "_cholesky_inverse", "_grown")
-_compiled: dict[str, Callable[..., Any]] = {}
-
-
-def kernel(name: str) -> Callable[..., Any]:
-    """The compiled kernel ``name`` (numba imported and the kernels compiled on first use,
-    by :func:`vbi.identification._kernels.compile_into`)."""
-    if not _compiled:
-        _kernels.compile_into(_compiled, globals(), _HELPERS, _KERNELS)
-    return _compiled[name]
+kernel = _kernels.lazy_kernels(globals(), _HELPERS, _KERNELS)
 
 
 def _support(matrix: np.ndarray) -> np.ndarray:
@@ -246,15 +235,27 @@ def _grown(array: np.ndarray, capacity: int) -> np.ndarray:
     return out
 
 
+def _add_row_times(rows: np.ndarray, a: int, first: int, block: np.ndarray,
+                   out: np.ndarray) -> None:
+    """``out[b] += Σ_c rows[a, first + c] block[c, b]`` (``c`` ascending, ``b`` innermost):
+    row ``a``'s entries from column ``first`` on times a block of the transition (or its
+    transpose), the product of one changed row in :func:`_ring_predict` and
+    :func:`_ring_predict_t`."""
+    for c in range(block.shape[0]):
+        value = rows[a, first + c]
+        for b in range(block.shape[1]):
+            out[b] += value * block[c, b]
+
+
 def _ring_predict(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int,
                   P: np.ndarray, head: int, rows: np.ndarray, T_xt: np.ndarray,
-                  shift: bool) -> int:
+                  T_rt: np.ndarray, shift: bool) -> int:
     """``P ← T P Tᵀ`` in place for a symmetric ``P`` stored with the delay line in a ring
     buffer of head ``head``: only the rows and columns of ``x``, of the new ``ζ_1`` (the slot
     of the entry that leaves the line; none without ``shift``, the line held) and of the rest
     change. Those rows are ``T P Tᵀ``'s, the columns their mirror (the result symmetric);
-    returns the new head. ``rows`` (n_x + 1 + n_r, n): work; ``T_xt``: ``T_xᵀ``,
-    contiguous."""
+    returns the new head. ``rows`` (n_x + 1 + n_r, n): work; ``T_xt``, ``T_rt``: ``T_xᵀ``
+    and ``T_rᵀ``, contiguous."""
     n = P.shape[0]
     n_x = T_x.shape[0]
     rest = n_x + n_delay
@@ -285,16 +286,11 @@ def _ring_predict(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: 
         if a == n_x and not shift:
             continue
         x_part = np.zeros(n_x + 1)
+        _add_row_times(rows, a, 0, T_xt, x_part)
         for c in range(n_x):
-            value = rows[a, c]
-            for b in range(n_x):
-                x_part[b] += value * T_xt[c, b]
-            x_part[n_x] += value * t_row[c]
+            x_part[n_x] += rows[a, c] * t_row[c]
         r_part = np.zeros(n_r)
-        for c in range(n_r):
-            value = rows[a, rest + c]
-            for b in range(n_r):
-                r_part[b] += value * T_r[b, c]
+        _add_row_times(rows, a, rest, T_rt, r_part)
         for b in range(n_x):
             rows[a, b] = x_part[b]
         if shift:
@@ -360,15 +356,9 @@ def _ring_predict_t(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay
             x_part = np.empty(n_x)
             for b in range(n_x):
                 x_part[b] = value * t_row[b]
-            for c in range(n_x):
-                value = rows[a, c]
-                for b in range(n_x):
-                    x_part[b] += value * T_x[c, b]
+            _add_row_times(rows, a, 0, T_x, x_part)
             r_part = np.zeros(n_r)
-            for c in range(n_r):
-                value = rows[a, rest + c]
-                for b in range(n_r):
-                    r_part[b] += value * T_r[c, b]
+            _add_row_times(rows, a, rest, T_r, r_part)
             for b in range(n_x):
                 rows[a, b] = x_part[b]
             if shift:
@@ -548,10 +538,8 @@ def covariance_filter(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_del
     for a in range(n):
         for b in range(n):
             P[a, b] = start[a, b]
-    T_xt = np.empty((n_x, n_x))
-    for a in range(n_x):
-        for b in range(n_x):
-            T_xt[a, b] = T_x[b, a]
+    T_xt = np.ascontiguousarray(T_x.T)
+    T_rt = np.ascontiguousarray(T_r.T)
     work_rows = np.empty((n_x + 1 + n_r, n))
     slots = np.empty(n, dtype=np.int64)
     support_slots = np.empty(support.size, dtype=np.int64)
@@ -683,7 +671,7 @@ def covariance_filter(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_del
                 if g != 0.0:
                     for b in range(n):
                         P[a, b] -= g * PCt[i, b]
-        head = _ring_predict(T_x, t_row, T_r, n_delay, P, head, work_rows, T_xt,
+        head = _ring_predict(T_x, t_row, T_r, n_delay, P, head, work_rows, T_xt, T_rt,
                              j % stride == 0)
         for a in driven:
             for b in driven:
