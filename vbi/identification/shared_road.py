@@ -737,10 +737,6 @@ def _support_of(C: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return support, C[:, support]
 
 
-def _all_rows(model: SharedRoadModel) -> _Rows:
-    return model._all
-
-
 def _run_filter(model: SharedRoadModel, C: _Rows, n_samples: int, rows: np.ndarray, *,
                 log_det_only: bool = False) -> _Filtered:
     """The covariance recursion of the filter for observation rows ``C``, from
@@ -1078,7 +1074,7 @@ def _evaluate(model: SharedRoadModel, data: np.ndarray) -> _Evaluation:
     if found is not None:
         return found
     observed = _observed(model, data)
-    C = _all_rows(model)
+    C = model._all
     run = _run_filter(model, C, observed.shape[0], _force_rows(model))
     innovations = _innovations(model, run, C, observed)
     evaluation = _Evaluation(run, innovations, _log_likelihood(run, innovations)
@@ -1097,7 +1093,7 @@ def smooth(model: SharedRoadModel, data: np.ndarray) -> SharedRoadPosterior:
     data : ndarray, shape (n_samples, n_sensors) [m/s²]
     """
     evaluation = _evaluate(model, data)
-    run, C = evaluation.run, _all_rows(model)
+    run, C = evaluation.run, model._all
     states = _smoothed_states(model, run, C, evaluation.innovations, np.eye(model.n_x))
     return SharedRoadPosterior(states=states,
                                force_variances=_force_variances(model, run, C,
@@ -1134,7 +1130,7 @@ def posterior_draws(model: SharedRoadModel, data: np.ndarray, n_draws: int, seed
         Combinations of the Matérn model's states to return (``displacement_rows``: ``w_v``).
     """
     observed = _observed(model, data)
-    C = _all_rows(model)
+    C = model._all
     n_samples, (m, n) = observed.shape[0], model.observation.shape
     run = _run if _run is not None else _run_filter(model, C, n_samples, np.zeros((0, n)))
     rng = np.random.default_rng(seed)
