@@ -26,10 +26,12 @@ Each line prints the best wall time, the CPU time of that call (``time.process_t
 machine may be shared), and the wall-time ratio to DP only; the load average, the path
 (``VBI_NUMBA``) and the BLAS threads (``OPENBLAS_NUM_THREADS``; the ``vbi`` command sets one)
 are printed first. Targets (issue 16): the default including its force bands <= 0.3 s, the
-road and latent-force priors <= 1 s each, on an idle machine.
+road and latent-force priors <= 1 s each, on an idle machine. The identification runs its
+independent pieces in threads (:mod:`vbi.identification._parallel`, one per CPU);
+``VBI_THREADS=1`` times it in one.
 
-    OPENBLAS_NUM_THREADS=1 VBI_NUMBA=0 python benchmarks/bench_uncertainty.py [--repeats N]
-        [--node-spacing M]
+    OPENBLAS_NUM_THREADS=1 VBI_NUMBA=0 [VBI_THREADS=1] python benchmarks/bench_uncertainty.py
+        [--repeats N] [--node-spacing M]
 """
 
 from __future__ import annotations
@@ -40,7 +42,7 @@ import platform
 import time
 
 import vbi
-from vbi.identification import shared_road
+from vbi.identification import _parallel, shared_road
 from vbi.identification.registry import DEFAULT_DRAWS
 
 
@@ -94,6 +96,8 @@ def main(argv: list[str] | None = None) -> int:
           f"{measurement.n_samples} samples; best of {args.repeats}; "
           f"VBI_NUMBA={os.environ.get('VBI_NUMBA', '(unset)')}, "
           f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', '(unset)')}, "
+          f"identification threads {_parallel.threads()} (VBI_THREADS="
+          f"{os.environ.get('VBI_THREADS', '(unset)')}), "
           f"shared road's node spacing {shared_road.NODE_SPACING} m")
     reference = None
     for label, function in cases.items():

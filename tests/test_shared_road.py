@@ -514,16 +514,19 @@ def test_identify_with_the_rule_takes_its_most_likely_lambda(default_crossing, m
     m = response.measure(snr_db=20.0, seed=1)
     n = 1500
     measurement = vbi.Measurement(m.signals[:n], m.fs, m.speed, m.sensors, m.axle_positions[:n])
-    lams, values = [], []
-    model_at, log_likelihood = shared_road._model_at, shared_road.log_likelihood
+    lam_of, values = {}, {}  # λ of each model built; log p of each model evaluated, by λ
+    model_at, evaluations = shared_road._model_at, shared_road._evaluations
 
     def model_spy(problem, lam):
-        lams.append(lam)
-        return model_at(problem, lam)
+        model = model_at(problem, lam)
+        lam_of[id(model)] = lam
+        return model
 
-    def value_spy(model, data):
-        values.append(log_likelihood(model, data))
-        return values[-1]
+    def value_spy(models, data):
+        found = evaluations(models, data)
+        for model, evaluation in zip(models, found, strict=True):
+            values.setdefault(lam_of[id(model)], evaluation.log_likelihood)
+        return found
 
     starts, choose_matern = [], latent.choose_matern
 
@@ -533,12 +536,12 @@ def test_identify_with_the_rule_takes_its_most_likely_lambda(default_crossing, m
         return choice
 
     monkeypatch.setattr(shared_road, "_model_at", model_spy)
-    monkeypatch.setattr(shared_road, "log_likelihood", value_spy)
+    monkeypatch.setattr(shared_road, "_evaluations", value_spy)
     monkeypatch.setattr(latent, "choose_matern", start_spy)
     result = vbi.identify(measurement, scenario.vehicle, lam="matern-shared-ml", draws=20)
-    searched = lams[: len(values)]
+    searched = list(values)
     assert len(values) >= 3
-    assert result.lam == searched[int(np.argmax(values))]
+    assert result.lam == max(values, key=values.get)
     assert result.method == "matern-shared"
     assert result.forces.shape == (n, 2) and result.force_std.shape == (n, 2)
     assert np.all(result.force_std[1:] > 0.0)

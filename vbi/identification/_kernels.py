@@ -70,6 +70,7 @@ import importlib
 import importlib.util
 import os
 import sys
+import threading
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import Any
@@ -164,28 +165,36 @@ def compile_into(compiled: dict[str, Callable[..., Any]], namespace: dict[str, A
     """Compile a module's kernels into ``compiled`` (numba imported here, on first use).
 
     ``helpers`` are rebound in ``namespace`` (the module's globals) first, so that the kernels
-    compile against the compiled helpers; all with ``njit(cache=True, fastmath={"contract"})``
-    (fused multiply-adds, no reassociation; module docstring).
+    compile against the compiled helpers; all with ``njit(cache=True, fastmath={"contract"},
+    nogil=True)`` (fused multiply-adds, no reassociation: module docstring; the GIL released,
+    so that threads run kernels at the same time: :mod:`vbi.identification._parallel`).
     """
     numba = importlib.import_module("numba")
+    jit = numba.njit(cache=True, fastmath={"contract"}, nogil=True)
     for helper in helpers:
-        namespace[helper] = numba.njit(cache=True, fastmath={"contract"})(namespace[helper])
+        namespace[helper] = jit(namespace[helper])
     for entry in kernels:
-        compiled[entry] = numba.njit(cache=True, fastmath={"contract"})(namespace[entry])
+        compiled[entry] = jit(namespace[entry])
 
 
 def lazy_kernels(namespace: dict[str, Any], helpers: tuple[str, ...],
                  kernels: tuple[str, ...]) -> Callable[[str], Callable[..., Any]]:
     """A kernel module's ``kernel(name)``: the compiled kernel ``name``, the module's
     ``kernels`` (and ``helpers``, in ``namespace``: its globals) compiled on the first call by
-    :func:`compile_into`, so that numba is imported then and never at ``import vbi``."""
+    :func:`compile_into`, so that numba is imported then and never at ``import vbi``; once,
+    when threads ask at the same time (:mod:`vbi.identification._parallel`)."""
     compiled: dict[str, Callable[..., Any]] = {}
+    lock = threading.Lock()
 
     def kernel(name: str) -> Callable[..., Any]:
         """The compiled kernel ``name`` (numba imported and the kernels compiled on first
         use)."""
         if not compiled:
-            compile_into(compiled, namespace, helpers, kernels)
+            with lock:
+                if not compiled:
+                    built: dict[str, Callable[..., Any]] = {}
+                    compile_into(built, namespace, helpers, kernels)
+                    compiled.update(built)
         return compiled[name]
 
     return kernel

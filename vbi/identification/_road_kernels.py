@@ -25,6 +25,8 @@ compare both paths to 1e-10 (``tests/test_road_prior.py``, ``tests/test_latent_p
 Selection as for the identification's other kernels: :func:`vbi.identification._kernels.enabled`
 (the environment variable ``VBI_NUMBA``). numba is imported on the first call of
 :func:`kernel`, never at ``import vbi``; the compiled code is cached (``cache=True``).
+The kernels release the GIL (``nogil``): the likelihood's pairs run in groups, one per
+thread (:mod:`vbi.identification._parallel`).
 """
 
 from __future__ import annotations

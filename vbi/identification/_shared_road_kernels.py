@@ -54,6 +54,8 @@ and the relations on ``x`` and the bridge terms) and, per relation, the column o
 Selection as for the identification's other kernels: :func:`vbi.identification._kernels.enabled`
 (the environment variable ``VBI_NUMBA``). numba is imported on the first call of
 :func:`kernel`, never at ``import vbi``; the compiled code is cached (``cache=True``).
+The kernels release the GIL (``nogil``): the rule's filters and the smoother's two
+recursions run in threads (:mod:`vbi.identification._parallel`).
 """
 
 from __future__ import annotations

@@ -77,7 +77,7 @@ import scipy.linalg
 
 from vbi import _checks, _lti
 from vbi.errors import ParameterError, SolverError
-from vbi.identification import _kernels, _road_kernels, registry
+from vbi.identification import _kernels, _parallel, _road_kernels, registry
 from vbi.identification.registry import Estimate, LamChoice, Problem
 from vbi.profiles import ISO8608_CLASSES, ISO8608_REFERENCE_FREQUENCY
 from vbi.seeds import derived_seed
@@ -582,10 +582,19 @@ def _pair_covariances(models: Sequence[RoadModel], lam: np.ndarray) -> np.ndarra
     return P.reshape(len(models), n_lam, *P.shape[1:])
 
 
+#: Fewest (model, λ) pairs a thread's group of innovations holds (:func:`_log_likelihoods`):
+#: the kernel's loops over the pairs run short for a few, and 13 pairs split in two took
+#: longer than in one thread (session 15); the Matérn rule's 533 pairs split.
+_PARALLEL_PAIRS = 32
+
+
 def _log_likelihoods(models: Sequence[RoadModel], data: np.ndarray, lam_grid: np.ndarray,
                      noise_variance: float | None = None
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`log_likelihoods`, and ``P_∞`` of each pair, shape (n_models, n_lam, n_z, n_z)."""
+    """:func:`log_likelihoods`, and ``P_∞`` of each pair, shape (n_models, n_lam, n_z, n_z).
+
+    Compiled, the innovations of the pairs run in contiguous groups, one per thread
+    (:mod:`vbi.identification._parallel`; each pair's sum is the one it has alone)."""
     lam = np.asarray(lam_grid, dtype=float)
     n_samples = data.shape[0]
     predicted = _pair_covariances(models, lam)
@@ -595,8 +604,12 @@ def _log_likelihoods(models: Sequence[RoadModel], data: np.ndarray, lam_grid: np
     inverse, gain, closed, log_det = _filter_matrices(
         T, observation, predicted.reshape(-1, *predicted.shape[2:]))
     if _kernels.enabled():
-        quadratic = _road_kernels.kernel("innovation_quadratics")(
-            closed, gain, observation, inverse, np.ascontiguousarray(data, dtype=float))
+        kernel = _road_kernels.kernel("innovation_quadratics")
+        records = np.ascontiguousarray(data, dtype=float)
+        quadratic = np.concatenate(_parallel.ordered_map(
+            lambda pairs: kernel(closed[pairs], gain[pairs], observation[pairs], inverse[pairs],
+                                 records),
+            _parallel.split(closed.shape[0], minimum=_PARALLEL_PAIRS)))
     else:  # the innovations of a bounded number of pairs at a time
         n_pairs, m = closed.shape[0], data.shape[1]
         size = max(1, _INNOVATION_CHUNK_BYTES // (8 * n_samples * m))

@@ -83,6 +83,7 @@ Units SI: ``w`` [m], forces [N], accelerations [m/s²]. Force sign as in
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import weakref
 from dataclasses import dataclass, field
@@ -93,7 +94,7 @@ import scipy.linalg
 
 from vbi import _checks, _lti
 from vbi.errors import ParameterError, SolverError
-from vbi.identification import _kernels, _shared_road_kernels, latent, road
+from vbi.identification import _kernels, _parallel, _shared_road_kernels, latent, road
 from vbi.identification.registry import Estimate, LamChoice, Problem
 from vbi.seeds import derived_seed
 
@@ -1070,18 +1071,38 @@ class _Evaluation:
 def _evaluate(model: SharedRoadModel, data: np.ndarray) -> _Evaluation:
     """The filter and the likelihood of ``model`` on ``data``; the ones a λ rule computed for
     a model of its search (:class:`_Search`) are taken from it."""
-    found = _SEARCH.evaluation(model, data) if _SEARCH is not None else None
-    if found is not None:
-        return found
+    return _evaluations([model], data)[0]
+
+
+def _evaluations(models: list[SharedRoadModel], data: np.ndarray) -> list[_Evaluation]:
+    """:func:`_evaluate` of each model: the filters of the record and those of the relations
+    (:func:`relations_log_likelihood`) of the models not found in the search, in threads
+    (:mod:`vbi.identification._parallel`; the record's first, the longer)."""
+    found = [_SEARCH.evaluation(model, data) if _SEARCH is not None else None
+             for model in models]
+    missing = [i for i, kept in enumerate(found) if kept is None]
+    n_samples = data.shape[0]
+    tasks = ([functools.partial(_filtered, models[i], data) for i in missing]
+             + [functools.partial(relations_log_likelihood, models[i], n_samples)
+                for i in missing])
+    results = _parallel.ordered_map(lambda task: task(), tasks, threaded=_kernels.enabled())
+    for i, (run, innovations, value), relations in zip(
+            missing, results[: len(missing)], results[len(missing):], strict=True):
+        found[i] = _Evaluation(run, innovations, value - relations)
+        if _SEARCH is not None:
+            _SEARCH.keep(models[i], data, found[i])
+    return found
+
+
+def _filtered(model: SharedRoadModel, data: np.ndarray
+              ) -> tuple[_Filtered, np.ndarray, float]:
+    """The filter run of ``model`` on ``data``, its innovations and the log-likelihood of
+    the observations (data and relations) before the relations' own ``log p(0)``."""
     observed = _observed(model, data)
     C = model._all
     run = _run_filter(model, C, observed.shape[0], _force_rows(model))
     innovations = _innovations(model, run, C, observed)
-    evaluation = _Evaluation(run, innovations, _log_likelihood(run, innovations)
-                             - relations_log_likelihood(model, observed.shape[0]))
-    if _SEARCH is not None:
-        _SEARCH.keep(model, data, evaluation)
-    return evaluation
+    return run, innovations, _log_likelihood(run, innovations)
 
 
 def smooth(model: SharedRoadModel, data: np.ndarray) -> SharedRoadPosterior:
@@ -1094,11 +1115,13 @@ def smooth(model: SharedRoadModel, data: np.ndarray) -> SharedRoadPosterior:
     """
     evaluation = _evaluate(model, data)
     run, C = evaluation.run, model._all
-    states = _smoothed_states(model, run, C, evaluation.innovations, np.eye(model.n_x))
-    return SharedRoadPosterior(states=states,
-                               force_variances=_force_variances(model, run, C,
-                                                                _force_rows(model),
-                                                                states.shape[0]),
+    n_samples = data.shape[0]
+    # the means and the force variances at once, in threads (vbi.identification._parallel)
+    states, force_variances = _parallel.ordered_map(lambda task: task(), [
+        lambda: _smoothed_states(model, run, C, evaluation.innovations, np.eye(model.n_x)),
+        lambda: _force_variances(model, run, C, _force_rows(model), n_samples)],
+        threaded=_kernels.enabled())
+    return SharedRoadPosterior(states=states, force_variances=force_variances,
                                log_likelihood=evaluation.log_likelihood, steady=run.steady,
                                run=run)
 
@@ -1329,8 +1352,12 @@ def choose(problem: Problem, lam_grid: np.ndarray) -> LamChoice:
             values[u] = log_likelihood(_model_at(problem, lam_0 * 2.0**-u), problem.data)
         return values[u]
 
-    for u in SEARCH_START:
-        value(u)
+    # the first λ at once: their models, then their filters, in threads (_evaluations)
+    models = _parallel.ordered_map(lambda u: _model_at(problem, lam_0 * 2.0**-u),
+                                   SEARCH_START, threaded=_kernels.enabled())
+    evaluations = _evaluations(models, problem.data)
+    values.update((u, evaluation.log_likelihood)
+                  for u, evaluation in zip(SEARCH_START, evaluations, strict=True))
     while True:
         best = max(values, key=values.get)
         low, high = min(values), max(values)

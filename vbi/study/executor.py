@@ -168,13 +168,16 @@ def _worker_logging(level: int) -> None:
     log.propagate = False
 
 
-#: Environment variables that set the thread count of the BLAS / OpenMP libraries.
-_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+#: Environment variables that set the thread count of the BLAS / OpenMP libraries, and that
+#: of the identification (:mod:`vbi.identification._parallel`).
+_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS",
+                     "VBI_THREADS")
 
 
 @contextlib.contextmanager
 def _one_blas_thread_per_process() -> Iterator[None]:
-    """Let worker processes started in this context use one BLAS thread each.
+    """Let worker processes started in this context use one BLAS thread each, and one
+    identification thread (``VBI_THREADS``: the workers fill the cores already).
 
     N worker processes each running a multi-threaded BLAS oversubscribe N cores (measured on
     2 cores: ``vbi study table4 --quick --workers 2`` 55 s with the default threads, 39 s with
