@@ -4,6 +4,7 @@ ordered map, and identifications in threads equal to those in one thread, bit fo
 from __future__ import annotations
 
 import importlib.util
+import os
 import threading
 import time
 
@@ -121,3 +122,28 @@ def test_threads_give_the_numbers_of_one_thread(short_record, monkeypatch, lam):
     assert two.info["log_likelihood"] == one.info["log_likelihood"]
     np.testing.assert_array_equal(two.info["contact_displacement_draws"],
                                   one.info["contact_displacement_draws"])
+
+
+def test_identify_refuses_a_bad_thread_count_on_any_path(short_record, monkeypatch):
+    """The setting is checked by :func:`vbi.identify` itself, also where the numpy path runs
+    no threads."""
+    vehicle, measurement = short_record
+    monkeypatch.setenv("VBI_NUMBA", "0")
+    monkeypatch.setenv("VBI_THREADS", "none")
+    with pytest.raises(ParameterError, match="VBI_THREADS"):
+        vbi.identify(measurement, vehicle, lam="gcv")
+
+
+@pytest.mark.parametrize(("user", "expected"), [(None, "1"), ("3", "3")])
+def test_study_workers_run_one_identification_thread(monkeypatch, user, expected):
+    """Worker processes started by the study executors see ``VBI_THREADS=1`` (the workers
+    fill the cores) unless the user set it; the parent's environment is restored after."""
+    from vbi.study import executor
+
+    if user is None:
+        monkeypatch.delenv("VBI_THREADS", raising=False)
+    else:
+        monkeypatch.setenv("VBI_THREADS", user)
+    with executor._one_blas_thread_per_process():
+        assert os.environ["VBI_THREADS"] == expected
+    assert os.environ.get("VBI_THREADS") == user

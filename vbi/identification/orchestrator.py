@@ -34,7 +34,7 @@ import numpy as np
 
 from vbi import _checks
 from vbi.errors import ParameterError, ParameterTypeError
-from vbi.identification import lcurve, registry
+from vbi.identification import _parallel, lcurve, registry
 from vbi.identification.contact import contact_displacement, linear_drift_correction
 from vbi.identification.identifiability import indeterminate_forces, require_identifiable
 from vbi.identification.result import Identification
@@ -185,6 +185,7 @@ def identify(
             f"measurement has {n_samples} samples; identification needs at least {MIN_SAMPLES}"
         )
     initial_state = _checks.choice("initial_state", initial_state, INITIAL_STATES)
+    _parallel.threads()  # VBI_THREADS refused here if malformed, whatever path runs
     rule, lam_value, grid = _parse_lam(lam, lam_grid, vehicle)
     method = registry.method_of(rule) if method is None else method
     estimator = registry.get_method(method)
