@@ -21,6 +21,16 @@ def default_result():
 
 
 @pytest.fixture(scope="session")
+def short_record():
+    """``(vehicle, measurement)``: the half-car on a rigid class-A road, 25 m at 22 m/s
+    (1 137 samples), SNR 20 dB."""
+    scenario = vbi.Scenario.from_names("halfcar", None, road_class="A", seed=3,
+                                       approach_length=25.0)
+    return scenario.vehicle, vbi.simulate(scenario, solver="wilson").measure(snr_db=20.0,
+                                                                              seed=4)
+
+
+@pytest.fixture(scope="session")
 def default_crossing(default_result):
     """``(scenario, response)`` of :func:`default_result`."""
     return default_result.crossing.scenario, default_result.response

@@ -588,15 +588,6 @@ def test_vehicles_with_indeterminate_forces_are_refused_before_any_work(lam, met
     assert vbi.identify(record, truck, lam="gcv").forces.shape == (n, 3)
 
 
-@pytest.fixture(scope="module")
-def short_record():
-    """The half-car on a rigid class-A road, 25 m at 22 m/s (1 137 samples), SNR 20 dB."""
-    scenario = vbi.Scenario.from_names("halfcar", None, road_class="A", seed=3,
-                                       approach_length=25.0)
-    return scenario.vehicle, vbi.simulate(scenario, solver="wilson").measure(snr_db=20.0,
-                                                                              seed=4)
-
-
 @pytest.mark.parametrize("lam, method", [("matern-ml", "matern"), (1e-9, "road")])
 def test_draws_on_request_change_nothing_else(short_record, lam, method):
     """``draws`` asked for are kept (``DEFAULT_DRAWS``, or k), none by default, and then no

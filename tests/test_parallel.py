@@ -93,15 +93,6 @@ def test_split_covers_the_items_in_contiguous_slices(monkeypatch, n_items, threa
     assert all(a.stop == b.start for a, b in zip(slices, slices[1:], strict=False))
 
 
-@pytest.fixture(scope="module")
-def short_record():
-    """The half-car on a rigid class-A road, 25 m at 22 m/s (1 137 samples), SNR 20 dB."""
-    scenario = vbi.Scenario.from_names("halfcar", None, road_class="A", seed=3,
-                                       approach_length=25.0)
-    return scenario.vehicle, vbi.simulate(scenario, solver="wilson").measure(snr_db=20.0,
-                                                                              seed=4)
-
-
 @needs_numba
 @pytest.mark.parametrize("lam", ["matern-ml", "matern-tail-ml", "matern-shared-ml"])
 def test_threads_give_the_numbers_of_one_thread(short_record, monkeypatch, lam):
