@@ -8,7 +8,9 @@ the speed sweep, per variant with IRI intervals:
 - ``z = (IRI_true − middle) / (half-width / 1.645)``, the truth's distance from the interval's
   middle in the interval's own σ: calibrated Gaussian intervals give mean 0 and sd 1, so the
   mean measures the bias of the middle and the sd the width;
-- the coverage the intervals would have with their middle unbiased (``|z − mean z| ≤ 1.645``).
+- the coverage the intervals would have with their middle unbiased (``|z − mean z| ≤ 1.645``);
+- the Wilson 95 % interval of the coverage (each crossing covered or not, independent): where
+  it overlaps the target 85–95 %, the crossings do not tell a miss from a hit.
 
 Usage: ``python studies/iri_calibration.py STUDY_OUT/uncertainty/runs.csv [VARIANT ...]``
 (default variants: every one with IRI intervals in the file).
@@ -25,6 +27,19 @@ import numpy as np
 GRID_SPEED = 22.0
 #: z of the 90 % two-sided normal interval.
 Z90 = 1.645
+#: z of the 95 % two-sided normal interval (the Wilson interval of a coverage).
+Z95 = 1.959964
+
+
+def wilson(hits: int, n: int, z: float = Z95) -> tuple[float, float]:
+    """Wilson score interval [-] of a proportion ``hits / n`` (Wilson 1927, J. Am. Stat.
+    Assoc. 22: 209–212)."""
+    if n == 0:
+        return float("nan"), float("nan")
+    p = hits / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return float(centre - half), float(centre + half)
 
 
 def calibration(rows: list[dict[str, str]], variant: str) -> tuple[int, float, float, float, float]:
@@ -46,13 +61,15 @@ def main(argv: list[str]) -> int:
         rows = list(csv.DictReader(stream))
     variants = argv[1:] or sorted(k[: -len("_iri_lower")] for k in rows[0]
                                   if k.endswith("_iri_lower"))
-    print("variant | part | crossings | 90 % coverage | mean z | sd z | coverage, middle unbiased")
+    print("variant | part | crossings | 90 % coverage (Wilson 95 %) | mean z | sd z | "
+          "coverage, middle unbiased")
     for variant in variants:
         for label, grid in (("grid", True), ("sweep", False)):
             part = [r for r in rows if (float(r["speed"]) == GRID_SPEED) == grid]
             n, cover, mean, sd, unbiased = calibration(part, variant)
-            print(f"{variant} | {label} | {n} | {100 * cover:.0f} % | {mean:+.2f} | {sd:.2f} | "
-                  f"{100 * unbiased:.0f} %")
+            low, high = wilson(round(cover * n), n)
+            print(f"{variant} | {label} | {n} | {100 * cover:.0f} % ({100 * low:.0f}–"
+                  f"{100 * high:.0f} %) | {mean:+.2f} | {sd:.2f} | {100 * unbiased:.0f} %")
     return 0
 
 

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import scipy.stats
 from numpy.testing import assert_allclose
 
 from vbi.errors import ParameterError
@@ -519,3 +520,35 @@ def test_all_studies_quick(tmp_path, capsys):
             assert 0.0 <= float(run[f"{rule}_coverage_force"]) <= 1.0
     with (tmp_path / "lambda_rules" / "lambda_rules_summary.csv").open(encoding="utf-8") as f:
         assert [row[0] for row in csv.reader(f)][1:] == ["lcurve", "gcv", "ml"]
+
+
+@pytest.mark.parametrize(("hits", "n"), [(49, 60), (44, 60), (134, 150), (10, 10), (0, 7)])
+def test_iri_calibration_wilson_interval_equals_scipys(hits, n):
+    """The Wilson score interval of ``studies/iri_calibration.py`` against SciPy's own
+    (``binomtest(...).proportion_ci(method="wilson")``), to rounding."""
+    low, high = _script("iri_calibration").wilson(hits, n)
+    expected = scipy.stats.binomtest(hits, n).proportion_ci(0.95, method="wilson")
+    assert low == pytest.approx(expected.low, abs=1e-6)
+    assert high == pytest.approx(expected.high, abs=1e-6)
+
+
+def test_cell_coverage_judges_each_cell_by_its_crossings(tmp_path, capsys):
+    """A cell whose crossings' shares all lie near 95 % meets the target, one at 99.5 %
+    misses it, one of all-or-nothing crossings is undecided; the interval is Student's t
+    over crossings (mean ± t₀.₉₇₅,₉ s / √10)."""
+    module = _script("cell_coverage")
+    shares = 0.95 + 0.01 * np.array([1, -1] * 5)
+    mean, low, high = module.interval(shares)
+    half = scipy.stats.t.ppf(0.975, 9) * shares.std(ddof=1) / np.sqrt(10)
+    assert (mean, low, high) == pytest.approx((0.95, 0.95 - half, 0.95 + half))
+    cells = {"A": shares, "B": np.full(10, 0.995), "C": np.array([1.0, 0.6] * 5)}
+    path = tmp_path / "runs.csv"
+    with path.open("w", encoding="utf-8") as stream:
+        stream.write("bridge,road_class,speed,x_coverage_force,x_coverage_profile\n")
+        for road_class, values in cells.items():
+            for value in values:
+                stream.write(f"span25,{road_class},22.0,{value},{value}\n")
+    assert module.main([str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "x | profile | span25 A 22 m/s | 10 | 95.0 %" in out
+    assert "x | profile | cells: 1 met, 1 undecided, 1 missed" in out
