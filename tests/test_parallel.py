@@ -135,6 +135,6 @@ def test_study_workers_run_one_identification_thread(monkeypatch, user, expected
         monkeypatch.delenv("VBI_THREADS", raising=False)
     else:
         monkeypatch.setenv("VBI_THREADS", user)
-    with executor._one_blas_thread_per_process():
+    with executor.one_thread_per_process():
         assert os.environ["VBI_THREADS"] == expected
     assert os.environ.get("VBI_THREADS") == user

@@ -426,7 +426,7 @@ def _run(tasks: Sequence[RecordTask], args: argparse.Namespace,
 @contextlib.contextmanager
 def _executor(workers: int | None, scheduler: str | None) -> Iterator[cf.Executor]:
     """:func:`vbi.study.executor.open_executor`, or a LocalCluster for ``--scheduler local``."""
-    from vbi.study.executor import open_executor
+    from vbi.study.executor import one_thread_per_process, open_executor
 
     if scheduler != LOCAL_SCHEDULER:
         with open_executor(workers=workers, scheduler=scheduler) as executor:
@@ -435,10 +435,12 @@ def _executor(workers: int | None, scheduler: str | None) -> Iterator[cf.Executo
     import distributed
 
     # Dask's nannies start each worker with one BLAS thread (distributed's configuration
-    # nanny.pre-spawn-environ sets OMP/MKL/OPENBLAS_NUM_THREADS=1).
+    # nanny.pre-spawn-environ sets OMP/MKL/OPENBLAS_NUM_THREADS=1); the workers inherit
+    # VBI_THREADS=1 (one identification thread) from this process while the cluster runs.
     count = workers if workers is not None else (os.cpu_count() or 1)
-    with distributed.LocalCluster(n_workers=count, threads_per_worker=1, processes=True,
-                                  dashboard_address=None) as cluster:
+    with one_thread_per_process(), distributed.LocalCluster(
+            n_workers=count, threads_per_worker=1, processes=True,
+            dashboard_address=None) as cluster:
         with open_executor(scheduler=cluster.scheduler_address) as executor:
             yield executor
 

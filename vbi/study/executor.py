@@ -31,7 +31,8 @@ from vbi._checks import positive_int
 from vbi.errors import MissingDependencyError, ParameterError, ParameterTypeError
 from vbi.study.cache import CaseResult, ResultCache, case_parameters, wants_arrays
 
-__all__ = ["SerialExecutor", "open_executor", "run_cases", "run_sharing", "scheduler_address"]
+__all__ = ["SerialExecutor", "one_thread_per_process", "open_executor", "run_cases", "run_sharing",
+           "scheduler_address"]
 
 logger = logging.getLogger(__name__)
 
@@ -95,7 +96,7 @@ def open_executor(workers: int | None = None, scheduler: str | None = None
     if count == 1:
         yield SerialExecutor()
         return
-    with _one_blas_thread_per_process():
+    with one_thread_per_process():
         context = multiprocessing.get_context("spawn")
         parent = logging.getLogger("vbi").getEffectiveLevel()
         level = parent if parent <= logging.INFO else logging.ERROR
@@ -175,7 +176,7 @@ _THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS
 
 
 @contextlib.contextmanager
-def _one_blas_thread_per_process() -> Iterator[None]:
+def one_thread_per_process() -> Iterator[None]:
     """Let worker processes started in this context use one BLAS thread each, and one
     identification thread (``VBI_THREADS``: the workers fill the cores already).
 
