@@ -138,3 +138,23 @@ def test_study_workers_run_one_identification_thread(monkeypatch, user, expected
     with executor.one_thread_per_process():
         assert os.environ["VBI_THREADS"] == expected
     assert os.environ.get("VBI_THREADS") == user
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="needs os.fork")
+def test_a_forked_child_runs_its_own_threads(monkeypatch):
+    """A child forked after the pool started (``multiprocessing``'s default start on Linux)
+    maps in threads of its own; with the parent's pool it would wait forever."""
+    import multiprocessing
+
+    monkeypatch.setenv("VBI_THREADS", "2")
+
+    def slow(k):
+        time.sleep(0.05)
+        return k
+
+    # the parent's pool with both its threads started and idle (as after an identification)
+    assert _parallel.ordered_map(slow, range(4)) == [0, 1, 2, 3]
+    context = multiprocessing.get_context("fork")
+    with context.Pool(1) as pool:
+        result = pool.apply_async(_parallel.ordered_map, (abs, [-3, -4]))
+        assert result.get(timeout=30) == [3, 4]

@@ -75,6 +75,17 @@ def _executor(size: int) -> ThreadPoolExecutor:
         return _pool
 
 
+def _forget_pool() -> None:
+    """In a forked child: the parent's pool threads do not exist there (a pool that believes
+    it has them would never run a piece), so the child makes its own."""
+    global _pool, _pool_size, _pool_lock
+    _pool, _pool_size, _pool_lock = None, 0, threading.Lock()
+    _local.inside = False
+
+
+os.register_at_fork(after_in_child=_forget_pool)
+
+
 def _inside(function: Callable[[_Item], _Result], item: _Item) -> _Result:
     _local.inside = True
     try:
