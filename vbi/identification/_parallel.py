@@ -13,7 +13,9 @@ The number of threads, by the environment variable ``VBI_THREADS``: unset, the C
 process may run on (``os.sched_getaffinity``); ``1``, no threads. The study executors give
 their worker processes one thread each (the workers already fill the cores). A piece of work
 that runs in a thread of :func:`ordered_map` maps its own pieces in that thread, one after
-the other (no threads within threads).
+the other (no threads within threads). The numpy paths run in the calling thread
+(``threaded=False``: their many small calls hold the GIL). A process forked after the pool
+started makes a pool of its own.
 """
 
 from __future__ import annotations

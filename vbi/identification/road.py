@@ -583,8 +583,10 @@ def _pair_covariances(models: Sequence[RoadModel], lam: np.ndarray) -> np.ndarra
 
 
 #: Fewest (model, λ) pairs a thread's group of innovations holds (:func:`_log_likelihoods`):
-#: the kernel's loops over the pairs run short for a few, and 13 pairs split in two took
-#: longer than in one thread (session 15); the Matérn rule's 533 pairs split.
+#: the kernel's loops over the pairs run short for a few. With groups of 4 or more,
+#: ``matern-tail-ml`` (whose searches add calls of 6 to 13 pairs) ran slower in two threads
+#: than in one (session 15, settings alternated as in ``benchmarks/bench_threads.py``); the
+#: Matérn rule's 533 pairs split.
 _PARALLEL_PAIRS = 32
 
 
