@@ -17,11 +17,14 @@ Usage: ``python studies/cell_coverage.py STUDY_OUT/uncertainty/runs.csv [VARIANT
 from __future__ import annotations
 
 import collections
-import csv
 import sys
+from pathlib import Path
 
 import numpy as np
 import scipy.stats
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from iri_calibration import runs_and_variants  # noqa: E402  (the sibling study's)
 
 #: The target of issue 16 for nominal 95 % bands, per cell [-].
 TARGET = (0.90, 0.98)
@@ -51,10 +54,7 @@ def main(argv: list[str]) -> int:
     if not argv:
         print(__doc__)
         return 2
-    with open(argv[0], newline="", encoding="utf-8") as stream:
-        rows = list(csv.DictReader(stream))
-    variants = argv[1:] or sorted(k[: -len("_coverage_profile")] for k in rows[0]
-                                  if k.endswith("_coverage_profile"))
+    rows, variants = runs_and_variants(argv, "_coverage_profile")
     cells: dict[tuple[str, str, float], list[dict[str, str]]] = collections.defaultdict(list)
     for row in rows:
         cells[row["bridge"], row["road_class"], float(row["speed"])].append(row)

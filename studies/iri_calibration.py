@@ -53,14 +53,20 @@ def calibration(rows: list[dict[str, str]], variant: str) -> tuple[int, float, f
             float(z.std(ddof=1)), float(np.mean(np.abs(z - z.mean()) <= Z90)))
 
 
+def runs_and_variants(argv: list[str], suffix: str
+                      ) -> tuple[list[dict[str, str]], list[str]]:
+    """The rows of the ``runs.csv`` at ``argv[0]`` and the variants to report: ``argv[1:]``,
+    or every variant with a column ``<variant><suffix>``."""
+    with open(argv[0], newline="", encoding="utf-8") as stream:
+        rows = list(csv.DictReader(stream))
+    return rows, argv[1:] or sorted(k[: -len(suffix)] for k in rows[0] if k.endswith(suffix))
+
+
 def main(argv: list[str]) -> int:
     if not argv:
         print(__doc__)
         return 2
-    with open(argv[0], newline="", encoding="utf-8") as stream:
-        rows = list(csv.DictReader(stream))
-    variants = argv[1:] or sorted(k[: -len("_iri_lower")] for k in rows[0]
-                                  if k.endswith("_iri_lower"))
+    rows, variants = runs_and_variants(argv, "_iri_lower")
     print("variant | part | crossings | 90 % coverage (Wilson 95 %) | mean z | sd z | "
           "coverage, middle unbiased")
     for variant in variants:
