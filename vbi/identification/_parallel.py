@@ -105,7 +105,7 @@ def ordered_map(function: Callable[[_Item], _Result], items: Iterable[_Item], *,
 
     ``threaded`` False for work that holds the GIL: the numpy paths of the recursions (many
     small calls) ran slower in two threads than in one (the shared-road rule on the default
-    record: 5.0 s against 3.5 s, session 15).
+    record: 5.0 s against 3.5 s, session 15, measured while that path was threaded).
     """
     items = list(items)
     count = min(threads(), len(items))
