@@ -97,18 +97,19 @@ def _support(matrix: np.ndarray) -> np.ndarray:
     return out
 
 
-def _fixed_support(C: np.ndarray, n_taps: int) -> tuple[np.ndarray, np.ndarray]:
+def _fixed_support(C: np.ndarray, relation_rows: np.ndarray, weights: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, int]:
     """Work arrays of :func:`_step_support`: the columns of the fixed part ``C`` with a nonzero
-    entry, then room for ``n_taps`` delay-line columns (the relations' taps); and ``C`` on
-    them."""
+    entry, then room for the relations' taps on the delay line (``relation_rows.size`` rows
+    of ``weights.shape[2]`` taps); ``C`` on them; and the number of fixed columns."""
     fixed = _support(C)
-    columns = np.empty(fixed.size + n_taps, dtype=np.int64)
+    columns = np.empty(fixed.size + relation_rows.size * weights.shape[2], dtype=np.int64)
     values = np.zeros((C.shape[0], columns.size))
     for e in range(fixed.size):
         columns[e] = fixed[e]
         for i in range(C.shape[0]):
             values[i, e] = C[i, fixed[e]]
-    return columns, values
+    return columns, values, fixed.size
 
 
 def _step_support(n_fixed: int, relation_rows: np.ndarray, relation_columns: np.ndarray,
@@ -532,8 +533,7 @@ def covariance_filter(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_del
     k = rows.shape[0]
     n_x = T_x.shape[0]
     n_r = T_r.shape[0]
-    support, support_values = _fixed_support(C, relation_rows.size * weights.shape[2])
-    n_fixed = support.size - relation_rows.size * weights.shape[2]
+    support, support_values, n_fixed = _fixed_support(C, relation_rows, weights)
     driven = _support(Q)
     row_support = _support(rows)
     P = np.empty((n, n))
@@ -702,8 +702,7 @@ def innovations(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: in
     n = filtered.shape[1]
     n_x = T_x.shape[0]
     n_r = T_r.shape[0]
-    support, support_values = _fixed_support(C, relation_rows.size * weights.shape[2])
-    n_fixed = support.size - relation_rows.size * weights.shape[2]
+    support, support_values, n_fixed = _fixed_support(C, relation_rows, weights)
     a = np.zeros((n, n_batch))
     new = np.empty((max(n_x, n_r) + 1, n_batch))
     v = np.empty((m, n_batch))
@@ -753,8 +752,7 @@ def smoothed(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int,
     n_x = T_x.shape[0]
     n_r = T_r.shape[0]
     k = rows.shape[0]
-    support, support_values = _fixed_support(C, relation_rows.size * weights.shape[2])
-    n_fixed = support.size - relation_rows.size * weights.shape[2]
+    support, support_values, n_fixed = _fixed_support(C, relation_rows, weights)
     keep = _support(Q_x)
     r = np.zeros((n, n_batch))
     new = np.empty((n_x, n_batch))
@@ -847,8 +845,7 @@ def force_variances(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay
     k = rows.shape[0]
     n_x = T_x.shape[0]
     n_r = T_r.shape[0]
-    support, support_values = _fixed_support(C, relation_rows.size * weights.shape[2])
-    n_fixed = support.size - relation_rows.size * weights.shape[2]
+    support, support_values, n_fixed = _fixed_support(C, relation_rows, weights)
     n_s = support.size
     support_slots = np.empty(n_s, dtype=np.int64)
     slots = np.empty(n, dtype=np.int64)
@@ -957,8 +954,7 @@ def held_quadratics(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay
     k = maps.shape[2]
     n_x = T_x.shape[0]
     n_r = T_r.shape[0]
-    support, support_values = _fixed_support(C, relation_rows.size * weights.shape[2])
-    n_fixed = support.size - relation_rows.size * weights.shape[2]
+    support, support_values, n_fixed = _fixed_support(C, relation_rows, weights)
     count = n_samples - steady
     n_phases = min(period, count)
     out = np.zeros((n_phases, count, k))
@@ -1023,8 +1019,7 @@ def simulate(T_x: np.ndarray, t_row: np.ndarray, T_r: np.ndarray, n_delay: int,
     n_x = T_x.shape[0]
     n_r = T_r.shape[0]
     k = rows.shape[0]
-    support, support_values = _fixed_support(C, relation_rows.size * weights.shape[2])
-    n_fixed = support.size - relation_rows.size * weights.shape[2]
+    support, support_values, n_fixed = _fixed_support(C, relation_rows, weights)
     new = np.empty((max(n_x, n_r) + 1, n_batch))
     for j in range(n_samples):
         n_s = _step_support(n_fixed, relation_rows, relation_columns, weights, first + j,
