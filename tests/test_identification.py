@@ -203,6 +203,19 @@ def test_suspension_law_is_exact_for_linear_forces():
                     atol=1e-15)
 
 
+def test_suspension_law_on_a_stack_of_records_is_each_record_alone():
+    """Forces with leading axes (posterior draws, session 16): each record's deflection is the
+    one it has alone, bit for bit."""
+    vehicle = vbi.load_vehicle("lab-v1")
+    forces = np.random.default_rng(2).standard_normal((3, 4, 50, 2))
+    stacked = contact.contact_deflection(vehicle, forces, 100.0)
+    assert stacked.shape == forces.shape
+    for a in range(3):
+        for b in range(4):
+            np.testing.assert_array_equal(stacked[a, b],
+                                          contact.contact_deflection(vehicle, forces[a, b], 100.0))
+
+
 # ---------------------------------------------------------------- methods and λ rules by name
 @pytest.mark.parametrize(
     "options, message",

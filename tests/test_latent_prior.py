@@ -746,3 +746,59 @@ def test_profile_bands_and_iri_intervals_calibrated_on_data_from_the_prior(vehic
         held.append(low <= iri(Profile(x, truth[:, r, 1])) <= high)
     assert 0.88 <= np.mean(inside) <= 0.97, np.mean(inside)
     assert 0.78 <= np.mean(held) <= 0.96, np.mean(held)
+
+
+def test_damped_contact_bands_calibrated_on_data_from_the_prior():
+    """Damped contact elements (laboratory vehicle V1, its suspensions the contact: Eq. 3
+    ``k_c e + c_c ė = F``): the w_v bands of the draws (``Lᵀy`` and the forces drawn, each
+    draw's deflection from its forces) cover 95 ± 2 % of the truth on records drawn from the
+    Matérn prior itself, the truth's deflection from its own forces by the same map: 400
+    records of 300 samples at 100 Hz, 3 well-separated samples, both wheels (2400 checks,
+    binomial std 0.45 %)."""
+    from vbi.identification.contact import contact_displacement
+
+    lab = vbi.load_vehicle("lab-v1")
+    assert np.all(lab.contact_damping > 0.0)
+    fs, corner = 100.0, 5.0
+    model = latent.latent_force_model(lab, lab.default_sensors, fs, corner, corner)
+    assert model.displacement_rows is None  # w_v is no combination of the states
+    n_samples, n_records, n = 300, 400, model.n_dof
+    x, d = _simulate(model, n_samples, n_records, np.random.default_rng(41))
+    gains = road._gains(model, np.array([LAM]), n_samples)
+    a, v = road._filter(gains, model, d)
+    states = road._smoothed(gains, model, a, v)[:, 0]  # (N, records, n)
+
+    def profile(path):  # (N, records, n) -> (records, N, axles)
+        path = np.swapaxes(path, 0, 1)
+        return contact_displacement(lab, path[..., :n], path @ model.force_rows.T, fs)
+
+    error = profile(states) - profile(x)
+    draws = latent._displacement_draws(model, lab, d[:, 0], LAM, SIGMA2, 400, seed=9)
+    assert draws.shape == (400, n_samples, 2)
+    w_std = np.std(draws, axis=0, ddof=1)  # the same for every record (linear Gaussian)
+    at = [100, 200, 299]
+    inside = np.abs(error[:, at]) <= 1.96 * w_std[at][None]
+    assert 0.93 <= inside.mean() <= 0.97, inside.mean()
+    # centred on the posterior mean of record 0 (e is linear in F): 5 σ of a 400-draw mean
+    centre = draws.mean(axis=0) - profile(states)[0]
+    used = w_std > 1e-6 * w_std.max()
+    assert np.abs(centre[used] / w_std[used]).max() < 5.0 / math.sqrt(400)
+
+
+def test_damped_contact_draws_through_identify():
+    """A simulated laboratory run of V1 (damped contact) identified with the default prior
+    and draws: the draws of w_v exist, are centred on the identified profile (within 5 σ of
+    a 300-draw mean) and give its std."""
+    from vbi.study.cases import LabCase, crossing_of
+
+    crossing = crossing_of(LabCase(vehicle="lab-v1", speed=1.63))
+    measurement, vehicle = crossing.run().measurement, crossing.measured_vehicle
+    result = vbi.identify(measurement, vehicle, draws=300)
+    assert result.lam_rule == "matern-ml"
+    draws = result.info["contact_displacement_draws"]
+    assert draws.shape == (300, measurement.n_samples, 2)
+    std = result.contact_displacement_std
+    np.testing.assert_allclose(std, np.std(draws, axis=0, ddof=1))
+    used = std > 1e-6 * std.max()
+    error = (draws.mean(axis=0) - result.contact_displacement)[used] / std[used]
+    assert np.abs(error).max() < 5.0 / math.sqrt(300)

@@ -39,14 +39,15 @@ def contact_deflection(vehicle: Vehicle, forces: np.ndarray, fs: float) -> np.nd
     Parameters
     ----------
     vehicle : Vehicle
-    forces : ndarray, shape (n_samples, n_axles) [N]
-        Dynamic tyre forces, positive in extension.
+    forces : ndarray, shape (..., n_samples, n_axles) [N]
+        Dynamic tyre forces, positive in extension; leading axes (e.g. posterior draws) are
+        records of their own.
     fs : float [Hz]
         Sampling frequency.
 
     Returns
     -------
-    ndarray, shape (n_samples, n_axles) [m]
+    ndarray, shape (..., n_samples, n_axles) [m]
     """
     stiffness, damping = vehicle.contact_stiffness, vehicle.contact_damping
     deflection = forces / stiffness  # Eq. (3), undamped: e = F / k_c
@@ -60,12 +61,12 @@ def contact_deflection(vehicle: Vehicle, forces: np.ndarray, fs: float) -> np.nd
         b = 1.0 - tau * (1.0 - a) / h
         # exact for F linear over [t_j, t_{j+1}], u = F / k_c:
         # e_{j+1} = a e_j + (1 − a) u_j + b (u_{j+1} − u_j) = a e_j + (1 − a − b) u_j + b u_{j+1}
-        u = deflection[:, axle]
-        e0 = u[0]  # quasi-static start
+        u = deflection[..., axle]
+        e0 = u[..., :1]  # quasi-static start
         filtered, _ = scipy.signal.lfilter(
-            [b, 1.0 - a - b], [1.0, -a], u[1:], zi=[a * e0 + (1.0 - a - b) * u[0]]
+            [b, 1.0 - a - b], [1.0, -a], u[..., 1:], axis=-1, zi=a * e0 + (1.0 - a - b) * e0
         )
-        deflection[:, axle] = np.concatenate([[e0], filtered])
+        deflection[..., axle] = np.concatenate([e0, filtered], axis=-1)
     return deflection
 
 

@@ -98,6 +98,7 @@ import scipy.linalg
 from vbi import _checks, _lti
 from vbi.errors import ParameterError
 from vbi.identification import road
+from vbi.identification.contact import contact_deflection
 from vbi.identification.identifiability import indeterminate_forces
 from vbi.identification.registry import Estimate, LamChoice, Problem
 from vbi.seeds import derived_seed
@@ -161,7 +162,8 @@ class LatentForceModel:
         ``F = −(g + ġ / ω_z)`` (``F = −g`` without a zero).
     displacement_rows : ndarray, shape (n_axles, n) or None
         ``w_v = Lᵀ y − F / k_t`` (Eq. 3–4, undamped contact elements); None if a contact
-        element is damped (``w_v`` then needs ``ẇ``, which is not a state).
+        element is damped (``w_v`` then needs the deflection's history, which is not a
+        state: the method's draws take it from each draw's forces, :func:`_displacement_draws`).
     observable_basis, rigid_basis : ndarray, shape (n, n_z), (n, n_u)
         Orthonormal ``V`` and ``U`` (``x = V z + U u``): ``U`` spans the free vehicle's
         rigid-body positions and velocities, ``Φ U ⊂ U``, ``C U = 0``.
@@ -571,6 +573,33 @@ def most_likely_model(problem: Problem, lam: float, family: str = "matern"
     return model, float(road.log_likelihood(model, problem.data, np.array([lam]))[1][0])
 
 
+def _displacement_draws(model: LatentForceModel, vehicle: Vehicle, data: np.ndarray,
+                        lam: float, noise_variance: float, n_draws: int, seed: int,
+                        predicted: np.ndarray | None = None) -> np.ndarray:
+    """Posterior draws of ``w_v`` (n_draws, n_samples, n_axles) [m] of ``model`` (of
+    ``vehicle``) on ``data`` at λ and σ² (:func:`vbi.identification.road.posterior_draws`).
+
+    Tyres without damping: the draws of ``displacement_rows`` (``w_v = Lᵀy − F / k_t``).
+    Damped contact elements (the laboratory vehicles' suspensions, Eq. 3
+    ``k_c e + c_c ė = F``): the draws of ``Lᵀy`` and of the forces, each draw's deflection
+    ``e`` from its forces as the identified mean's is from the mean forces
+    (:func:`vbi.identification.contact.contact_deflection`: ``F`` linear between samples, a
+    quasi-static start), so the draws are centred on the identified profile (``e`` is linear
+    in ``F``).
+    """
+    if model.displacement_rows is not None:
+        return road._posterior_draws(model, data, lam, noise_variance, n_draws, seed,
+                                     rows=model.displacement_rows, predicted=predicted)
+    body_rows = np.zeros_like(model.force_rows)
+    body_rows[:, : model.n_dof] = vehicle.contact_matrix.T  # Lᵀ y
+    draws = road._posterior_draws(model, data, lam, noise_variance, n_draws, seed,
+                                  rows=np.vstack([body_rows, model.force_rows]),
+                                  predicted=predicted)
+    n_a = body_rows.shape[0]
+    return draws[..., :n_a] - contact_deflection(vehicle, draws[..., n_a:],
+                                                 1.0 / model.time_step)
+
+
 def _estimate(problem: Problem, lam: float, family: str) -> Estimate:
     lam = _checks.positive("lam", lam)
     model, predicted = _most_likely(problem, lam, family)
@@ -589,13 +618,11 @@ def _estimate(problem: Problem, lam: float, family: str) -> Estimate:
         "forces_at_samples": True,
     }
     w_std = None
-    if model.displacement_rows is not None and problem.draws:
-        w_draws = road._posterior_draws(model, problem.data, lam, posterior.noise_variance,
-                                        problem.draws,
-                                        derived_seed("latent draws", *problem.data.shape),
-                                        rows=model.displacement_rows,
-                                        predicted=predicted)
-        # w_draws: (n_draws, n_samples, n_axles)
+    if problem.draws:
+        w_draws = _displacement_draws(model, problem.vehicle, problem.data, lam,
+                                      posterior.noise_variance, problem.draws,
+                                      derived_seed("latent draws", *problem.data.shape),
+                                      predicted)
         w_std = np.std(w_draws, axis=0, ddof=1)
         info["contact_displacement_draws"] = w_draws
     return Estimate(states=states, force_std=force_std, contact_displacement_std=w_std,
@@ -608,12 +635,12 @@ def estimate(problem: Problem, lam: float) -> Estimate:
     At λ, the corner frequency of largest likelihood on :func:`corner_grid` and between the
     best of its points and their neighbours (:data:`REFINEMENT`; ``f_L = 0``),
     and the posterior under that prior: states ``X̂ = {y, ẏ, g}`` at the sample times
-    (``g = −F``), the standard deviations of the forces and (undamped contact) of ``w_v``
+    (``g = −F``), the standard deviations of the forces and of ``w_v``
     from ``problem.draws`` posterior draws, and in ``info``: ``noise_variance``,
     ``log_likelihood``, ``corner_frequency`` [Hz], ``contact_displacement_draws``
-    (n_draws, n_samples, n_axles) [m] (undamped contact and ``problem.draws > 0`` only; with
-    0 draws neither they nor the std of ``w_v``), ``zero_frequency`` [Hz] (``inf`` for these
-    families: no zero).
+    (n_draws, n_samples, n_axles) [m] (``problem.draws > 0`` only, damped contact elements
+    too (:func:`_displacement_draws`); with 0 draws neither they nor the std of ``w_v``),
+    ``zero_frequency`` [Hz] (``inf`` for these families: no zero).
     The initial-state options of :func:`vbi.identify` do not change this prior (module
     docstring).
     """
