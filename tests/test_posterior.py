@@ -94,3 +94,21 @@ def test_threshold_option():
     for bad in ("", "a,b", "2.7,-1", "nan"):
         with pytest.raises(argparse.ArgumentTypeError, match="threshold"):
             threshold_list(bad)
+
+
+def test_threshold_draws_for_a_method_without_draws_on_damped_contact_elements():
+    """``--iri-threshold`` after ``--method dp`` on a laboratory vehicle (damped contact
+    elements, which the road prior refuses): the draws come from a second identification with
+    the Matérn-3/2 prior, one per sample and axle."""
+    from vbi.cli.iri_uncertainty import _draws
+    from vbi.identification.registry import DEFAULT_DRAWS
+    from vbi.study.cases import LabCase, crossing_of
+
+    crossing = crossing_of(LabCase(vehicle="lab-v1", speed=1.63))
+    measurement, vehicle = crossing.run().measurement, crossing.measured_vehicle
+    plain = vbi.identify(measurement, vehicle, lam="gcv")
+    args = argparse.Namespace(initial_state="rest")
+    draws = _draws(plain, measurement, vehicle, args)
+    assert draws.shape == (DEFAULT_DRAWS, measurement.n_samples, 2)
+    with pytest.raises(ParameterError, match="undamped"):
+        vbi.identify(measurement, vehicle, lam="road-ml", method="road")

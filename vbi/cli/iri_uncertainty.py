@@ -6,7 +6,8 @@ The draws come from the simulation smoother of the identification's prior
 draws them (the default, the Matérn-3/2 force prior; ``--method road``, ``latent``, ...: the
 command then asks for :data:`vbi.identification.registry.DEFAULT_DRAWS`), otherwise a second
 identification with ``--lam road-ml --method road`` on the same record (its mean profile is
-reported beside).
+reported beside; ``--lam matern-ml --method matern`` for a vehicle with damped contact
+elements, which the road prior refuses).
 """
 
 from __future__ import annotations
@@ -48,7 +49,8 @@ def add_option(parser: argparse.ArgumentParser) -> None:
         "--iri-threshold", type=threshold_list, metavar="T1,T2",
         help="IRI thresholds [m/km]: report per segment the IRI's posterior mean, its "
              f"{100 * LEVEL:.0f} %% interval and P(IRI > T) from posterior draws of the "
-             "profile (the method's prior; the road prior for dp and smoother), in "
+             "profile (the method's prior; for dp and smoother the road prior, or the "
+             "Matérn prior for damped contact elements), in "
              "iri_exceedance.csv and .png")
 
 
@@ -60,9 +62,13 @@ def _draws(identification: Any, measurement: Any, vehicle: Any, args: Any) -> np
     try:
         return draws_of(identification)
     except ParameterError:
-        road = vbi.identify(measurement, vehicle, lam="road-ml", method="road",
-                            initial_state=args.initial_state, draws=DEFAULT_DRAWS)
-        return draws_of(road)
+        # the road prior needs tyres without damping; the Matérn-3/2 prior draws for damped
+        # contact elements too (the laboratory vehicles)
+        lam, method = (("road-ml", "road") if not np.any(vehicle.contact_damping != 0.0)
+                       else ("matern-ml", "matern"))
+        second = vbi.identify(measurement, vehicle, lam=lam, method=method,
+                              initial_state=args.initial_state, draws=DEFAULT_DRAWS)
+        return draws_of(second)
 
 
 def iri_exceedance(identification: Any, measurement: Any, vehicle: Any, args: Any,
