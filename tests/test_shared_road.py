@@ -494,7 +494,7 @@ def test_bad_input_is_refused(vehicle, model):
     with pytest.raises(ParameterError, match="one sample behind"):
         shared_road.shared_road_model(base, np.array([0.01, 0.0]), SPEED, LAM, SIGMA2)
     damped = dataclasses.replace(base, displacement_rows=None)
-    with pytest.raises(ParameterError, match="undamped"):
+    with pytest.raises(ParameterError, match="with_deflection_states"):
         shared_road.shared_road_model(damped, vehicle.axle_offsets, SPEED, LAM, SIGMA2)
     with pytest.raises(ParameterError, match="data"):
         shared_road.smooth(model, np.zeros((10, 3)))
@@ -551,3 +551,85 @@ def test_identify_with_the_rule_takes_its_most_likely_lambda(default_crossing, m
         u = -math.log2(lam / lam_0)
         assert shared_road.SEARCH_RANGE[0] <= u <= shared_road.SEARCH_RANGE[1]
         assert u == pytest.approx(round(u / shared_road.SEARCH_STEP) * shared_road.SEARCH_STEP)
+
+
+LAB_SPEED = 1.63  # m/s: the laboratory study's fastest run, the rear axle 24.5 samples behind
+LAB_LAM = 1e-2  # (m/s²)²/N²: the laboratory vehicles' forces are tens of newtons
+
+
+@pytest.fixture(scope="module")
+def lab():
+    """The laboratory vehicle V1: rigid wheels, its suspensions the damped contact elements."""
+    vehicle = vbi.load_vehicle("lab-v1")
+    assert np.all(vehicle.contact_damping > 0.0)
+    return vehicle
+
+
+def test_deflection_states_step_as_the_contact_law(lab):
+    """A path of the model with deflection states, its noise drawn from its own process
+    covariance: its ``e`` is the deflection that
+    :func:`vbi.identification.contact.contact_deflection` gives the path's forces (F linear
+    between samples, from the quasi-static start), its w_v rows ``Lᵀy − e``, and its other
+    states a path of the base model, to rounding; a vehicle without damping keeps its model."""
+    from vbi.identification.contact import contact_deflection
+
+    base = latent.latent_force_model(lab, lab.default_sensors, FS, CORNER, CORNER)
+    model = shared_road.with_deflection_states(base, lab)
+    n_x, n_e = base.n_state, 2
+    assert base.displacement_rows is None
+    assert model.n_state == n_x + n_e and model.displacement_rows is not None
+    rng = np.random.default_rng(4)
+    root = road.covariance_square_root(model.process)
+    x = np.zeros((200, n_x + n_e))
+    x[0, :n_x] = rng.standard_normal(n_x)
+    x[0, n_x:] = (base.force_rows @ x[0, :n_x]) / lab.contact_stiffness  # quasi-static
+    plain = x[:, :n_x].copy()
+    for j in range(199):
+        eta = root @ rng.standard_normal(n_x + n_e)
+        x[j + 1] = model.transition @ x[j] + eta
+        plain[j + 1] = base.transition @ plain[j] + eta[:n_x]
+    np.testing.assert_allclose(x[:, :n_x], plain, rtol=0, atol=1e-12 * np.abs(plain).max())
+    expected = contact_deflection(lab, plain @ base.force_rows.T, FS)
+    np.testing.assert_allclose(x[:, n_x:], expected, rtol=0,
+                               atol=1e-10 * np.abs(expected).max())
+    w = plain[:, : base.n_dof] @ lab.contact_matrix - expected
+    np.testing.assert_allclose(x @ model.displacement_rows.T, w, rtol=0,
+                               atol=1e-10 * np.abs(w).max())
+    np.testing.assert_allclose(model.force_rows @ model.rigid_basis, 0.0, atol=1e-12)
+    halfcar = vbi.load_vehicle("halfcar")
+    half = latent.latent_force_model(halfcar, halfcar.default_sensors, FS, CORNER, CORNER)
+    assert shared_road.with_deflection_states(half, halfcar) is half
+
+
+def test_smoother_with_damped_contact_equals_dense_conditioning(lab, path):
+    """The shared road on the laboratory vehicle V1 (deflection states, the relation on
+    ``Lᵀy − e``): means, force variances and ``log p`` against the dense conditioning, with
+    the tolerances of :func:`test_smoother_equals_dense_conditioning` (60 samples at 100 Hz
+    and 1.63 m/s)."""
+    base = latent.latent_force_model(lab, lab.default_sensors, FS, CORNER, CORNER)
+    model = shared_road.shared_road_model(shared_road.with_deflection_states(base, lab),
+                                          lab.axle_offsets, LAB_SPEED, LAB_LAM, SIGMA2)
+    data = _simulate(model, 60, np.random.default_rng(8))
+    _assert_dense(model, data)
+
+
+def test_shared_road_on_a_laboratory_run(lab):
+    """Through :func:`vbi.identify` on a simulated V1 run (damped contact elements): the rule
+    and method run, their draws are centred on the identified profile (5 σ of a 200-draw
+    mean), and the rear wheel's profile meets the front's where both ran, within the bridge
+    term's standard deviation."""
+    from vbi.study.cases import LabCase, crossing_of
+
+    crossing = crossing_of(LabCase(vehicle="lab-v1", speed=LAB_SPEED))
+    measurement = crossing.run().measurement
+    result = vbi.identify(measurement, lab, lam="matern-shared-ml", draws=200)
+    assert result.method == "matern-shared"
+    draws = result.info["contact_displacement_draws"]
+    std = result.contact_displacement_std
+    used = std > 1e-6 * std.max()
+    error = (draws.mean(axis=0) - result.contact_displacement)[used] / std[used]
+    assert np.abs(error).max() < 5.0 / math.sqrt(200)
+    x, w = measurement.axle_positions, result.contact_displacement
+    behind = x[:, 1] >= x[0, 0]
+    gap = w[behind, 1] - np.interp(x[behind, 1], x[:, 0], w[:, 0])
+    assert np.sqrt(np.mean((gap - gap.mean())**2)) < 2.0 * shared_road.DISCREPANCY_STD

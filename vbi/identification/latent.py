@@ -178,6 +178,12 @@ class LatentForceModel:
         ``Var[F(t + h) − F(t)]`` per unit ``q`` [N²/s³] (module docstring; ``F = −g``
         without a zero).
     n_dof : int
+    contact_stiffness : ndarray, shape (n_axles,) [N/m], or None
+        ``k_c`` of each axle's contact element (None: not stated).
+    deflection_axles : tuple of int
+        The axles whose contact element's deflection is a state, the last states in this
+        order (:func:`vbi.identification.shared_road.with_deflection_states`); () for the
+        models built here.
     """
 
     transition: np.ndarray
@@ -193,6 +199,8 @@ class LatentForceModel:
     zero_frequency: float
     increment_variance: float
     n_dof: int
+    contact_stiffness: np.ndarray | None = None
+    deflection_axles: tuple[int, ...] = ()
 
     @property
     def observable(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -311,7 +319,8 @@ def _build(vehicle: Vehicle, sensor_matrix: np.ndarray, h: float, corner_frequen
                             observable_basis=observable, rigid_basis=rigid, time_step=h,
                             corner_frequency=corner_frequency, low_corner=low_corner,
                             zero_frequency=zero_frequency,
-                            increment_variance=float(increment), n_dof=n)
+                            increment_variance=float(increment), n_dof=n,
+                            contact_stiffness=vehicle.contact_stiffness.copy())
 
 
 def _models(problem: Problem, family: str) -> list[LatentForceModel]:

@@ -76,6 +76,12 @@ each channel's noise standard deviation, estimated from its second differences
 (:func:`channel_noise_std`), before the Matérn rule and this model see them, so that one σ²
 fits the scaled channels (:func:`_weighted`; not with a noise variance the caller states).
 
+Damped contact elements (the laboratory vehicles' suspensions, Eq. 3 ``k_c e + c_c ė = F``,
+session 16): ``w_k = Lᵀ_k y − e_k`` with the deflection ``e_k`` a filtered force, so each
+one's deflection is a state of the model (:func:`with_deflection_states`, stepped by the map
+that gives the identified profile its deflection, started quasi-static, ``e_1 = F_1 / k_c``),
+and the relation reads ``Lᵀ_k y − e_k``.
+
 Units SI: ``w`` [m], forces [N], accelerations [m/s²]. Force sign as in
 :mod:`vbi.identification.latent` (``F`` positive in extension, ``g = −F``).
 """
@@ -97,12 +103,15 @@ from vbi.errors import ParameterError, SolverError
 from vbi.identification import _kernels, _parallel, _shared_road_kernels, latent, road
 from vbi.identification.registry import Estimate, LamChoice, Problem
 from vbi.seeds import derived_seed
+from vbi.vehicle import Vehicle
 
 __all__ = [
     "CONSTANT_DELAY_TOLERANCE",
     "DISCREPANCY_CORNER",
     "DISCREPANCY_STD",
     "INTERPOLATION_STD",
+    "NODE_SPACING",
+    "NODE_SPACING_SHARE",
     "START_POSITION_STD",
     "START_VELOCITY_STD",
     "WEIGH_CHANNELS",
@@ -116,6 +125,7 @@ __all__ = [
     "relations_log_likelihood",
     "shared_road_model",
     "smooth",
+    "with_deflection_states",
 ]
 
 #: Standard deviation of the bridge's deflection difference ``Δ_k`` [m]: off the bridge it is
@@ -479,6 +489,12 @@ def _relation_table(delays: np.ndarray, following: list[int], stride: int) -> _R
 #: linear interpolation at 0.1 m: 3.717 %, −0.34 % and 88 % (it smooths the road the rear
 #: wheel is tied to: half-metre waves by about 15 % midway between nodes).
 NODE_SPACING = 0.1
+#: The default node spacing is also at most this share of the shortest distance between the
+#: leading axle and a following one: a delay line at least 40 nodes long. The half-car (4.75 m)
+#: keeps 0.1 m; the laboratory vehicles (0.4 m, on a road scaled by 0.4 / 4.75) get 10 mm,
+#: where 0.1 m, a quarter of their axle spacing, left their force RMSE 0.4–1.1 points above
+#: a node a sample's at 0.93 and 1.63 m/s (``studies/lab_uncertainty.py``, session 16).
+NODE_SPACING_SHARE = 1.0 / 40.0
 
 
 def _interpolation_std(stride: int, h: float, force_std: float, omega: float,
@@ -522,6 +538,66 @@ def _interpolation_std(stride: int, h: float, force_std: float, omega: float,
 CONSTANT_DELAY_TOLERANCE = 1e-6
 
 
+def with_deflection_states(base: latent.LatentForceModel,
+                           vehicle: Vehicle) -> latent.LatentForceModel:
+    """``base`` with the deflection ``e_k`` of each damped contact element as a state.
+
+    A damped contact element (the laboratory vehicles' suspensions, Eq. 3
+    ``k_c e + c_c ė = F``) makes ``w_v = Lᵀy − e`` a filtered force, no combination of the
+    latent-force model's states ``{y, ẏ, g, s}`` (its ``displacement_rows`` are None). The
+    state ``{y, ẏ, g, s, e}`` steps ``e`` by the map that gives the identified profile its
+    deflection (:func:`vbi.identification.contact.contact_deflection`: the force linear between
+    samples), ``e_{j+1} = a e_j + (1 − a − b) F_j / k_c + b F_{j+1} / k_c`` with
+    ``a = e^{−h/τ}``, ``b = 1 − τ (1 − a) / h``, ``τ = c_c / k_c``, ``F_{j+1} = f (Φ x_j + η_j)``:
+    no noise of its own. ``e`` enters the observable part (no sensor sees it, and it is
+    stable); the rigid-body basis is unchanged (``f U = 0``). Without damped contact elements
+    ``base`` itself is returned.
+
+    Parameters
+    ----------
+    base : LatentForceModel
+        A latent-force model of ``vehicle``.
+    vehicle : Vehicle
+        Its contact elements: ``L``, ``k_c``, ``c_c``.
+    """
+    stiffness, damping = vehicle.contact_stiffness, vehicle.contact_damping
+    damped = np.flatnonzero(damping != 0.0)
+    if not damped.size:
+        return base
+    h, n_x, n_e = base.time_step, base.n_state, damped.size
+    k = stiffness[damped]
+    tau = damping[damped] / k
+    a = np.exp(-h / tau)
+    b = 1.0 - tau * -np.expm1(-h / tau) / h
+    f = base.force_rows[damped]
+    size = n_x + n_e
+    transition = np.zeros((size, size))
+    transition[:n_x, :n_x] = base.transition
+    transition[n_x:, :n_x] = ((1.0 - a - b) / k)[:, None] * f + (b / k)[:, None] * (
+        f @ base.transition)
+    transition[n_x:, n_x:] = np.diag(a)
+    noise_map = np.vstack([np.eye(n_x), (b / k)[:, None] * f])  # η_j -> (η_j, b f η_j / k)
+    process = noise_map @ base.process @ noise_map.T
+
+    def padded(rows: np.ndarray) -> np.ndarray:
+        return np.hstack([rows, np.zeros((rows.shape[0], n_e))])
+
+    displacement_rows = padded(base.force_rows / -stiffness[:, None])  # −F / k_c ...
+    displacement_rows[:, : base.n_dof] = vehicle.contact_matrix.T  # ... + Lᵀ y
+    for i, axle in enumerate(damped):  # ... or − e for a damped element
+        displacement_rows[axle, base.n_dof : n_x] = 0.0
+        displacement_rows[axle, n_x + i] = -1.0
+    observable = np.zeros((size, base.observable_basis.shape[1] + n_e))
+    observable[:n_x, : base.observable_basis.shape[1]] = base.observable_basis
+    observable[n_x:, base.observable_basis.shape[1]:] = np.eye(n_e)
+    return dataclasses.replace(
+        base, transition=transition, process=process, observation=padded(base.observation),
+        force_rows=padded(base.force_rows), displacement_rows=displacement_rows,
+        observable_basis=observable,
+        rigid_basis=np.vstack([base.rigid_basis, np.zeros((n_e, base.rigid_basis.shape[1]))]),
+        deflection_axles=tuple(int(axle) for axle in damped))
+
+
 def shared_road_model(base: latent.LatentForceModel, axle_offsets: np.ndarray, speed: float,
                       lam: float, noise_variance: float,
                       positions: np.ndarray | None = None,
@@ -531,7 +607,8 @@ def shared_road_model(base: latent.LatentForceModel, axle_offsets: np.ndarray, s
     Parameters
     ----------
     base : LatentForceModel
-        A Matérn-3/2 model (``low_corner == corner_frequency``) with ``displacement_rows``.
+        A Matérn-3/2 model (``low_corner == corner_frequency``) with ``displacement_rows``
+        (for damped contact elements: :func:`with_deflection_states`).
     axle_offsets : ndarray, shape (n_axles,) [m]
         Longitudinal position of each axle, positive forward (:attr:`vbi.vehicle.Vehicle.
         axle_offsets`).
@@ -545,14 +622,16 @@ def shared_road_model(base: latent.LatentForceModel, axle_offsets: np.ndarray, s
         at a speed that varies, the delays follow the motion, sample by sample (then no
         filter holds its gain); positions of the constant ``speed`` give the constant delays.
     node_spacing : float, optional [m]
-        Largest road distance between the delay line's nodes (default
-        :data:`NODE_SPACING`): the stride is the most whole samples the fastest step of the
-        leading axle covers within it (at least 1, at most half the shortest delay: the cubic
-        interpolation reads a node either side), 0 for a node at every sample.
+        Largest road distance between the delay line's nodes (default :data:`NODE_SPACING`,
+        and at most :data:`NODE_SPACING_SHARE` of the shortest axle distance): the stride is
+        the most whole samples the fastest step of the leading axle covers within it (at
+        least 1, at most half the shortest delay: the cubic interpolation reads a node either
+        side), 0 for a node at every sample.
     """
     if base.displacement_rows is None:
-        raise ParameterError("the shared-road prior needs undamped contact elements (tyres): "
-                             "w_v = Lᵀy − F/k_t must be a combination of the states")
+        raise ParameterError("the shared-road prior needs w_v = Lᵀy − e as a combination of "
+                             "the states: for damped contact elements, the model with their "
+                             "deflections as states (with_deflection_states)")
     offsets = np.asarray(axle_offsets, dtype=float)
     if offsets.size < 2:
         raise ParameterError(f"the shared-road prior needs at least two axles, got "
@@ -582,8 +661,11 @@ def shared_road_model(base: latent.LatentForceModel, axle_offsets: np.ndarray, s
         raise ParameterError(
             f"the shared-road prior needs every axle at least one sample behind the leading "
             f"one; axle offsets {offsets.tolist()} m at {speed} m/s and {1.0 / h:g} Hz")
-    spacing = NODE_SPACING if node_spacing is None else _checks.non_negative(
-        "node_spacing", node_spacing)
+    if node_spacing is None:
+        spacing = min(NODE_SPACING, NODE_SPACING_SHARE * float(np.min(
+            np.abs(offsets[leading] - offsets[following]))))
+    else:
+        spacing = _checks.non_negative("node_spacing", node_spacing)
     stride = int(max(1, min(math.floor(spacing / (fastest * h)), math.floor(shortest / 2.0))))
     table = _relation_table(delays, following, stride)
     n_x = base.n_state
@@ -599,8 +681,11 @@ def shared_road_model(base: latent.LatentForceModel, axle_offsets: np.ndarray, s
     Q[:n_x, :n_x] = base.process * scale
     w_rows = base.displacement_rows
     T[n_x, :n_x] = w_rows[leading]  # ζ_1(j + 1) = w_1(j)
-    g = 2 * base.n_dof + leading  # F = −g, w ∋ −F / k_t: k_t from the model's rows
-    contact_stiffness = float(-base.force_rows[leading, g] / w_rows[leading, g])
+    g = 2 * base.n_dof + leading
+    if w_rows[leading, g] != 0.0:  # F = −g, w ∋ −F / k_t: k_t from the model's rows
+        contact_stiffness = float(-base.force_rows[leading, g] / w_rows[leading, g])
+    else:  # a damped contact element, w ∋ −e (with_deflection_states)
+        contact_stiffness = float(base.contact_stiffness[leading])
     eps = _interpolation_std(stride, h, math.sqrt(scale / (4.0 * omega**3)), omega,
                              contact_stiffness)
     T[n_x + 1 : n_x + n_delay, n_x : n_x + n_delay - 1] = np.eye(n_delay - 1)
@@ -610,6 +695,14 @@ def shared_road_model(base: latent.LatentForceModel, axle_offsets: np.ndarray, s
     prior = road.stationary_covariance(base, lam) * noise_variance
     rigid = _rigid_start(U, w_rows, base.n_dof, offsets[leading] - offsets, speed)
     start[:n_x, :n_x] = V @ prior @ V.T + U @ rigid @ U.T
+    if base.deflection_axles:  # e_1 = F_1 / k_c, as contact.contact_deflection starts it
+        n_e = len(base.deflection_axles)
+        quasi_static = np.eye(n_x)
+        quasi_static[n_x - n_e :] = 0.0
+        quasi_static[n_x - n_e :, : n_x - n_e] = (
+            base.force_rows[list(base.deflection_axles), : n_x - n_e]
+            / base.contact_stiffness[list(base.deflection_axles), None])
+        start[:n_x, :n_x] = quasi_static @ start[:n_x, :n_x] @ quasi_static.T
     C = np.zeros((n_sensors + len(following), n))
     C[:n_sensors, :n_x] = base.observation
     pair_T, pair_Q = _matern_pair(DISCREPANCY_STD, DISCREPANCY_CORNER, h)
@@ -1325,7 +1418,8 @@ def _model_at(problem: Problem, lam: float) -> SharedRoadModel:
     if _SEARCH is not None and _SEARCH.matches(problem) and lam in _SEARCH.models:
         return _SEARCH.models[lam]
     base, sigma2 = latent.most_likely_model(problem, lam, "matern")
-    model = shared_road_model(base, problem.vehicle.axle_offsets, problem.speed, lam, sigma2,
+    model = shared_road_model(with_deflection_states(base, problem.vehicle),
+                              problem.vehicle.axle_offsets, problem.speed, lam, sigma2,
                               positions=problem.axle_positions)
     if _SEARCH is not None and _SEARCH.matches(problem):
         _SEARCH.models[lam] = model
@@ -1390,7 +1484,7 @@ def estimate(problem: Problem, lam: float) -> Estimate:
     ------
     ParameterError
         Without the speed (``Problem.speed``), for a single axle or axles less than a sample
-        apart, damped contact elements, or a vehicle the latent-force priors refuse.
+        apart, or a vehicle the latent-force priors refuse.
     """
     problem, weights = _weighted(problem)
     model = _model_at(problem, _checks.positive("lam", lam))
