@@ -20,8 +20,11 @@ run with the study's own rule (the paper's L-curve, random-walk prior) and with 
   mean over the seeds with a 95 % Student-t interval and a verdict against 90–98 %
   (``studies/cell_coverage.py``), and the median identification time [s] with the draws.
 
-Usage: ``python studies/lab_uncertainty.py [--seeds N]`` (default 10, the laboratory study's;
-about 0.5 s of CPU a run and variant on the development machine).
+Usage: ``python studies/lab_uncertainty.py [--seeds N] [--node-spacing M]`` (default 10 seeds,
+the laboratory study's; ``--node-spacing`` the shared road's node spacing [m] instead of its
+default, :data:`vbi.identification.shared_road.NODE_SPACING` within
+:data:`~vbi.identification.shared_road.NODE_SPACING_SHARE` of the axle spacing; about 0.5 s
+of CPU a run and variant on the development machine).
 """
 
 from __future__ import annotations
@@ -33,6 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
+from vbi.identification import shared_road
 from vbi.identification.posterior import draws_of, profile_bands
 from vbi.identification.registry import DEFAULT_DRAWS
 from vbi.profiles import remove_chord
@@ -94,7 +98,13 @@ def _band_text(values: np.ndarray) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=10, help="seeds per vehicle and speed")
+    parser.add_argument("--node-spacing", type=float, default=None,
+                        help="the shared road's node spacing [m] (0: a node a sample)")
     args = parser.parse_args(argv)
+    if args.node_spacing is not None:
+        if not args.node_spacing >= 0.0:
+            parser.error(f"--node-spacing must be >= 0 m, got {args.node_spacing}")
+        shared_road.NODE_SPACING, shared_road.NODE_SPACING_SHARE = args.node_spacing, np.inf
     if args.seeds < 2:
         parser.error(f"--seeds must be at least 2 (an interval over the seeds), got "
                      f"{args.seeds}")
