@@ -492,10 +492,10 @@ NODE_SPACING = 0.1
 #: The default node spacing is also at most this share of the shortest distance between the
 #: leading axle and a following one: a delay line at least 40 nodes long. The half-car (4.75 m)
 #: keeps 0.1 m; the laboratory vehicles (0.4 m, on a road scaled by 0.4 / 4.75) get 10 mm
-#: (a node a sample from 1 m/s at 100 Hz), where 0.1 m, a quarter of their axle spacing, left
-#: their force RMSE 0.1–0.9 points higher per cell of the laboratory study, 3.06 % against
-#: 2.66 % over its 60 runs, the profile the same (``python studies/lab_uncertainty.py
-#: [--node-spacing 0.1]``, session 16).
+#: (a node a sample above 0.5 m/s at 100 Hz, 2 samples apart at 0.46 m/s), where 0.1 m, a
+#: quarter of their axle spacing, left their force RMSE 0.1–0.9 points higher per cell of the
+#: laboratory study, 3.06 % against 2.66 % over its 60 runs, the profile the same (``python
+#: studies/lab_uncertainty.py [--node-spacing 0.1]``, session 16).
 NODE_SPACING_SHARE = 1.0 / 40.0
 
 
