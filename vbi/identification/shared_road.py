@@ -552,8 +552,9 @@ def with_deflection_states(base: latent.LatentForceModel,
     samples), ``e_{j+1} = a e_j + (1 − a − b) F_j / k_c + b F_{j+1} / k_c`` with
     ``a = e^{−h/τ}``, ``b = 1 − τ (1 − a) / h``, ``τ = c_c / k_c``, ``F_{j+1} = f (Φ x_j + η_j)``:
     no noise of its own. ``e`` enters the observable part (no sensor sees it, and it is
-    stable); the rigid-body basis is unchanged (``f U = 0``). Without damped contact elements
-    ``base`` itself is returned.
+    stable; :func:`shared_road_model` starts it quasi-static, :func:`_deflected_start`); the
+    rigid-body basis is unchanged (``f U = 0``). Without damped contact elements ``base``
+    itself is returned.
 
     Parameters
     ----------
@@ -598,6 +599,27 @@ def with_deflection_states(base: latent.LatentForceModel,
         observable_basis=observable,
         rigid_basis=np.vstack([base.rigid_basis, np.zeros((n_e, base.rigid_basis.shape[1]))]),
         deflection_axles=tuple(int(axle) for axle in damped))
+
+
+def _deflected_start(base: latent.LatentForceModel, lam: float, noise_variance: float,
+                     rigid: np.ndarray) -> np.ndarray:
+    """Start covariance of ``{y, ẏ, g, s, e}`` (a model of :func:`with_deflection_states`):
+    ``{y, ẏ, g, s}`` as without the deflections (``σ² P_∞`` of that model's stationary filter,
+    the rigid part's covariance ``rigid``), and ``e_1 = F_1 / k_c``, the quasi-static start of
+    :func:`vbi.identification.contact.contact_deflection`. The Riccati equation is solved
+    without the deflections, which no sensor sees."""
+    axles = list(base.deflection_axles)
+    n_b = base.n_state - len(axles)
+    n_z = base.observable_basis.shape[1] - len(axles)
+    V, U = base.observable_basis[:n_b, :n_z], base.rigid_basis[:n_b]
+    plain = dataclasses.replace(
+        base, transition=base.transition[:n_b, :n_b], process=base.process[:n_b, :n_b],
+        observation=base.observation[:, :n_b], force_rows=base.force_rows[:, :n_b],
+        displacement_rows=None, observable_basis=V, rigid_basis=U, deflection_axles=())
+    prior = road.stationary_covariance(plain, lam) * noise_variance
+    quasi_static = np.vstack([np.eye(n_b), base.force_rows[axles, :n_b]
+                              / base.contact_stiffness[axles, None]])
+    return quasi_static @ (V @ prior @ V.T + U @ rigid @ U.T) @ quasi_static.T
 
 
 def shared_road_model(base: latent.LatentForceModel, axle_offsets: np.ndarray, speed: float,
@@ -694,17 +716,12 @@ def shared_road_model(base: latent.LatentForceModel, axle_offsets: np.ndarray, s
     # start: the observable part of x as the independent prior starts it (σ² P_∞ of its
     # stationary filter), the rigid modes unknown but for the straight-road motions
     V, U = base.observable_basis, base.rigid_basis
-    prior = road.stationary_covariance(base, lam) * noise_variance
     rigid = _rigid_start(U, w_rows, base.n_dof, offsets[leading] - offsets, speed)
-    start[:n_x, :n_x] = V @ prior @ V.T + U @ rigid @ U.T
-    if base.deflection_axles:  # e_1 = F_1 / k_c, as contact.contact_deflection starts it
-        n_e = len(base.deflection_axles)
-        quasi_static = np.eye(n_x)
-        quasi_static[n_x - n_e :] = 0.0
-        quasi_static[n_x - n_e :, : n_x - n_e] = (
-            base.force_rows[list(base.deflection_axles), : n_x - n_e]
-            / base.contact_stiffness[list(base.deflection_axles), None])
-        start[:n_x, :n_x] = quasi_static @ start[:n_x, :n_x] @ quasi_static.T
+    if base.deflection_axles:
+        start[:n_x, :n_x] = _deflected_start(base, lam, noise_variance, rigid)
+    else:
+        prior = road.stationary_covariance(base, lam) * noise_variance
+        start[:n_x, :n_x] = V @ prior @ V.T + U @ rigid @ U.T
     C = np.zeros((n_sensors + len(following), n))
     C[:n_sensors, :n_x] = base.observation
     pair_T, pair_Q = _matern_pair(DISCREPANCY_STD, DISCREPANCY_CORNER, h)
