@@ -27,7 +27,9 @@ class Identification:
     fs : float [Hz]
     speed : float [m/s]
     method : str
-        ``"dp"`` (dynamic programming) or ``"smoother"`` (Rauch–Tung–Striebel).
+        A method of :data:`vbi.identification.registry.METHODS`: ``"dp"`` (dynamic
+        programming), ``"smoother"`` (Rauch–Tung–Striebel), or a prior's (``"road"``,
+        ``"latent"``, ``"matern"``, ``"matern-tail"``, ``"matern-shared"``).
     forces : ndarray, shape (n_samples, n_axles) [N]
         Identified dynamic tyre forces, positive in extension (compare with
         ``Response.tyre_force``).
@@ -40,16 +42,19 @@ class Identification:
     lam : float [(m/s²)² / N²]
         The λ used (``B = λ I`` in Eq. 11).
     lam_rule : str
-        ``"lcurve"``, ``"gcv"``, ``"ml"`` or ``"given"``.
+        A rule of :data:`vbi.identification.registry.LAM_RULES` (``"lcurve"``, ``"gcv"``,
+        ``"ml"``, ``"road-ml"``, ``"latent-ml"``, ``"matern-ml"``, ``"matern-tail-ml"``,
+        ``"matern-shared-ml"``) or ``"given"``.
     lcurve : LCurve or None
         The L-curve, when λ was chosen by it.
     scores : dict of str to ndarray
         Scores of the λ rules on their grid (``"gcv"``, ``"ml"``), possibly empty.
     force_std : ndarray, shape (n_samples, n_axles) [N] or None
-        Posterior standard deviation of the forces (method ``"smoother"`` only).
+        Posterior standard deviation of the forces (every method but ``"dp"``).
     contact_displacement_std : ndarray, shape (n_samples, n_axles) [m] or None
-        Posterior standard deviation of ``w_v`` before drift correction (method ``"smoother"``,
-        undamped contact elements only).
+        Posterior standard deviation of ``w_v`` before drift correction: method
+        ``"smoother"`` (undamped contact elements only), and the methods with posterior draws
+        when draws are asked for (from the draws; damped contact elements too).
     info : dict
         Timings [s], grid size, initial state, drift correction, noise variance, ...
     """
