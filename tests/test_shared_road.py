@@ -633,3 +633,31 @@ def test_shared_road_on_a_laboratory_run(lab):
     behind = x[:, 1] >= x[0, 0]
     gap = w[behind, 1] - np.interp(x[behind, 1], x[:, 0], w[:, 0])
     assert np.sqrt(np.mean((gap - gap.mean())**2)) < 2.0 * shared_road.DISCREPANCY_STD
+
+
+def test_numpy_filters_in_one_batch_equal_each_alone(vehicle, monkeypatch):
+    """On the numpy path the rule's models run their filters as one batch
+    (``_batched_evaluations``): each model's gains, maps, log det and ``log p`` are those of
+    its filter alone, to rounding (1e-12 relative; ``log p``, a sum over the record, 1e-7
+    absolute: measured 9e-9), though the three stop at different samples."""
+    monkeypatch.setenv("VBI_NUMBA", "0")
+    base = latent.latent_force_model(vehicle, vehicle.default_sensors, FS, CORNER, CORNER)
+    models = [shared_road.shared_road_model(base, vehicle.axle_offsets, SPEED, lam, SIGMA2)
+              for lam in (LAM, LAM / 2.0, LAM / 4.0)]
+    data = _simulate(models[0], 400, np.random.default_rng(12))
+    batched = shared_road._batched_evaluations(models, data)
+    alone = ([shared_road._filtered(model, data) for model in models]
+             + [shared_road.relations_log_likelihood(model, data.shape[0]) for model in models])
+    steady = [run.steady for run, _, _ in alone[:3]]
+    assert len(set(steady)) > 1  # the batch outlives some of its filters
+    for (run, innovations, value), (expected, expected_innovations, expected_value) in zip(
+            batched[:3], alone[:3], strict=True):
+        assert run.steady == expected.steady
+        for name in ("gains", "filtered", "innovation_inverse", "maps", "log_det"):
+            got, want = getattr(run, name), getattr(expected, name)
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * np.abs(want).max())
+        np.testing.assert_allclose(innovations, expected_innovations, rtol=0,
+                                   atol=1e-12 * np.abs(expected_innovations).max())
+        assert value == pytest.approx(expected_value, abs=1e-7)
+    for value, expected in zip(batched[3:], alone[3:], strict=True):
+        assert value == pytest.approx(expected, abs=1e-7)

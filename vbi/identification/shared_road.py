@@ -876,61 +876,150 @@ def _run_filter(model: SharedRoadModel, C: _Rows, n_samples: int, rows: np.ndarr
         if failed >= 0:
             raise _lost_definiteness(failed)
         return _Filtered(*arrays, arrays[-1].size - 1, count, max(period, 1))
-    R = C.noise
-    driven = np.flatnonzero(np.any(model.process != 0.0, axis=0))
+    return _run_filters([model], [C], n_samples, rows, log_det_only=log_det_only)[0]
+
+
+def _batchable(models: list[SharedRoadModel], Cs: list[_Rows]) -> bool:
+    """Whether the numpy filters of ``models`` can run as one batch (:func:`_run_filters`):
+    one structure (sizes, delay line and its schedule, period, rows' starts, and the same
+    observation rows at every sample: at a constant speed; the rule's models at its λ)."""
+    first, rows = models[0], Cs[0]
+    if first.varying or rows._periodic is None:
+        return False
+    for model, C in zip(models[1:], Cs[1:], strict=True):
+        if (model.varying or model.transition.shape != first.transition.shape
+                or model.n_x != first.n_x or model.n_delay != first.n_delay
+                or model.stride != first.stride or model.period != first.period
+                or not np.array_equal(C.which, rows.which)
+                or not np.array_equal(C.starts, rows.starts)
+                or len(C._periodic) != len(rows._periodic)
+                or not all(np.array_equal(a[0], b[0])
+                           for a, b in zip(C._periodic, rows._periodic, strict=True))):
+            return False
+    return True
+
+
+def _predict_batch(first: SharedRoadModel, T: np.ndarray, matrix: np.ndarray,
+                   j: int) -> np.ndarray:
+    """``T[b]_j @ matrix[b]`` for each model ``b`` of a batch of ``first``'s structure
+    (:func:`_batchable`) and transitions ``T`` (n_batch, n, n) (:meth:`SharedRoadModel.
+    predict`; ``matrix`` (n_batch, n, k))."""
+    n_x, n_delay = first.n_x, first.n_delay
+    out = np.empty_like(matrix)
+    out[:, :n_x] = T[:, :n_x, :n_x] @ matrix[:, :n_x]
+    if first.shifts(j):
+        out[:, n_x : n_x + 1] = T[:, n_x : n_x + 1, :n_x] @ matrix[:, :n_x]
+        out[:, n_x + 1 : n_x + n_delay] = matrix[:, n_x : n_x + n_delay - 1]
+    else:
+        out[:, n_x : n_x + n_delay] = matrix[:, n_x : n_x + n_delay]
+    rest = slice(n_x + n_delay, None)
+    out[:, rest] = T[:, rest, rest] @ matrix[:, rest]
+    return out
+
+
+def _run_filters(models: list[SharedRoadModel], Cs: list[_Rows], n_samples: int,
+                 rows: np.ndarray, *, log_det_only: bool = False) -> list[_Filtered]:
+    """:func:`_run_filter` on the numpy path for a batch of models of one structure
+    (:func:`_batchable`; any single model), each filter stopping where it would alone.
+
+    The batch shares the steps' Python overhead, most of the numpy path's time; a filter
+    that is steady holds its covariance, unrecorded, until the batch ends."""
+    first, C = models[0], Cs[0]
+    n_batch = len(models)
+    starts = C.starts
+    count = int(np.maximum(n_samples - starts, 0).sum())  # observations made
+    period = first.period
+    window = period * -(-LOG_DET_WINDOW // period) if period else LOG_DET_WINDOW
+    R = np.stack([each.noise for each in Cs])
+    T = np.stack([model.transition for model in models])
+    driven = np.flatnonzero(np.any(np.stack([model.process for model in models]) != 0.0,
+                                   axis=(0, 1)))
     driven_block = np.ix_(driven, driven)
-    Q_driven = model.process[driven_block]
-    gains, filtered, inverse, maps, log_det = [], [], [], [], []
-    P = model.start.copy()
-    quiet = 0
+    Q_driven = np.stack([model.process[driven_block] for model in models])
+    history: dict[str, list[np.ndarray]] = {"gains": [], "filtered": [], "inverse": [],
+                                            "maps": [], "log_det": []}  # per step, batched
+    P = np.stack([model.start for model in models])
+    quiet = np.zeros(n_batch, dtype=int)
+    last = np.zeros(n_batch, dtype=int)  # each filter's last step
+    done = np.zeros(n_batch, dtype=bool)
     m = starts.size
     for j in range(n_samples):
         support, C_s = C.support_at(j)
         active = np.flatnonzero(starts <= j)
-        PC = np.zeros((P.shape[0], m))
-        F_inv = np.zeros((m, m))
-        value = 0.0
+        every = active.size == m  # every row observed (after the relations' starts)
+        value = np.zeros(n_batch)
+        if every:  # the same as below without the scatter into the full rows
+            PC = P[:, :, support] @ C_s.T
+            F = C_s @ PC[:, support] + R
+        else:
+            PC = np.zeros((n_batch, P.shape[1], m))
+            F_inv = np.zeros((n_batch, m, m))
         if active.size:
-            C_a = C_s[active]
-            PC[:, active] = P[:, support] @ C_a.T
-            F = C_a @ PC[support][:, active] + R[np.ix_(active, active)]
+            if not every:
+                C_a = C_s[active]
+                PC[:, :, active] = P[:, :, support] @ C_a.T
+                F = C_a @ PC[:, support][:, :, active] + R[:, active][:, :, active]
             try:  # positive definite, or the recursion lost precision
-                root_inverse = np.linalg.inv(np.linalg.cholesky(0.5 * (F + F.T)))
+                root_inverse = np.linalg.inv(np.linalg.cholesky(
+                    0.5 * (F + np.swapaxes(F, 1, 2))))
             except np.linalg.LinAlgError:
                 raise _lost_definiteness(j) from None
-            F_inv[np.ix_(active, active)] = root_inverse.T @ root_inverse
-            value = -2.0 * float(np.sum(np.log(np.diag(root_inverse))))  # log det F
-            if not math.isfinite(value):
+            inverse = np.swapaxes(root_inverse, 1, 2) @ root_inverse
+            if every:
+                F_inv = inverse
+            else:
+                F_inv[:, active[:, None], active[None, :]] = inverse
+            value = -2.0 * np.sum(np.log(np.diagonal(root_inverse, axis1=1, axis2=2)),
+                                  axis=1)  # log det F
+            if not np.all(np.isfinite(value[~done])):
                 raise _lost_definiteness(j)
         gain_filtered = PC @ F_inv
-        log_det.append(value)
+        history["log_det"].append(value)
         if log_det_only:
             w = window
-            steady = (period > 0 and active.size == m and j + 1 >= 2 * w and (j + 1) % w == 0
-                      and abs(np.mean(log_det[-w:]) - np.mean(log_det[-2 * w : -w]))
-                      <= STEADY_LOG_DET)
+            steady = np.zeros(n_batch, dtype=bool)
+            if period > 0 and active.size == m and j + 1 >= 2 * w and (j + 1) % w == 0:
+                recent = np.array(history["log_det"][-2 * w:])
+                steady = (np.abs(recent[w:].mean(axis=0) - recent[:w].mean(axis=0))
+                          <= STEADY_LOG_DET)
         else:
-            K = model.predict(gain_filtered, j)
-            if period and len(gains) >= period and active.size == m:
-                change = np.max(np.abs(K - gains[-period]))
-                quiet = quiet + 1 if change <= STEADY_TOLERANCE * np.max(np.abs(K)) else 0
+            K = _predict_batch(first, T, gain_filtered, j)
+            if period and len(history["gains"]) >= period and active.size == m:
+                change = np.max(np.abs(K - history["gains"][-period]), axis=(1, 2))
+                quiet = np.where(change <= STEADY_TOLERANCE * np.max(np.abs(K), axis=(1, 2)),
+                                 quiet + 1, 0)
             steady = quiet >= STEADY_STEPS
-            gains.append(K)
-            filtered.append(gain_filtered)
-            inverse.append(F_inv)
-            maps.append(P @ rows.T)
-        if steady or j == n_samples - 1:
+            history["gains"].append(K)
+            history["filtered"].append(gain_filtered)
+            history["inverse"].append(F_inv)
+            history["maps"].append(P @ rows.T)
+        ending = ~done & (steady | (j == n_samples - 1))
+        last[ending] = j
+        done |= ending
+        if done.all():
             break
-        P -= gain_filtered @ PC.T
-        P = model.predict(model.predict(P, j).T, j)
-        P[driven_block] += Q_driven
+        updated = P - gain_filtered @ np.swapaxes(PC, 1, 2)
+        updated = _predict_batch(first, T, np.swapaxes(_predict_batch(first, T, updated, j),
+                                                       1, 2), j)
+        updated[:, driven[:, None], driven[None, :]] += Q_driven
         if j % SYMMETRISE_EVERY == 0:
-            P = 0.5 * (P + P.T)
-    if log_det_only:
-        return _Filtered(np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0), np.array(log_det),
-                         len(log_det) - 1, count, max(period, 1))
-    return _Filtered(np.array(gains), np.array(filtered), np.array(inverse), np.array(maps),
-                     np.array(log_det), len(gains) - 1, count, max(period, 1))
+            updated = 0.5 * (updated + np.swapaxes(updated, 1, 2))
+        if done.any():  # a steady filter's P is held
+            updated[done] = P[done]
+        P = updated
+    stacked = {name: np.array(values) for name, values in history.items() if values}
+    runs = []
+    for b in range(n_batch):
+        steps = slice(0, last[b] + 1)
+        log_det = stacked["log_det"][steps, b].copy()
+        if log_det_only:
+            runs.append(_Filtered(np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0), log_det,
+                                  log_det.size - 1, count, max(period, 1)))
+        else:
+            runs.append(_Filtered(*(stacked[name][steps, b].copy()
+                                    for name in ("gains", "filtered", "inverse", "maps")),
+                                  log_det, last[b], count, max(period, 1)))
+    return runs
 
 
 def _innovations(model: SharedRoadModel, run: _Filtered, C: _Rows,
@@ -1166,6 +1255,11 @@ def relations_log_likelihood(model: SharedRoadModel, n_samples: int) -> float:
     relations = model._relations
     run = _run_filter(model, relations, n_samples, np.zeros((0, model.process.shape[0])),
                       log_det_only=True)
+    return _zeros_log_likelihood(run, n_samples)
+
+
+def _zeros_log_likelihood(run: _Filtered, n_samples: int) -> float:
+    """``log p(0)`` from the relations' filter run (:func:`relations_log_likelihood`)."""
     index = run.indices(n_samples)
     return float(-0.5 * (run.log_det[index].sum() + run.count * math.log(2.0 * math.pi)))
 
@@ -1194,10 +1288,19 @@ def _evaluations(models: list[SharedRoadModel], data: np.ndarray) -> list[_Evalu
              for model in models]
     missing = [i for i, kept in enumerate(found) if kept is None]
     n_samples = data.shape[0]
-    tasks = ([functools.partial(_filtered, models[i], data) for i in missing]
-             + [functools.partial(relations_log_likelihood, models[i], n_samples)
-                for i in missing])
-    results = _parallel.ordered_map(lambda task: task(), tasks, threaded=_kernels.enabled())
+    chosen = [models[i] for i in missing]
+    if (not _kernels.enabled() and len(chosen) > 1
+            and _batchable(chosen, [model._all for model in chosen])
+            and _batchable(chosen, [model._relations for model in chosen])
+            and all(np.array_equal(_force_rows(model), _force_rows(chosen[0]))
+                    for model in chosen)):
+        results = _batched_evaluations(chosen, data)
+    else:
+        tasks = ([functools.partial(_filtered, model, data) for model in chosen]
+                 + [functools.partial(relations_log_likelihood, model, n_samples)
+                    for model in chosen])
+        results = _parallel.ordered_map(lambda task: task(), tasks,
+                                        threaded=_kernels.enabled())
     for i, (run, innovations, value), relations in zip(
             missing, results[: len(missing)], results[len(missing):], strict=True):
         found[i] = _Evaluation(run, innovations, value - relations)
@@ -1206,15 +1309,36 @@ def _evaluations(models: list[SharedRoadModel], data: np.ndarray) -> list[_Evalu
     return found
 
 
-def _filtered(model: SharedRoadModel, data: np.ndarray
+def _filtered(model: SharedRoadModel, data: np.ndarray, run: _Filtered | None = None
               ) -> tuple[_Filtered, np.ndarray, float]:
-    """The filter run of ``model`` on ``data``, its innovations and the log-likelihood of
-    the observations (data and relations) before the relations' own ``log p(0)``."""
+    """The filter run of ``model`` on ``data`` (``run``, if it ran already), its innovations
+    and the log-likelihood of the observations (data and relations) before the relations'
+    own ``log p(0)``."""
     observed = _observed(model, data)
     C = model._all
-    run = _run_filter(model, C, observed.shape[0], _force_rows(model))
+    if run is None:
+        run = _run_filter(model, C, observed.shape[0], _force_rows(model))
     innovations = _innovations(model, run, C, observed)
     return run, innovations, _log_likelihood(run, innovations)
+
+
+def _batched_evaluations(models: list[SharedRoadModel], data: np.ndarray) -> list:
+    """What :func:`_evaluations` computes in threads when compiled, on the numpy path for
+    models of one structure (:func:`_batchable`): the record's filters of all in one batch
+    (:func:`_run_filters`), then the relations' filters in one; the results of
+    :func:`_filtered` for each model, then of :func:`relations_log_likelihood` for each. On
+    the default record the shared-road rule and method take 2.20 s on the numpy path against
+    2.97 s with each filter alone, 3.61 s against 4.39 s with 200 draws
+    (``OPENBLAS_NUM_THREADS=1 VBI_NUMBA=0 python benchmarks/bench_uncertainty.py --repeats
+    2``, session 16); a single filter, now a batch of one, runs 3–4 % slower (a given λ
+    1.31 s against 1.27 s, the braking record 14.2 s against 13.7 s)."""
+    n_samples = data.shape[0]
+    runs = _run_filters(models, [model._all for model in models], n_samples,
+                        _force_rows(models[0]))
+    relations = _run_filters(models, [model._relations for model in models], n_samples,
+                             np.zeros((0, models[0].process.shape[0])), log_det_only=True)
+    return ([_filtered(model, data, run) for model, run in zip(models, runs, strict=True)]
+            + [_zeros_log_likelihood(run, n_samples) for run in relations])
 
 
 def smooth(model: SharedRoadModel, data: np.ndarray) -> SharedRoadPosterior:
