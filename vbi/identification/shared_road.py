@@ -1018,7 +1018,7 @@ def _run_filters(models: list[SharedRoadModel], Cs: list[_Rows], n_samples: int,
         else:
             runs.append(_Filtered(*(stacked[name][steps, b].copy()
                                     for name in ("gains", "filtered", "inverse", "maps")),
-                                  log_det, last[b], count, max(period, 1)))
+                                  log_det, int(last[b]), count, max(period, 1)))
     return runs
 
 
@@ -1282,8 +1282,9 @@ def _evaluate(model: SharedRoadModel, data: np.ndarray) -> _Evaluation:
 
 def _evaluations(models: list[SharedRoadModel], data: np.ndarray) -> list[_Evaluation]:
     """:func:`_evaluate` of each model: the filters of the record and those of the relations
-    (:func:`relations_log_likelihood`) of the models not found in the search, in threads
-    (:mod:`vbi.identification._parallel`; the record's first, the longer)."""
+    (:func:`relations_log_likelihood`) of the models not found in the search, in threads when
+    compiled (:mod:`vbi.identification._parallel`; the record's first, the longer), in two
+    batches on the numpy path (:func:`_batched_evaluations`)."""
     found = [_SEARCH.evaluation(model, data) if _SEARCH is not None else None
              for model in models]
     missing = [i for i, kept in enumerate(found) if kept is None]
