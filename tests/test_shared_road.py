@@ -601,14 +601,34 @@ def test_deflection_states_step_as_the_contact_law(lab):
     assert shared_road.with_deflection_states(half, halfcar) is half
 
 
-def test_smoother_with_damped_contact_equals_dense_conditioning(lab, path):
-    """The shared road on the laboratory vehicle V1 (deflection states, the relation on
-    ``Lᵀy − e``): means, force variances and ``log p`` against the dense conditioning, with
-    the tolerances of :func:`test_smoother_equals_dense_conditioning` (60 samples at 100 Hz
-    and 1.63 m/s)."""
-    base = latent.latent_force_model(lab, lab.default_sensors, FS, CORNER, CORNER)
-    model = shared_road.shared_road_model(shared_road.with_deflection_states(base, lab),
-                                          lab.axle_offsets, LAB_SPEED, LAB_LAM, SIGMA2)
+@pytest.fixture(scope="module")
+def half_damped(tmp_path_factory):
+    """The half-car with a damped rear tyre (5 kN s/m) and an undamped front one: the
+    leading wheel's w_v from its force, the following one's from its deflection state."""
+    from vbi.parameters import _shipped_folder
+
+    text = (_shipped_folder() / "halfcar.toml").read_text()
+    marker = 'tyre_damping = { value = 0.0, unit = "N s/m"'
+    head, tail = text.rsplit(marker, 1)
+    path = tmp_path_factory.mktemp("vehicle") / "halfcar-damped-rear.toml"
+    path.write_text(head + 'tyre_damping = { value = 5.0e3, unit = "N s/m"' + tail)
+    vehicle = vbi.load_vehicle(str(path))
+    assert vehicle.contact_damping.tolist() == [0.0, 5.0e3]
+    return vehicle
+
+
+@pytest.mark.parametrize("case", ["lab-v1", "half-damped"])
+def test_smoother_with_damped_contact_equals_dense_conditioning(lab, half_damped, case, path):
+    """The shared road with deflection states (the relation on ``Lᵀy − e``): on the
+    laboratory vehicle V1 (both contact elements damped; 60 samples at 100 Hz and 1.63 m/s)
+    and on the half-car with its rear tyre damped (22 m/s), means, force variances and
+    ``log p`` against the dense conditioning, with the tolerances of
+    :func:`test_smoother_equals_dense_conditioning`."""
+    vehicle, speed, lam = ((lab, LAB_SPEED, LAB_LAM) if case == "lab-v1"
+                           else (half_damped, SPEED, LAM))
+    base = latent.latent_force_model(vehicle, vehicle.default_sensors, FS, CORNER, CORNER)
+    model = shared_road.shared_road_model(shared_road.with_deflection_states(base, vehicle),
+                                          vehicle.axle_offsets, speed, lam, SIGMA2)
     data = _simulate(model, 60, np.random.default_rng(8))
     _assert_dense(model, data)
 
