@@ -188,6 +188,9 @@ def test_identify_the_run_measurement_reproduces_the_run(run_folder, tmp_path):
     assert result.returncode == 0, result.stderr
     out = tmp_path / "vbi-identify"
     assert "P(>2.7)" in result.stdout and "P(>3.5)" in result.stdout
+    # the default prior draws them itself, and the output says so
+    assert ("posterior draws of the identification's prior: lam matern-ml, method matern"
+            in result.stdout)
     exceedance = read_columns(out / "iri_exceedance.csv")
     # interval around the mean, probabilities in [0, 1] and falling with the threshold
     assert np.all(exceedance["lower"] <= exceedance["mean"])

@@ -108,7 +108,9 @@ def test_threshold_draws_for_a_method_without_draws_on_damped_contact_elements()
     measurement, vehicle = crossing.run().measurement, crossing.measured_vehicle
     plain = vbi.identify(measurement, vehicle, lam="gcv")
     args = argparse.Namespace(initial_state="rest")
-    draws = _draws(plain, measurement, vehicle, args)
+    draws, source = _draws(plain, measurement, vehicle, args)
     assert draws.shape == (DEFAULT_DRAWS, measurement.n_samples, 2)
+    assert source == ("a second identification (method dp has none): lam matern-ml, "
+                      "method matern")
     with pytest.raises(ParameterError, match="undamped"):
         vbi.identify(measurement, vehicle, lam="road-ml", method="road")

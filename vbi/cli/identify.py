@@ -232,8 +232,8 @@ def command_identify(args: argparse.Namespace, stages: Stages) -> dict[str, Any]
     exceedance = None
     if args.iri_threshold:
         with stages.stage("IRI intervals", "posterior draws"):
-            exceedance = iri_uncertainty.iri_exceedance(identification, measurement, vehicle,
-                                                        args, paths)
+            exceedance, draws_source = iri_uncertainty.iri_exceedance(
+                identification, measurement, vehicle, args, paths)
     return {
         "command": "identify", "file": str(args.file), "vehicle": args.vehicle,
         "speed": mean_speed, "speed_source": source,
@@ -253,7 +253,8 @@ def command_identify(args: argparse.Namespace, stages: Stages) -> dict[str, Any]
         "axles": [_jsonable_axle(axle) for axle in axles],
         "times": dict(stages.times), "vbi_version": vbi.__version__,
         **({} if exceedance is None else {"iri_thresholds": list(args.iri_threshold),
-                                          "iri_exceedance": exceedance}),
+                                          "iri_exceedance": exceedance,
+                                          "iri_draws": draws_source}),
     }
 
 
@@ -459,5 +460,5 @@ def print_identify(summary: dict[str, Any], total: float, out: Path) -> None:
         print_profiles(parts, "axle")
     if "iri_exceedance" in summary:
         iri_uncertainty.print_exceedance(summary["iri_exceedance"],
-                                         tuple(summary["iri_thresholds"]))
+                                         tuple(summary["iri_thresholds"]), summary["iri_draws"])
     print(f"time: {total:.2f} s; outputs in {out}{os.sep}")

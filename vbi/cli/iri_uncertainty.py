@@ -54,13 +54,18 @@ def add_option(parser: argparse.ArgumentParser) -> None:
              "iri_exceedance.csv and .png")
 
 
-def _draws(identification: Any, measurement: Any, vehicle: Any, args: Any) -> np.ndarray:
+def _draws(identification: Any, measurement: Any, vehicle: Any, args: Any
+           ) -> tuple[np.ndarray, str]:
+    """The posterior draws of the profile (n_draws, n_samples, n_axles) [m] and where they
+    come from: the identification's own, or a second identification's."""
     import vbi
     from vbi.identification.posterior import draws_of
     from vbi.identification.registry import DEFAULT_DRAWS
 
     try:
-        return draws_of(identification)
+        return draws_of(identification), (f"the identification's prior: lam "
+                                          f"{identification.lam_rule}, method "
+                                          f"{identification.method}")
     except ParameterError:
         # the road prior needs tyres without damping; the Matérn-3/2 prior draws for damped
         # contact elements too (the laboratory vehicles)
@@ -68,18 +73,19 @@ def _draws(identification: Any, measurement: Any, vehicle: Any, args: Any) -> np
                        else ("matern-ml", "matern"))
         second = vbi.identify(measurement, vehicle, lam=lam, method=method,
                               initial_state=args.initial_state, draws=DEFAULT_DRAWS)
-        return draws_of(second)
+        return draws_of(second), (f"a second identification (method {identification.method} "
+                                  f"has none): lam {lam}, method {method}")
 
 
 def iri_exceedance(identification: Any, measurement: Any, vehicle: Any, args: Any,
-                   paths: dict[str, Path]) -> list[dict[str, Any]]:
+                   paths: dict[str, Path]) -> tuple[list[dict[str, Any]], str]:
     """Write ``iri_exceedance.csv`` and ``.png`` (not with ``--no-plots``); return one row per
-    axle and segment."""
+    axle and segment, and where the draws come from (:func:`_draws`)."""
     from vbi import io
     from vbi.cli.figures import pyplot
     from vbi.identification.posterior import iri_uncertainty
 
-    draws = _draws(identification, measurement, vehicle, args)
+    draws, source = _draws(identification, measurement, vehicle, args)
     thresholds = args.iri_threshold
     rows: list[dict[str, Any]] = []
     results = []
@@ -103,9 +109,9 @@ def iri_exceedance(identification: Any, measurement: Any, vehicle: Any, args: An
                  comments=[f"IRI [m/km] per {args.segment_length:g} m segment [start, end) [m]:"
                            f" posterior mean, {100 * LEVEL:.0f} % interval (lower, upper) and "
                            "P(IRI > T) for each threshold T, from posterior draws of the "
-                           "profile (road prior)"])
+                           f"profile ({source})"])
     if args.no_plots:
-        return rows
+        return rows, source
     plt = pyplot()
     figure, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
     for axle, result in results:
@@ -128,13 +134,14 @@ def iri_exceedance(identification: Any, measurement: Any, vehicle: Any, args: An
     figure.tight_layout()
     figure.savefig(paths["iri_exceedance.png"], dpi=110)
     plt.close(figure)
-    return rows
+    return rows, source
 
 
-def print_exceedance(rows: list[dict[str, Any]], thresholds: tuple[float, ...]) -> None:
-    """One line per axle and segment."""
+def print_exceedance(rows: list[dict[str, Any]], thresholds: tuple[float, ...],
+                     source: str) -> None:
+    """One line per axle and segment; ``source``: where the draws come from."""
     print(f"IRI per segment, {100 * LEVEL:.0f} % interval and exceedance probability "
-          "(posterior draws, road prior):")
+          f"(posterior draws of {source}):")
     for row in rows:
         probabilities = ", ".join(f"P(>{t:g}) = {row[f'p_above_{t:g}']:.2f}" for t in thresholds)
         print(f"  axle {row['axle']} [{row['start']:7.1f}, {row['end']:7.1f}) m: IRI "
