@@ -599,6 +599,9 @@ def test_deflection_states_step_as_the_contact_law(lab):
     halfcar = vbi.load_vehicle("halfcar")
     half = latent.latent_force_model(halfcar, halfcar.default_sensors, FS, CORNER, CORNER)
     assert shared_road.with_deflection_states(half, halfcar) is half
+    assert shared_road.with_deflection_states(model, lab) is model  # added once
+    with pytest.raises(ParameterError, match="is not of vehicle 'lab-v1'"):
+        shared_road.with_deflection_states(half, lab)
 
 
 @pytest.fixture(scope="module")

@@ -553,8 +553,13 @@ def with_deflection_states(base: latent.LatentForceModel,
     ``a = e^{−h/τ}``, ``b = 1 − τ (1 − a) / h``, ``τ = c_c / k_c``, ``F_{j+1} = f (Φ x_j + η_j)``:
     no noise of its own. ``e`` enters the observable part (no sensor sees it, and it is
     stable; :func:`shared_road_model` starts it quasi-static, :func:`_deflected_start`); the
-    rigid-body basis is unchanged (``f U = 0``). Without damped contact elements ``base``
-    itself is returned.
+    rigid-body basis is unchanged (``f U = 0``). Without damped contact elements, or with
+    their deflections already states, ``base`` itself is returned.
+
+    Raises
+    ------
+    ParameterError
+        If ``base`` is not a model of ``vehicle`` (its DOFs or axles differ).
 
     Parameters
     ----------
@@ -563,9 +568,13 @@ def with_deflection_states(base: latent.LatentForceModel,
     vehicle : Vehicle
         Its contact elements: ``L``, ``k_c``, ``c_c``.
     """
+    if (base.n_dof, base.force_rows.shape[0]) != (vehicle.n_dof, vehicle.n_axles):
+        raise ParameterError(
+            f"the model ({base.n_dof} DOFs, {base.force_rows.shape[0]} axles) is not of vehicle "
+            f"{vehicle.name!r} ({vehicle.n_dof} DOFs, {vehicle.n_axles} axles)")
     stiffness, damping = vehicle.contact_stiffness, vehicle.contact_damping
     damped = np.flatnonzero(damping != 0.0)
-    if not damped.size:
+    if not damped.size or base.deflection_axles:  # nothing to add, or added already
         return base
     h, n_x, n_e = base.time_step, base.n_state, damped.size
     k = stiffness[damped]
