@@ -18,15 +18,13 @@ with both variants on the development machine).
 from __future__ import annotations
 
 import argparse
-import multiprocessing
 import sys
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
 
-from vbi.study.cases import UNCERTAINTY_VARIANTS, compute
-from vbi.study.executor import one_thread_per_process
+from vbi.study.cases import UNCERTAINTY_VARIANTS
+from vbi.study.executor import open_executor, run_cases
 from vbi.study.uncertainty import crossing_case
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -53,11 +51,6 @@ def _parse_cells(text: str) -> list[tuple[int, str, float]]:
     return cells
 
 
-def _run(job: tuple[int, str, float, int, tuple[str, ...]]) -> dict[str, float]:
-    span, road_class, speed, index, variants = job
-    return compute(crossing_case(road_class, span, index, speed, variants=variants)).metrics
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cells", type=_parse_cells, default=_parse_cells(CELLS),
@@ -72,11 +65,11 @@ def main(argv: list[str] | None = None) -> int:
     if unknown or args.crossings < 2 or args.workers < 1:
         parser.error(f"--variants must be of {', '.join(UNCERTAINTY_VARIANTS)} (got "
                      f"{unknown}), --crossings >= 2, --workers >= 1")
-    jobs = [(span, road_class, speed, k, variants) for span, road_class, speed in args.cells
-            for k in range(args.crossings)]
-    context = multiprocessing.get_context("spawn")  # the workers load BLAS with one thread
-    with one_thread_per_process(), ProcessPoolExecutor(args.workers, mp_context=context) as pool:
-        metrics = list(pool.map(_run, jobs, chunksize=1))
+    cases = [crossing_case(road_class, span, k, speed, variants=variants)
+             for span, road_class, speed in args.cells for k in range(args.crossings)]
+    with open_executor(workers=args.workers) as executor:
+        results = run_cases(cases, executor)
+    metrics = [results[case].metrics for case in cases]
     print("cell | variant | crossings | force bands (95 % interval) | profile bands "
           "(95 % interval) | 90 % IRI intervals (Wilson 95 %)")
     for c, (span, road_class, speed) in enumerate(args.cells):

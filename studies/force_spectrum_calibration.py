@@ -30,7 +30,7 @@ import sys
 import numpy as np
 
 from vbi.identification import latent, road
-from vbi.study.cases import crossing_of
+from vbi.study.cases import BAND_Z, crossing_of
 from vbi.study.uncertainty import crossing_case
 
 #: Octave band edges [Hz].
@@ -70,7 +70,7 @@ def _crossing(road_class: str, speed: float, index: int) -> dict[str, np.ndarray
     _, true = _power(truth - truth.mean(axis=0), measurement.fs)
     bands = [(frequency >= a) & (frequency < b) for a, b in zip(EDGES[:-1], EDGES[1:],
                                                                  strict=True)]
-    inside = np.abs(identified.forces - truth) <= 1.959963984540054 * identified.force_std
+    inside = np.abs(identified.forces - truth) <= BAND_Z * identified.force_std
     return {"spread": np.array([spread[b].sum() for b in bands]) / DRAWS,
             "error": np.array([error[b].sum() for b in bands]),
             "true": np.array([true[b].mean() for b in bands]),

@@ -16,7 +16,7 @@ run with the study's own rule (the paper's L-curve, random-walk prior) and with 
 - profile RMSE of the rear wheel on the beam [mm] (drift-corrected, as the study scores it);
 - for the priors: force-band coverage (nominal 95 %, every sample) and profile-band coverage
   (nominal 95 %, both wheels on the beam, each draw and the truth referenced to their chord
-  between beam entry and exit: :func:`vbi.identification.posterior.profile_bands`), as the
+  between beam entry and exit: :func:`vbi.study.cases.profile_band_inside`), as the
   mean over the seeds with a 95 % Student-t interval and a verdict against 90–98 %
   (``studies/cell_coverage.py``), and the median identification time [s] with the draws.
 
@@ -37,17 +37,13 @@ from pathlib import Path
 import numpy as np
 
 from vbi.identification import shared_road
-from vbi.identification.posterior import draws_of, profile_bands
 from vbi.identification.registry import DEFAULT_DRAWS
-from vbi.profiles import remove_chord
-from vbi.study.cases import crossing_of
+from vbi.study.cases import BAND_Z, crossing_of, profile_band_inside
 from vbi.study.lab import LAB_SPEEDS, LAB_VEHICLES, lab_case
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from cell_coverage import interval, verdict  # noqa: E402  (the sibling study's)
 
-#: Nominal level of the bands scored [-].
-LEVEL = 0.95
 #: The priors compared with the laboratory study's L-curve: name -> (lam, method).
 PRIORS = {"matern": ("matern-ml", "matern"), "matern-shared": ("matern-shared-ml",
                                                                "matern-shared")}
@@ -65,18 +61,10 @@ def _bands(result) -> dict[str, float]:
     """Coverage of the force bands and of the chord-referenced profile bands, and the time."""
     identified = result.identification
     true_force = result.truth("tyre_force")
-    inside_force = np.abs(identified.forces - true_force) <= 1.96 * identified.force_std
-    x_a, x_b = result.scored_range()
-    draws = draws_of(identified)
-    inside_profile = []
-    for axle in range(draws.shape[2]):
-        x = result.measurement.axle_positions[:, axle]
-        bands = profile_bands(x, draws[:, :, axle], x_a, x_b, level=LEVEL)
-        truth = remove_chord(x, result.truth("contact_displacement")[:, axle],
-                             *bands.reference)[(x >= x_a) & (x <= x_b)]
-        inside_profile.append((truth >= bands.lower) & (truth <= bands.upper))
+    inside_force = np.abs(identified.forces - true_force) <= BAND_Z * identified.force_std
+    inside_profile, _ = profile_band_inside(result)
     return {"force_coverage": float(np.mean(inside_force)),
-            "profile_coverage": float(np.mean(np.concatenate(inside_profile))),
+            "profile_coverage": float(np.mean(inside_profile)),
             "time": float(result.times["identify"])}
 
 

@@ -33,6 +33,27 @@ from vbi.profiles import remove_chord
 from vbi.vehicle import Vehicle
 
 
+def deflection_step(stiffness: np.ndarray, damping: np.ndarray, h: float
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """Coefficients of the exact step of ``k_c e + c_c ė = F`` over ``h`` [s] for a force linear
+    between samples: ``e_{j+1} = a e_j + (1 − a − b) u_j + b u_{j+1}`` with ``u = F / k_c``,
+    ``a = e^{−h/τ}``, ``b = 1 − τ (1 − a) / h``, ``τ = c_c / k_c`` [s].
+
+    Parameters
+    ----------
+    stiffness, damping : ndarray, shape (k,) [N/m], [N s/m]
+        ``k_c`` and ``c_c`` (> 0) of damped contact elements.
+    h : float [s]
+
+    Returns
+    -------
+    a, b : ndarray, shape (k,) [-]
+    """
+    tau = np.asarray(damping, dtype=float) / np.asarray(stiffness, dtype=float)
+    a = np.exp(-h / tau)
+    return a, 1.0 - tau * (1.0 - a) / h
+
+
 def contact_deflection(vehicle: Vehicle, forces: np.ndarray, fs: float) -> np.ndarray:
     """Deflection ``e = Lᵀy − w_v`` of each contact element from its force (Eq. 3).
 
@@ -55,10 +76,8 @@ def contact_deflection(vehicle: Vehicle, forces: np.ndarray, fs: float) -> np.nd
     damped = np.flatnonzero(damping > 0.0)
     if damped.size:
         import scipy.signal  # only for damped contact elements (scipy.signal is slow to import)
-    for axle in damped:
-        tau = damping[axle] / stiffness[axle]  # time constant of k_c e + c_c ė = F
-        a = np.exp(-h / tau)
-        b = 1.0 - tau * (1.0 - a) / h
+    for axle, a, b in zip(damped, *deflection_step(stiffness[damped], damping[damped], h),
+                          strict=True):
         # exact for F linear over [t_j, t_{j+1}], u = F / k_c:
         # e_{j+1} = a e_j + (1 − a) u_j + b (u_{j+1} − u_j) = a e_j + (1 − a − b) u_j + b u_{j+1}
         u = deflection[..., axle]

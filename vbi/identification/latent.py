@@ -178,8 +178,8 @@ class LatentForceModel:
         ``Var[F(t + h) − F(t)]`` per unit ``q`` [N²/s³] (module docstring; ``F = −g``
         without a zero).
     n_dof : int
-    contact_stiffness : ndarray, shape (n_axles,) [N/m], or None
-        ``k_c`` of each axle's contact element (None: not stated).
+    contact_stiffness : ndarray, shape (n_axles,) [N/m]
+        ``k_c`` of each axle's contact element.
     deflection_axles : tuple of int
         The axles whose contact element's deflection is a state, the last states in this
         order (:func:`vbi.identification.shared_road.with_deflection_states`); () for the
@@ -199,7 +199,7 @@ class LatentForceModel:
     zero_frequency: float
     increment_variance: float
     n_dof: int
-    contact_stiffness: np.ndarray | None = None
+    contact_stiffness: np.ndarray
     deflection_axles: tuple[int, ...] = ()
 
     @property

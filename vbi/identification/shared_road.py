@@ -101,6 +101,7 @@ import scipy.linalg
 from vbi import _checks, _lti
 from vbi.errors import ParameterError, SolverError
 from vbi.identification import _kernels, _parallel, _shared_road_kernels, latent, road
+from vbi.identification.contact import deflection_step
 from vbi.identification.registry import Estimate, LamChoice, Problem
 from vbi.seeds import derived_seed
 from vbi.vehicle import Vehicle
@@ -549,24 +550,24 @@ def with_deflection_states(base: latent.LatentForceModel,
     latent-force model's states ``{y, ẏ, g, s}`` (its ``displacement_rows`` are None). The
     state ``{y, ẏ, g, s, e}`` steps ``e`` by the map that gives the identified profile its
     deflection (:func:`vbi.identification.contact.contact_deflection`: the force linear between
-    samples), ``e_{j+1} = a e_j + (1 − a − b) F_j / k_c + b F_{j+1} / k_c`` with
-    ``a = e^{−h/τ}``, ``b = 1 − τ (1 − a) / h``, ``τ = c_c / k_c``, ``F_{j+1} = f (Φ x_j + η_j)``:
-    no noise of its own. ``e`` enters the observable part (no sensor sees it, and it is
+    samples), ``e_{j+1} = a e_j + (1 − a − b) F_j / k_c + b F_{j+1} / k_c``
+    (:func:`vbi.identification.contact.deflection_step`), ``F_{j+1} = f (Φ x_j + η_j)``: no
+    noise of its own. ``e`` enters the observable part (no sensor sees it, and it is
     stable; :func:`shared_road_model` starts it quasi-static, :func:`_deflected_start`); the
     rigid-body basis is unchanged (``f U = 0``). Without damped contact elements, or with
     their deflections already states, ``base`` itself is returned.
-
-    Raises
-    ------
-    ParameterError
-        If ``base`` is not a model of ``vehicle`` (its DOFs or axles differ).
 
     Parameters
     ----------
     base : LatentForceModel
         A latent-force model of ``vehicle``.
     vehicle : Vehicle
-        Its contact elements: ``L``, ``k_c``, ``c_c``.
+        Its contact elements: ``L``, ``k_c`` [N/m], ``c_c`` [N s/m].
+
+    Raises
+    ------
+    ParameterError
+        If ``base`` is not a model of ``vehicle`` (its DOFs or axles differ).
     """
     if (base.n_dof, base.force_rows.shape[0]) != (vehicle.n_dof, vehicle.n_axles):
         raise ParameterError(
@@ -578,9 +579,7 @@ def with_deflection_states(base: latent.LatentForceModel,
         return base
     h, n_x, n_e = base.time_step, base.n_state, damped.size
     k = stiffness[damped]
-    tau = damping[damped] / k
-    a = np.exp(-h / tau)
-    b = 1.0 - tau * -np.expm1(-h / tau) / h
+    a, b = deflection_step(k, damping[damped], h)
     f = base.force_rows[damped]
     size = n_x + n_e
     transition = np.zeros((size, size))
@@ -888,24 +887,29 @@ def _run_filter(model: SharedRoadModel, C: _Rows, n_samples: int, rows: np.ndarr
     return _run_filters([model], [C], n_samples, rows, log_det_only=log_det_only)[0]
 
 
-def _batchable(models: list[SharedRoadModel], Cs: list[_Rows]) -> bool:
-    """Whether the numpy filters of ``models`` can run as one batch (:func:`_run_filters`):
-    one structure (sizes, delay line and its schedule, period, rows' starts, and the same
-    observation rows at every sample: at a constant speed; the rule's models at its λ)."""
-    first, rows = models[0], Cs[0]
-    if first.varying or rows._periodic is None:
-        return False
-    for model, C in zip(models[1:], Cs[1:], strict=True):
-        if (model.varying or model.transition.shape != first.transition.shape
-                or model.n_x != first.n_x or model.n_delay != first.n_delay
-                or model.stride != first.stride or model.period != first.period
-                or not np.array_equal(C.which, rows.which)
-                or not np.array_equal(C.starts, rows.starts)
-                or len(C._periodic) != len(rows._periodic)
-                or not all(np.array_equal(a[0], b[0])
-                           for a, b in zip(C._periodic, rows._periodic, strict=True))):
-            return False
-    return True
+def _same_rows(first: _Rows, other: _Rows) -> bool:
+    """Whether two models' rows are the same at every sample (a constant speed's phases)."""
+    return (first._periodic is not None and other._periodic is not None
+            and np.array_equal(first.which, other.which)
+            and np.array_equal(first.starts, other.starts)
+            and len(first._periodic) == len(other._periodic)
+            and all(np.array_equal(a[0], b[0])
+                    for a, b in zip(first._periodic, other._periodic, strict=True)))
+
+
+def _batchable(models: list[SharedRoadModel]) -> bool:
+    """Whether the numpy filters of ``models`` can run as batches (:func:`_batched_evaluations`,
+    :func:`_run_filters`): one structure (sizes, delay line and its schedule, period), the same
+    observation rows at every sample (a constant speed), for the record's filter and for the
+    relations', and the same force rows (the rule's models at its λ)."""
+    first = models[0]
+    return all(model.transition.shape == first.transition.shape
+               and (model.n_x, model.n_delay, model.stride, model.period)
+               == (first.n_x, first.n_delay, first.stride, first.period)
+               and _same_rows(first._all, model._all)
+               and _same_rows(first._relations, model._relations)
+               and np.array_equal(_force_rows(model), _force_rows(first))
+               for model in models)
 
 
 def _predict_batch(first: SharedRoadModel, T: np.ndarray, matrix: np.ndarray,
@@ -929,7 +933,8 @@ def _predict_batch(first: SharedRoadModel, T: np.ndarray, matrix: np.ndarray,
 def _run_filters(models: list[SharedRoadModel], Cs: list[_Rows], n_samples: int,
                  rows: np.ndarray, *, log_det_only: bool = False) -> list[_Filtered]:
     """:func:`_run_filter` on the numpy path for a batch of models of one structure
-    (:func:`_batchable`; any single model), each filter stopping where it would alone.
+    (one structure: :func:`_batchable`; or one model at any speed), each filter stopping where
+    it would alone.
 
     The batch shares the steps' Python overhead, most of the numpy path's time; a filter
     that is steady holds its covariance, unrecorded, until the batch ends."""
@@ -1299,11 +1304,7 @@ def _evaluations(models: list[SharedRoadModel], data: np.ndarray) -> list[_Evalu
     missing = [i for i, kept in enumerate(found) if kept is None]
     n_samples = data.shape[0]
     chosen = [models[i] for i in missing]
-    if (not _kernels.enabled() and len(chosen) > 1
-            and _batchable(chosen, [model._all for model in chosen])
-            and _batchable(chosen, [model._relations for model in chosen])
-            and all(np.array_equal(_force_rows(model), _force_rows(chosen[0]))
-                    for model in chosen)):
+    if not _kernels.enabled() and len(chosen) > 1 and _batchable(chosen):
         results = _batched_evaluations(chosen, data)
     else:
         tasks = ([functools.partial(_filtered, model, data) for model in chosen]

@@ -36,9 +36,9 @@ from vbi.errors import ParameterError, ParameterTypeError
 from vbi.identification.registry import LAM_RULES
 from vbi.study.cache import CaseResult
 
-__all__ = ["LAMBDA_RULES", "UNCERTAINTY_VARIANTS", "CrossingCase", "LabCase",
+__all__ = ["BAND_Z", "LAMBDA_RULES", "UNCERTAINTY_VARIANTS", "CrossingCase", "LabCase",
            "LambdaRulesCase", "UncertaintyCase", "compute", "compute_sharing", "crossing_of",
-           "lab_profile", "simulation_key"]
+           "lab_profile", "profile_band_inside", "simulation_key"]
 
 #: An output flag, not a parameter: it stays out of the cache key (:mod:`vbi.study.cache`).
 _OUTPUT_FLAG = {"key": False}
@@ -183,6 +183,31 @@ UNCERTAINTY_SUBSTEPS = 10
 #: Nominal probability of the force and profile bands, and of the IRI intervals.
 BAND_LEVEL = 0.95
 IRI_LEVEL = 0.90
+#: Half-width of the nominal 95 % bands in posterior standard deviations: Φ⁻¹(0.975).
+BAND_Z = 1.959963984540054
+
+
+def profile_band_inside(result) -> tuple[np.ndarray, np.ndarray]:
+    """For an identified run whose identification holds posterior draws of ``w_v``
+    (:func:`vbi.identification.posterior.draws_of`): per sample of each wheel on the scored
+    stretch (:meth:`vbi.crossing.CrossingResult.scored_range`; the wheels one after the other),
+    whether the true profile lies inside the :data:`BAND_LEVEL` band of the draws, both
+    referenced to the draws' chord (:func:`vbi.identification.posterior.profile_bands`), and
+    the band's standard deviation [m]."""
+    from vbi.identification.posterior import draws_of, profile_bands
+    from vbi.profiles import remove_chord
+
+    draws = draws_of(result.identification)
+    x_a, x_b = result.scored_range()
+    inside, std = [], []
+    for axle in range(draws.shape[2]):
+        x = result.measurement.axle_positions[:, axle]
+        bands = profile_bands(x, draws[:, :, axle], x_a, x_b, level=BAND_LEVEL)
+        truth = remove_chord(x, result.truth("contact_displacement")[:, axle],
+                             *bands.reference)[(x >= x_a) & (x <= x_b)]
+        inside.append((truth >= bands.lower) & (truth <= bands.upper))
+        std.append(bands.std)
+    return np.concatenate(inside), np.concatenate(std)
 
 
 @dataclass(frozen=True)
@@ -547,10 +572,10 @@ def _uncertainty(case: UncertaintyCase, shared: _Shared | None = None) -> CaseRe
     ``road_gd_low``, ``road_gd_high``, ``road_gd_covered``,
     ``road_class_correct``, ``road_class_probability`` (of the true class).
     """
-    from vbi.identification.posterior import draws_of, profile_bands
+    from vbi.identification.posterior import draws_of
     from vbi.identification.registry import DEFAULT_DRAWS, draw_users
     from vbi.metrics import iri
-    from vbi.profiles import ISO8608_CLASSES, Profile, remove_chord
+    from vbi.profiles import ISO8608_CLASSES, Profile
 
     def options(name: str) -> dict[str, str | int]:
         lam, method = UNCERTAINTY_VARIANTS[name]
@@ -565,7 +590,6 @@ def _uncertainty(case: UncertaintyCase, shared: _Shared | None = None) -> CaseRe
     measurement = first.measurement
     n_axles = measurement.axle_positions.shape[1]
     rear = n_axles - 1
-    z_band = 1.959963984540054  # Φ⁻¹(0.975)
     metrics: dict[str, float] = {"gd_true": ISO8608_CLASSES[case.road_class][1]}
     for name in case.variants:
         # every variant identifies the same record (one simulation, one measurement)
@@ -575,20 +599,14 @@ def _uncertainty(case: UncertaintyCase, shared: _Shared | None = None) -> CaseRe
         scores = result.scores()
         metrics["iri_true"] = float(scores.iri_true[rear])
         true_force = result.truth("tyre_force")
-        force_inside = np.abs(identified.forces - true_force) <= z_band * identified.force_std
+        force_inside = np.abs(identified.forces - true_force) <= BAND_Z * identified.force_std
         x_a, x_b = result.scored_range()
-        inside_profile, band_std = [], []
+        inside_profile = []
         if "contact_displacement_draws" in identified.info:  # road and latent priors
             draws = draws_of(identified)
-            for axle in range(n_axles):
-                x = measurement.axle_positions[:, axle]
-                bands = profile_bands(x, draws[:, :, axle], x_a, x_b, level=BAND_LEVEL)
-                truth = remove_chord(x, result.truth("contact_displacement")[:, axle],
-                                     *bands.reference)[(x >= x_a) & (x <= x_b)]
-                inside_profile.append((truth >= bands.lower) & (truth <= bands.upper))
-                band_std.append(bands.std)
-            metrics[f"{name}_profile_std"] = float(
-                np.sqrt(np.mean(np.concatenate(band_std)**2)))
+            inside, band_std = profile_band_inside(result)
+            inside_profile.append(inside)
+            metrics[f"{name}_profile_std"] = float(np.sqrt(np.mean(band_std**2)))
             x = measurement.axle_positions[:, rear]
             on = (x >= x_a) & (x <= x_b)
             values = np.array([iri(Profile(x[on], draw[on])) for draw in draws[:, :, rear]])
@@ -621,7 +639,7 @@ def _uncertainty(case: UncertaintyCase, shared: _Shared | None = None) -> CaseRe
                 error = (identified.contact_displacement[on, axle]
                          - result.truth("contact_displacement")[on, axle])
                 inside_profile.append(np.abs(error)
-                                      <= z_band * identified.contact_displacement_std[on, axle])
+                                      <= BAND_Z * identified.contact_displacement_std[on, axle])
         metrics |= {
             f"{name}_force_rmse": float(np.mean(scores.force_rmse_percent)),
             f"{name}_iri_error": float(scores.iri_error_percent[rear]),
